@@ -1,0 +1,48 @@
+"""Exception root of the framework and the HAL's own errors.
+
+Every error the framework raises on purpose derives from :class:`FrameworkError`, so a
+command-line entry point can catch that one class and print a single clean message. Each
+package area has its own root below it (``HalError`` here, ``SkillError`` in ``skills``,
+``TaskFileError`` in ``orchestrator``).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Iterable
+
+
+class FrameworkError(Exception):
+    """Base of every error the framework raises deliberately."""
+
+
+class HalError(FrameworkError):
+    """An error in the hardware-abstraction layer (robot, grippers, world, mocap)."""
+
+
+class UnknownNameError(HalError, KeyError):
+    """A name (arm, joint, frame, object, topic) that does not exist.
+
+    The message lists the valid names, e.g.
+    ``unknown arm 'middle'; valid arms: left, right``.
+    """
+
+    def __init__(self, kind: str, name: object, valid: Iterable[str]) -> None:
+        self.kind = kind
+        self.name = name
+        self.valid = sorted(valid)
+        super().__init__(f"unknown {kind} {name!r}; valid {kind}s: {', '.join(self.valid)}")
+
+    def __str__(self) -> str:  # KeyError would otherwise quote the message
+        return str(self.args[0])
+
+
+class CommandError(HalError, ValueError):
+    """A command that cannot be executed as given (wrong length, NaN or inf, bad mode)."""
+
+
+class MocapError(HalError):
+    """A motion-capture recording that cannot be read or used (names file and object)."""
+
+
+class DemonstrationError(HalError):
+    """A demonstration file that cannot be read or written."""
