@@ -1,0 +1,157 @@
+"""Inverse differential kinematics for a redundant arm (METHOD.md §3).
+
+``qdot = W^-1 J^T (J W^-1 J^T + lambda^2 I)^-1 v_e``: the weighted pseudo-inverse, damped
+near singular configurations (damped least squares, the damping rising smoothly as the
+smallest singular value of ``J`` falls below a threshold), with joint-limit awareness (the
+weight of a joint moving toward a nearby limit grows, so the redundancy moves the others)
+and hard guarantees: the returned velocity never exceeds the velocity limits and never
+carries a joint past its position limit within one period.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+from numpy.typing import NDArray
+
+from hal.arm import Arm
+
+FloatArray = NDArray[np.float64]
+
+
+def rotation_error(R_current: FloatArray, R_target: FloatArray) -> FloatArray:
+    """(3,) rotation vector of ``R_target R_current^T`` (base frame axes), in rad."""
+    R = R_target @ R_current.T
+    cos = max(-1.0, min(1.0, (R[0, 0] + R[1, 1] + R[2, 2] - 1.0) / 2.0))
+    angle = math.acos(cos)
+    axis = np.array([R[2, 1] - R[1, 2], R[0, 2] - R[2, 0], R[1, 0] - R[0, 1]])
+    if angle < 1e-9:
+        return 0.5 * axis
+    if math.pi - angle < 1e-6:  # near pi: axis from the symmetric part
+        B = (R + np.eye(3)) / 2.0
+        k = int(np.argmax(np.diag(B)))
+        v = B[:, k] / math.sqrt(max(B[k, k], 1e-12))
+        return v * angle
+    return axis * (angle / (2.0 * math.sin(angle)))
+
+
+def pose_error(current: FloatArray, target: FloatArray) -> FloatArray:
+    """(6,) ``[position error (m), rotation vector (rad)]`` from ``current`` to ``target``."""
+    out = np.empty(6)
+    out[:3] = target[:3, 3] - current[:3, 3]
+    out[3:] = rotation_error(current[:3, :3], target[:3, :3])
+    return out
+
+
+@dataclass
+class DifferentialIK:
+    """Maps an end-effector twist to joint velocities for one arm.
+
+    Attributes:
+        arm: the arm (its Jacobian, limits and state are used).
+        weights: (7,) diagonal of W (default ones).
+        singular_threshold: below this smallest singular value of J W^-1/2, damping starts.
+        max_damping: lambda at a singular configuration.
+        limit_margin: in rad; inside it, a joint moving toward its limit is penalised.
+        frame: the controlled frame (default the arm's gripper frame).
+    """
+
+    arm: Arm
+    weights: FloatArray | None = None
+    singular_threshold: float = 0.04
+    max_damping: float = 0.04
+    limit_margin: float = 0.15
+    frame: str | None = None
+
+    def __post_init__(self) -> None:
+        w = np.ones(7) if self.weights is None else np.asarray(self.weights, dtype=float)
+        if w.shape != (7,) or np.any(w <= 0):
+            raise ValueError(f"weights: expected 7 positive numbers, got {w}")
+        self._w = w
+
+    def joint_velocities(
+        self,
+        twist: FloatArray,
+        dt: float,
+        q: FloatArray | None = None,
+        jacobian: FloatArray | None = None,
+    ) -> FloatArray:
+        """(7,) joint velocities in rad/s realising ``twist`` (6,) = [v (m/s), w (rad/s)].
+
+        The result respects the velocity limits (scaled uniformly, keeping the direction)
+        and stops each joint at its position limit within one period ``dt``.
+        """
+        arm = self.arm
+        q = arm.state().q if q is None else q
+        J = arm.jacobian(self.frame, q) if jacobian is None else jacobian
+        lower, upper = arm.lower, arm.upper
+        w = self._w.copy()
+        # joint-limit awareness: penalise joints close to a limit (weighted least norm)
+        room_low = q - lower
+        room_up = upper - q
+        near = np.minimum(room_low, room_up)
+        penalty = np.clip((self.limit_margin - near) / self.limit_margin, 0.0, 1.0)
+        w = w * (1.0 + 50.0 * penalty**2)
+        w_inv = 1.0 / w
+        JW = J * w_inv  # J W^-1
+        A = JW @ J.T
+        # damping from the smallest singular value of J W^-1/2
+        sigma_min = math.sqrt(max(float(np.linalg.eigvalsh(A)[0]), 0.0))
+        lam2 = 0.0
+        if sigma_min < self.singular_threshold:
+            lam2 = (1.0 - (sigma_min / self.singular_threshold) ** 2) * self.max_damping**2
+        A[np.diag_indices(6)] += lam2 + 1e-10
+        qdot = JW.T @ np.linalg.solve(A, twist)
+        # hard limits: speed, then position within one period
+        vmax = arm.velocity_limit
+        ratio = float(np.max(np.abs(qdot) / vmax))
+        if ratio > 1.0:
+            qdot = qdot / ratio
+        return np.clip(qdot, -room_low / dt, room_up / dt)
+
+    def twist_toward(
+        self,
+        target: FloatArray,
+        gain_position: float = 5.0,
+        gain_rotation: float = 5.0,
+        feedforward: FloatArray | None = None,
+        current: FloatArray | None = None,
+    ) -> FloatArray:
+        """(6,) twist driving the frame to ``target`` (4, 4): ``ff + K * error``."""
+        current = self.arm.forward_kinematics(self.frame) if current is None else current
+        err = pose_error(current, target)
+        err[:3] *= gain_position
+        err[3:] *= gain_rotation
+        if feedforward is not None:
+            err += feedforward
+        return err
+
+
+def solve_ik(
+    arm: Arm,
+    target: FloatArray,
+    q0: FloatArray | None = None,
+    iterations: int = 400,
+    tolerance: float = 1e-4,
+    frame: str | None = None,
+) -> tuple[FloatArray, float]:
+    """Joint positions reaching pose ``target`` (4, 4), by iterating :class:`DifferentialIK`.
+
+    For set-up and validation, not the control loop. Returns ``(q, residual)`` where the
+    residual is the norm of the final 6-D pose error (m and rad mixed).
+    """
+    ik = DifferentialIK(arm, frame=frame)
+    q = np.array(arm.state().q if q0 is None else q0, dtype=float)
+    dt = 0.05
+    err = np.inf
+    for _ in range(iterations):
+        current = arm.forward_kinematics(frame, q)
+        e = pose_error(current, target)
+        err = float(np.linalg.norm(e))
+        if err < tolerance:
+            break
+        qdot = ik.joint_velocities(e / dt * 0.5, dt, q=q, jacobian=arm.jacobian(frame, q))
+        q = np.clip(q + qdot * dt, arm.lower, arm.upper)
+    return q, err

@@ -1,0 +1,77 @@
+"""Self- and table-collision checking on Baxter's URDF collision geometry (coal)."""
+
+from __future__ import annotations
+
+import coal
+import numpy as np
+import pinocchio as pin
+from numpy.typing import NDArray
+
+from hal.sim.baxter_model import load_collision_model, remove_disabled_pairs
+
+FloatArray = NDArray[np.float64]
+
+
+class CollisionChecker:
+    """Checks a full configuration of Baxter for collisions between the arms, the torso,
+    the head, the pedestal and the table.
+
+    Pairs come from every geometry pair of the URDF, minus those the package's SRDF
+    disables (adjacent links), minus pairs fixed to the same body (they can never change),
+    plus each arm link against the table box.
+
+    Args:
+        model: Baxter's Pinocchio model.
+        table_pose: (4, 4) pose of the table top's centre in the base frame, or None.
+        table_size: (3,) size of the table box in m (its top face is at the pose).
+    """
+
+    def __init__(
+        self,
+        model: pin.Model,
+        table_pose: FloatArray | None = None,
+        table_size: tuple[float, float, float] = (0.8, 1.4, 0.05),
+    ) -> None:
+        self.model = model
+        geom = load_collision_model(model)
+        if table_pose is not None:
+            placement = np.array(table_pose, dtype=float)
+            placement[:3, 3] -= placement[:3, 2] * table_size[2] / 2.0
+            geom.addGeometryObject(
+                pin.GeometryObject("table", 0, pin.SE3(placement), coal.Box(*table_size))
+            )
+        geom.addAllCollisionPairs()
+        remove_disabled_pairs(model, geom)
+        # pairs on the same joint never move relative to each other
+        for pair in list(geom.collisionPairs):
+            first = geom.geometryObjects[pair.first]
+            second = geom.geometryObjects[pair.second]
+            same_body = first.parentJoint == second.parentJoint
+            # pairs among the torso, head and pedestal (joints 0 and head_pan) are static
+            # relative to the arms' concerns: the head pan is never commanded here.
+            static = {first.parentJoint, second.parentJoint} <= {0, 1}
+            if same_body or static:
+                geom.removeCollisionPair(pair)
+        self.geom = geom
+        self.data = model.createData()
+        self.geom_data = pin.GeometryData(geom)
+        self.names = [g.name for g in geom.geometryObjects]
+
+    @property
+    def n_pairs(self) -> int:
+        """Number of geometry pairs checked."""
+        return len(self.geom.collisionPairs)
+
+    def in_collision(self, q: FloatArray) -> bool:
+        """Whether configuration ``q`` (the model's full nq vector) collides anywhere."""
+        return bool(pin.computeCollisions(self.model, self.data, self.geom, self.geom_data, q, True))
+
+    def colliding_pairs(self, q: FloatArray) -> list[tuple[str, str]]:
+        """All colliding geometry pairs at ``q``, by geometry name."""
+        pin.computeCollisions(self.model, self.data, self.geom, self.geom_data, q, False)
+        out = []
+        for k, result in enumerate(self.geom_data.collisionResults):
+            if result.isCollision():
+                pair = self.geom.collisionPairs[k]
+                out.append((self.names[pair.first], self.names[pair.second]))
+        return out

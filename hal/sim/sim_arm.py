@@ -1,0 +1,169 @@
+"""One arm of the simulated Baxter: a view on the robot's joint vector."""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+from typing import TYPE_CHECKING
+
+import numpy as np
+import pinocchio as pin
+from numpy.typing import ArrayLike
+
+from hal.arm import Arm, ControlMode, FloatArray, JointState, side_joint_names
+from hal.events import Event, EventKind
+from hal.exceptions import CommandError
+
+if TYPE_CHECKING:
+    from hal.sim.sim_baxter import SimBaxter
+
+
+class SimArm(Arm):
+    """An arm of :class:`~hal.sim.sim_baxter.SimBaxter`.
+
+    Commands are stored here and applied by the robot's :meth:`~SimBaxter.step`, which
+    processes them like Baxter's motor controller (see there).
+    """
+
+    def __init__(self, robot: SimBaxter, side: str) -> None:
+        self._robot = robot
+        self.name = side
+        self.joint_names = side_joint_names(side)
+        model = robot.model
+        joint_ids = [model.getJointId(j) for j in self.joint_names]
+        self.idx_q = np.array([model.joints[j].idx_q for j in joint_ids])
+        self.idx_v = np.array([model.joints[j].idx_v for j in joint_ids])
+        self._lower = np.array(model.lowerPositionLimit[self.idx_q], dtype=float)
+        self._upper = np.array(model.upperPositionLimit[self.idx_q], dtype=float)
+        self._vmax = np.array(model.velocityLimit[self.idx_v], dtype=float)
+        self._lower.flags.writeable = False
+        self._upper.flags.writeable = False
+        self._vmax.flags.writeable = False
+        self.default_frame = f"{side}_gripper"
+        arm_joints = set(joint_ids)
+        self._frames = tuple(
+            f.name
+            for f in model.frames
+            if f.parentJoint in arm_joints and not f.name.startswith(("l_gripper", "r_gripper"))
+        )
+        self._frame_ids = {name: model.getFrameId(name) for name in self._frames}
+        self.default_frame_id = self._frame_ids[self.default_frame]
+        # command state (applied by SimBaxter.step)
+        self._mode = ControlMode.POSITION
+        self.target = np.array(robot.q[self.idx_q], dtype=float)
+        self.velocity_command = np.zeros(7)
+        self.velocity_stamp = -np.inf
+        self.timed_out = False
+        self.position_speed = 0.3
+        self.dq = np.zeros(7)
+
+    # -- description -----------------------------------------------------------------
+    @property
+    def lower(self) -> FloatArray:
+        return self._lower
+
+    @property
+    def upper(self) -> FloatArray:
+        return self._upper
+
+    @property
+    def velocity_limit(self) -> FloatArray:
+        return self._vmax
+
+    @property
+    def frames(self) -> tuple[str, ...]:
+        return self._frames
+
+    @property
+    def mode(self) -> ControlMode:
+        return self._mode
+
+    # -- state -------------------------------------------------------------------------
+    @property
+    def q(self) -> FloatArray:
+        """(7,) current joint positions in rad (a copy)."""
+        return np.array(self._robot.q[self.idx_q])
+
+    def state(self) -> JointState:
+        return JointState(q=self.q, dq=self.dq.copy(), time=self._robot.time)
+
+    # -- commands ----------------------------------------------------------------------
+    def _reject(self, err: CommandError) -> CommandError:
+        self.stop()
+        self._robot.events.emit(
+            Event(self._robot.time, EventKind.COMMAND_REJECTED, self.name, str(err))
+        )
+        return err
+
+    def set_joint_positions(self, q: ArrayLike | Mapping[str, float], raw: bool = False) -> None:
+        try:
+            target = self.as_joint_vector(q, "joint positions", self.target)
+        except CommandError as err:
+            raise self._reject(err) from None
+        clipped = np.clip(target, self._lower, self._upper)
+        if np.any(clipped != target):
+            bad = [self.joint_names[i] for i in np.flatnonzero(clipped != target)]
+            self._robot.events.emit(
+                Event(
+                    self._robot.time,
+                    EventKind.POSITION_CLIPPED,
+                    self.name,
+                    f"{self.name} arm: position target outside the joint limits for "
+                    f"{', '.join(bad)}; clipped to the limits",
+                    {"joints": bad, "requested": target.tolist(), "applied": clipped.tolist()},
+                )
+            )
+        self.target = clipped
+        self._mode = ControlMode.RAW_POSITION if raw else ControlMode.POSITION
+
+    def set_joint_velocities(self, dq: ArrayLike | Mapping[str, float]) -> None:
+        try:
+            command = self.as_joint_vector(dq, "joint velocities", np.zeros(7))
+        except CommandError as err:
+            raise self._reject(err) from None
+        self.velocity_command = command
+        self.velocity_stamp = self._robot.time
+        self.timed_out = False
+        self._mode = ControlMode.VELOCITY
+
+    def set_position_speed(self, ratio: float) -> None:
+        if not (0.0 < ratio <= 1.0) or not np.isfinite(ratio):
+            raise CommandError(f"{self.name} arm: position speed must be in (0, 1], got {ratio}")
+        self.position_speed = float(ratio)
+
+    def stop(self) -> None:
+        self.target = self.q
+        self.velocity_command = np.zeros(7)
+        self._mode = ControlMode.POSITION
+
+    # -- kinematics --------------------------------------------------------------------
+    def _full_q(self, q: ArrayLike | None) -> FloatArray | None:
+        if q is None:
+            return None
+        vec = self.as_joint_vector(q, "joint positions", self.q)  # type: ignore[arg-type]
+        full = np.array(self._robot.q)
+        full[self.idx_q] = vec
+        return full
+
+    def forward_kinematics(self, frame: str | None = None, q: ArrayLike | None = None) -> FloatArray:
+        frame_id = self._frame_ids[self.check_frame(frame)]
+        full = self._full_q(q)
+        robot = self._robot
+        if full is None:
+            return np.array(robot.frame_placement(frame_id))
+        data = robot.scratch_data
+        pin.forwardKinematics(robot.model, data, full)
+        return np.array(pin.updateFramePlacement(robot.model, data, frame_id).homogeneous)
+
+    def jacobian(self, frame: str | None = None, q: ArrayLike | None = None) -> FloatArray:
+        frame_id = self._frame_ids[self.check_frame(frame)]
+        full = self._full_q(q)
+        robot = self._robot
+        data = robot.scratch_data
+        J = pin.computeFrameJacobian(
+            robot.model,
+            data,
+            robot.q if full is None else full,
+            frame_id,
+            pin.ReferenceFrame.LOCAL_WORLD_ALIGNED,
+        )
+        return np.array(J[:, self.idx_v])

@@ -1,0 +1,341 @@
+"""The simulated Baxter: Pinocchio kinematics on the real URDF, Baxter's control modes."""
+
+from __future__ import annotations
+
+import logging
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass, field
+
+import numpy as np
+import pinocchio as pin
+
+from hal.arm import Arm, ControlMode, FloatArray
+from hal.events import Event, EventBus, EventKind
+from hal.exceptions import CommandError, HalError
+from hal.gripper import Gripper
+from hal.robot import Robot
+from hal.sim.baxter_model import load_model
+from hal.sim.collision_checker import CollisionChecker
+from hal.sim.sim_arm import SimArm
+from hal.sim.sim_gripper import SimGripper
+from hal.sim.sim_world import SimWorld, WorldConfig
+
+logger = logging.getLogger(__name__)
+
+#: Start pose of the right arm: gripper 0.2 m above the table, pointing forward, ready to
+#: grasp a bottle from above (gripper frame at about (0.62, -0.45, 0.12) m).
+RIGHT_START = (-0.513, -0.224, 0.319, 2.39, 2.028, 1.517, -0.65)
+#: The left arm's pose holding the glass upright in front of the robot: gripper pointing
+#: forward (its z along base x, its x along base y), frame at about (0.78, 0.08, 0.05) m.
+LEFT_GLASS = (-0.422, 0.189, -0.731, 1.942, -2.738, 1.807, -0.683)
+
+
+@dataclass(frozen=True)
+class SimBaxterConfig:
+    """Settings of the simulated robot.
+
+    Attributes:
+        rate_hz: control rate; one :meth:`SimBaxter.step` advances ``1 / rate_hz`` s.
+        velocity_timeout: a velocity command not renewed within this many s decays to 0
+            (Baxter's motor controller does the same; 0.2 s on the real robot).
+        check_collisions: refuse motions that collide (arms, torso, head, pedestal, table).
+        collision_every: check every n-th step (1: every step).
+        q_left, q_right: initial joint positions in rad.
+        glass_in_left: the left gripper starts holding the glass.
+        world: where the table, bottle and glass are.
+    """
+
+    rate_hz: float = 100.0
+    velocity_timeout: float = 0.2
+    check_collisions: bool = True
+    collision_every: int = 1
+    q_left: Sequence[float] = LEFT_GLASS
+    q_right: Sequence[float] = RIGHT_START
+    glass_in_left: bool = True
+    world: WorldConfig = field(default_factory=WorldConfig)
+
+
+class _ClipTracker:
+    """Emits a clip event when clipping starts and at most once a second while it lasts."""
+
+    def __init__(self) -> None:
+        self.active = False
+        self.last = -np.inf
+
+    def should_emit(self, clipped: bool, now: float) -> bool:
+        if not clipped:
+            self.active = False
+            return False
+        emit = (not self.active) or now - self.last >= 1.0
+        self.active = True
+        if emit:
+            self.last = now
+        return emit
+
+
+class SimBaxter(Robot):
+    """Baxter simulated kinematically, as its motor controller would execute commands.
+
+    Each :meth:`step`, per arm:
+
+    1. the command becomes a joint velocity: velocity mode uses the last command, or 0 if
+       it is older than ``velocity_timeout`` (a ``velocity_timeout`` event is emitted once);
+       position mode moves toward the target at ``position_speed`` times the limits; raw
+       position mode at the full limits;
+    2. velocities beyond the URDF's limits are clipped (``velocity_clipped`` event);
+    3. the new positions are kept inside the joint limits (``position_clipped`` event);
+    4. if the new configuration collides, the offending arm's motion is refused and it
+       holds still (``collision_refused`` event naming the geometry pairs).
+
+    Then the grippers move and the world follows (attached objects, liquid).
+    """
+
+    def __init__(self, config: SimBaxterConfig | None = None) -> None:
+        self.config = config or SimBaxterConfig()
+        c = self.config
+        if not c.rate_hz > 0:
+            raise HalError(f"rate_hz must be positive, got {c.rate_hz}")
+        self.model = load_model()
+        self.data = self.model.createData()
+        self.scratch_data = self.model.createData()
+        self.events = EventBus()
+        self.q = pin.neutral(self.model)
+        self._time = 0.0
+        self._step_count = 0
+        self._world = SimWorld(c.world)
+        self._gripper_poses: dict[str, FloatArray] = {}
+        self._arms: dict[str, SimArm] = {}
+        for side, q0 in (("left", c.q_left), ("right", c.q_right)):
+            arm = SimArm(self, side)
+            vec = arm.as_joint_vector(q0, f"initial {side} joint positions", arm.q)
+            if np.any(vec < arm.lower) or np.any(vec > arm.upper):
+                raise HalError(f"initial {side} joint positions outside the joint limits: {vec}")
+            self.q[arm.idx_q] = vec
+            arm.target = vec.copy()
+            self._arms[side] = arm
+        self._grippers = {side: SimGripper(self, side) for side in ("left", "right")}
+        self._arm_list = [self._arms["left"], self._arms["right"]]
+        self._gripper_fids = {
+            side: self.model.getFrameId(f"{side}_gripper") for side in ("left", "right")
+        }
+        self._finger_idx = {
+            side: [
+                self.model.joints[self.model.getJointId(f"{side[0]}_gripper_{f}_finger_joint")].idx_q
+                for f in ("l", "r")
+            ]
+            for side in ("left", "right")
+        }
+        self._trackers = {
+            (side, kind): _ClipTracker()
+            for side in ("left", "right")
+            for kind in (EventKind.VELOCITY_CLIPPED, EventKind.POSITION_CLIPPED)
+        }
+        table = np.eye(4)
+        table[:3, 3] = c.world.table_center
+        self.collisions: CollisionChecker | None = (
+            CollisionChecker(self.model, table, c.world.table_size) if c.check_collisions else None
+        )
+        self._update_kinematics()
+        if self.collisions is not None:
+            pairs = self.collisions.colliding_pairs(self.q)
+            if pairs:
+                raise HalError(f"initial configuration collides: {pairs}")
+        if c.glass_in_left:
+            self._world.place_in_gripper("glass", "left", self.gripper_pose("left"))
+            self._grippers["left"].hold("glass", 2 * c.world.glass_radius)
+        self._update_kinematics()
+        self._world.update(0.0, self._gripper_poses)
+
+    # -- Robot interface -----------------------------------------------------------------
+    @property
+    def arms(self) -> Mapping[str, Arm]:
+        return self._arms
+
+    @property
+    def grippers(self) -> Mapping[str, Gripper]:
+        return self._grippers
+
+    @property
+    def world(self) -> SimWorld:
+        return self._world
+
+    @property
+    def time(self) -> float:
+        return self._time
+
+    @property
+    def rate_hz(self) -> float:
+        return self.config.rate_hz
+
+    def sim_arm(self, name: str) -> SimArm:
+        """The arm called ``name`` with its simulation-only methods."""
+        self.arm(name)  # raises the listing error
+        return self._arms[name]
+
+    # -- kinematics --------------------------------------------------------------------
+    def _update_kinematics(self) -> None:
+        for side in ("left", "right"):
+            width = self._grippers[side].width / self._grippers[side].max_width
+            for i in self._finger_idx[side]:
+                self.q[i] = width * self.model.upperPositionLimit[i]
+        pin.forwardKinematics(self.model, self.data, self.q)
+        for side, fid in self._gripper_fids.items():
+            pose = pin.updateFramePlacement(self.model, self.data, fid).homogeneous
+            pose.flags.writeable = False
+            self._gripper_poses[side] = pose
+
+    def frame_placement(self, frame_id: int) -> FloatArray:
+        """(4, 4) pose of a model frame at the current configuration."""
+        return pin.updateFramePlacement(self.model, self.data, frame_id).homogeneous
+
+    def gripper_pose(self, side: str) -> FloatArray:
+        """(4, 4) pose of the ``side`` gripper frame (cheap: updated every step; read-only)."""
+        return self._gripper_poses[side]
+
+    def link_transforms(self) -> dict[str, FloatArray]:
+        pin.updateFramePlacements(self.model, self.data)
+        out = {}
+        for fid, frame in enumerate(self.model.frames):
+            if frame.type == pin.FrameType.BODY:
+                out[frame.name] = self.data.oMf[fid].homogeneous.copy()
+        return out
+
+    def parent_links(self) -> dict[str, str]:
+        """Each body frame's parent body frame (for a transform tree), by name."""
+        out = {}
+        for frame in self.model.frames:
+            if frame.type != pin.FrameType.BODY:
+                continue
+            parent = frame.parentFrame
+            while parent > 0 and self.model.frames[parent].type != pin.FrameType.BODY:
+                parent = self.model.frames[parent].parentFrame
+            out[frame.name] = self.model.frames[parent].name if parent > 0 else "world"
+        return out
+
+    # -- simulation-only helpers -------------------------------------------------------
+    def teleport(self, side: str, q: Sequence[float]) -> None:
+        """Put arm ``side`` at ``q`` at once, without a command (tests, set-up)."""
+        arm = self.sim_arm(side)
+        vec = arm.as_joint_vector(q, "joint positions", arm.q)
+        if np.any(vec < arm.lower) or np.any(vec > arm.upper):
+            raise CommandError(f"{side} arm: teleport target outside the joint limits")
+        self.q[arm.idx_q] = vec
+        arm.target = vec.copy()
+        arm.dq[:] = 0.0
+        self._update_kinematics()
+        self._world.update(0.0, self._gripper_poses)
+
+    # -- the motor controller ----------------------------------------------------------
+    def _arm_velocity(self, arm: SimArm, dt: float) -> FloatArray:
+        now = self._time
+        if arm.mode is ControlMode.VELOCITY:
+            if now - arm.velocity_stamp > self.config.velocity_timeout + 1e-9:
+                if not arm.timed_out:
+                    arm.timed_out = True
+                    self.events.emit(
+                        Event(
+                            now,
+                            EventKind.VELOCITY_TIMEOUT,
+                            arm.name,
+                            f"{arm.name} arm: no velocity command for more than "
+                            f"{self.config.velocity_timeout} s; stopping",
+                            {"last_command_time": arm.velocity_stamp},
+                        )
+                    )
+                return np.zeros(7)
+            dq = arm.velocity_command
+            vmax = arm.velocity_limit
+            clipped = np.clip(dq, -vmax, vmax)
+            over = clipped != dq
+            if self._trackers[(arm.name, EventKind.VELOCITY_CLIPPED)].should_emit(
+                bool(over.any()), now
+            ):
+                joints = [arm.joint_names[i] for i in np.flatnonzero(over)]
+                self.events.emit(
+                    Event(
+                        now,
+                        EventKind.VELOCITY_CLIPPED,
+                        arm.name,
+                        f"{arm.name} arm: velocity command above the limit for "
+                        f"{', '.join(joints)}; clipped",
+                        {"joints": joints, "requested": dq.tolist(), "applied": clipped.tolist()},
+                    )
+                )
+            return clipped
+        scale = arm.position_speed if arm.mode is ControlMode.POSITION else 1.0
+        vlim = arm.velocity_limit * scale
+        q = self.q[arm.idx_q]
+        return np.clip((arm.target - q) / dt, -vlim, vlim)
+
+    def step(self) -> None:
+        dt = 1.0 / self.config.rate_hz
+        q_old = self.q.copy()
+        q_new = self.q.copy()
+        moved = []
+        for arm in self._arm_list:
+            dq = self._arm_velocity(arm, dt)
+            q_arm = q_old[arm.idx_q]
+            q_next = q_arm + dq * dt
+            q_lim = np.clip(q_next, arm.lower, arm.upper)
+            hit = q_lim != q_next
+            if arm.mode is ControlMode.VELOCITY and self._trackers[
+                (arm.name, EventKind.POSITION_CLIPPED)
+            ].should_emit(bool(hit.any()), self._time):
+                joints = [arm.joint_names[i] for i in np.flatnonzero(hit)]
+                self.events.emit(
+                    Event(
+                        self._time,
+                        EventKind.POSITION_CLIPPED,
+                        arm.name,
+                        f"{arm.name} arm: joint limit reached for {', '.join(joints)}; held",
+                        {"joints": joints},
+                    )
+                )
+            q_new[arm.idx_q] = q_lim
+            if np.any(q_lim != q_arm):
+                moved.append(arm)
+        self._step_count += 1
+        if (
+            self.collisions is not None
+            and moved
+            and self._step_count % self.config.collision_every == 0
+            and self.collisions.in_collision(q_new)
+        ):
+            q_new = self._refuse_colliding(q_old, q_new, moved)
+        for arm in self._arm_list:
+            arm.dq = (q_new[arm.idx_q] - q_old[arm.idx_q]) / dt
+        self.q = q_new
+        self._time = self._step_count * dt
+        self._update_kinematics()
+        for gripper in self._grippers.values():
+            gripper.step(dt)
+        self._world.update(dt, self._gripper_poses)
+
+    def _refuse_colliding(
+        self, q_old: FloatArray, q_new: FloatArray, moved: list[SimArm]
+    ) -> FloatArray:
+        assert self.collisions is not None
+        pairs = self.collisions.colliding_pairs(q_new)
+        refused = []
+        if len(moved) == 2:
+            for arm in moved:
+                solo = q_old.copy()
+                solo[arm.idx_q] = q_new[arm.idx_q]
+                if self.collisions.in_collision(solo):
+                    refused.append(arm)
+        if not refused:
+            refused = list(moved)
+        out = q_new.copy()
+        for arm in refused:
+            out[arm.idx_q] = q_old[arm.idx_q]
+            self.events.emit(
+                Event(
+                    self._time,
+                    EventKind.COLLISION_REFUSED,
+                    arm.name,
+                    f"{arm.name} arm: command refused, it would collide "
+                    f"({'; '.join(f'{a} with {b}' for a, b in pairs)})",
+                    {"pairs": [list(p) for p in pairs]},
+                )
+            )
+        return out

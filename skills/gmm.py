@@ -1,0 +1,123 @@
+"""Gaussian mixture models fitted by EM (METHOD §6).
+
+:func:`fit_gmm` wraps ``sklearn.mixture.GaussianMixture`` (full covariances, seeded,
+regularised). Two choices a robotics user would expect and sklearn does not make:
+
+* the data are standardised per column before EM and the parameters mapped back exactly
+  afterwards, so ``reg_covar`` is relative to each column's spread (metres, rad/s and the
+  unitless phase live side by side);
+* the default initialisation splits the samples into K equal slices of the first column
+  (the phase), the classic time-based init for GMR: deterministic and free of k-means'
+  tendency to cluster by the output with the largest magnitude.
+"""
+
+from __future__ import annotations
+
+import logging
+import warnings
+from collections.abc import Sequence
+from dataclasses import dataclass
+
+import numpy as np
+from numpy.typing import NDArray
+from sklearn.exceptions import ConvergenceWarning
+from sklearn.mixture import GaussianMixture
+
+from skills.exceptions import SkillError
+
+FloatArray = NDArray[np.float64]
+log = logging.getLogger(__name__)
+
+
+@dataclass(frozen=True)
+class GMMParameters:
+    """A fitted mixture: ``priors`` (K,), ``means`` (K, D), ``covariances`` (K, D, D)."""
+
+    priors: FloatArray
+    means: FloatArray
+    covariances: FloatArray
+
+    @property
+    def n_components(self) -> int:
+        return len(self.priors)
+
+
+def _fit_one(
+    X: FloatArray, k: int, reg_covar: float, random_state: int, init: str, max_iter: int
+) -> tuple[GaussianMixture, float]:
+    kwargs: dict[str, object] = {}
+    if init == "phase":
+        order = np.argsort(X[:, 0], kind="stable")
+        chunks = np.array_split(order, k)
+        kwargs["means_init"] = np.array([X[c].mean(axis=0) for c in chunks])
+        kwargs["weights_init"] = np.array([len(c) for c in chunks], dtype=float) / len(X)
+    gm = GaussianMixture(
+        n_components=k,
+        covariance_type="full",
+        reg_covar=reg_covar,
+        random_state=random_state,
+        max_iter=max_iter,
+        init_params="kmeans",
+        **kwargs,  # type: ignore[arg-type]
+    )
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always", ConvergenceWarning)
+        gm.fit(X)
+    if any(issubclass(w.category, ConvergenceWarning) for w in caught):
+        log.warning("EM did not converge in %d iterations (K=%d)", max_iter, k)
+    return gm, float(gm.bic(X))
+
+
+def fit_gmm(
+    X: FloatArray,
+    n_components: int | str = 8,
+    *,
+    reg_covar: float = 1e-6,
+    random_state: int = 0,
+    init: str = "phase",
+    max_iter: int = 200,
+    bic_range: Sequence[int] = range(2, 16),
+) -> GMMParameters:
+    """Fit a full-covariance GMM to (n_samples, D) data.
+
+    Args:
+        X: (n_samples, D) training data, first column the input (phase).
+        n_components: K, or ``"bic"`` to choose K in ``bic_range`` by the Bayesian
+            information criterion.
+        reg_covar: added to the diagonal of every covariance, relative to each column's
+            variance (the data are standardised first).
+        random_state: seed of EM's initialisation; same seed, same model.
+        init: ``"phase"`` (K equal slices of column 0) or ``"kmeans"``.
+
+    Raises:
+        SkillError: K below 1 or above the number of samples, unknown ``init``.
+    """
+    X = np.asarray(X, dtype=float)
+    if init not in ("phase", "kmeans"):
+        raise SkillError(f"unknown GMM init {init!r}; valid: kmeans, phase")
+    if isinstance(n_components, str):
+        if n_components != "bic":
+            raise SkillError(f"expected n_components as an integer or 'bic', got {n_components!r}")
+        candidates = [k for k in bic_range if 1 <= k <= len(X)]
+    else:
+        candidates = [int(n_components)]
+    for k in candidates:
+        if k < 1 or k > len(X):
+            raise SkillError(
+                f"expected n_components between 1 and the number of training samples "
+                f"({len(X)}), got {k}"
+            )
+    offset = X.mean(axis=0)
+    scale = X.std(axis=0)
+    scale[scale < 1e-12] = 1.0
+    Xs = (X - offset) / scale
+    best: GaussianMixture | None = None
+    best_bic = np.inf
+    for k in candidates:
+        gm, bic = _fit_one(Xs, k, reg_covar, random_state, init, max_iter)
+        if bic < best_bic:
+            best, best_bic = gm, bic
+    assert best is not None
+    means = best.means_ * scale + offset
+    covs = best.covariances_ * np.outer(scale, scale)[None]
+    return GMMParameters(np.array(best.weights_), means, covs)

@@ -1,0 +1,269 @@
+"""GMRDMP: a movement primitive learned by GMM/GMR from several demonstrations.
+
+Two formulations behind one movement_primitives-style API (``imitate``, ``configure``,
+``step``, ``open_loop``, ``reset``), chosen by ``formulation=``:
+
+``"modulated"`` (default, the thesis, METHOD §7)
+    GMR learns the velocity profile ``F(s)``; each tick a spring-damper towards the goal,
+    ``a = Kp (g - x) - Kd v``, ``v_s = v + dt a``, is blended with it,
+    ``v <- gamma(s) F(s') + (1 - gamma(s)) v_s``, ``x <- x + v dt``, with a schedule
+    gamma(s) that reaches 0 at ``s = 1`` (:mod:`skills.schedule`).
+
+``"forcing"`` (METHOD §7b)
+    The DMP transformation system ``tau^2 a = alpha_z (beta_z (g - x) - tau v) + f(s)``,
+    ``beta_z = alpha_z / 4``, whose forcing term is the GMR mean over the phase
+    ``s = t / tau`` learned from *all* demonstrations, and 0 from ``s = 1`` on, so the
+    critically damped system then converges to ``g`` from any start, for any goal.
+    Goal adaptation uses **amplitude scaling**: ``f`` is multiplied by
+    ``||g - x0|| / D``, with ``D`` the mean start-goal distance of the demonstrations (each
+    demonstration's target is divided by its own factor in training). Ijspeert's per-dimension
+    ``(g_i - x0_i) / (g_demo,i - x0_demo,i)`` divides by a number that vanishes whenever
+    start and goal coincide in one dimension (the pydmps / movement_primitives complaint);
+    a norm ratio against a training constant never divides by a small number, and when the
+    new start and goal coincide ``f`` fades out and the skill simply holds. ``goal_scaling=
+    "none"`` uses ``f`` as learned.
+
+Pose skills (7-D data ``[x, y, z, qx, qy, qz, qw]``) learn linear and angular velocity
+jointly. ``orientation="geodesic"`` (default) runs the spring-damper / DMP on the angular
+velocity with the error ``log(q_goal q^-1)`` as a rotation vector and integrates on the unit
+sphere; ``orientation="quaternion"`` is the thesis's variant: the linear system runs on
+``qx, qy, qz`` and ``qw = sqrt(1 - qx^2 - qy^2 - qz^2)`` (erratum fixed); start and goal are
+put in the ``qw >= 0`` hemisphere, so it cannot represent rotations through ``qw = 0``.
+
+The GMR is one joint model phase -> all outputs by default (``gmr_mode="joint"``): it keeps
+the correlations between outputs and computes one set of weights per tick;
+``gmr_mode="per_component"`` is the thesis's one model per output.
+
+Units: times in s; positions in the data's units (metres for the robot); rates per second.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from typing import Any
+
+import numpy as np
+
+from skills import quaternion as quat
+from skills.exceptions import SkillError
+from skills.gmm import fit_gmm
+from skills.gmr import GMR, PerComponentGMR
+from skills.preprocessing import align_quaternions, resample_phase, smooth, validate_demonstrations
+from skills.registry import register_skill
+from skills.rollout import RolloutMixin
+from skills.schedule import Schedule
+from skills.serialization import gmr_from_arrays, gmr_to_arrays
+from skills.skill import FloatArray, Skill
+from skills.targets import forcing_targets, velocity_targets
+
+_CHOICES = {
+    "formulation": ("forcing", "modulated"),
+    "orientation": ("geodesic", "quaternion"),
+    "goal_scaling": ("amplitude", "none"),
+    "gmr_mode": ("joint", "per_component"),
+}
+
+
+@register_skill("gmr_dmp")
+class GMRDMP(RolloutMixin, Skill):
+    """Movement primitive learned from several demonstrations by GMM/GMR.
+
+    Args:
+        n_components: GMM components K, or ``"bic"`` to choose K in 2..15 by BIC.
+        formulation: ``"modulated"`` (thesis) or ``"forcing"`` (DMP with a GMR forcing term).
+        schedule: gamma schedule of the modulated formulation (:mod:`skills.schedule`).
+        kp, kd: spring-damper gains of the modulated formulation [1/s^2, 1/s].
+        alpha_z: DMP damping of the forcing formulation; ``beta_z = alpha_z / 4``.
+        goal_scaling: ``"amplitude"`` or ``"none"`` (forcing formulation, see module doc).
+        orientation: ``"geodesic"`` or ``"quaternion"`` (pose skills only).
+        pose: treat 7-D data as pose7; ``None`` detects it (7 columns, unit last four).
+        gmr_mode: ``"joint"`` or ``"per_component"``.
+        n_samples: phase samples per demonstration after resampling (thesis: 200).
+        smoothing_sigma: Gaussian smoothing of the raw samples, in samples (0 = none).
+        reg_covar: GMM covariance regularisation, relative to each column's variance.
+        random_state: seed of EM.
+        tol_pos: position tolerance of :meth:`converged`; None = 1e-3 of the data's extent.
+        tol_rot: orientation tolerance [rad].
+    """
+
+    def __init__(
+        self,
+        n_components: int | str = 8,
+        formulation: str = "modulated",
+        schedule: str = "parabolic",
+        kp: float = 100.0,
+        kd: float = 20.0,
+        alpha_z: float = 25.0,
+        goal_scaling: str = "amplitude",
+        orientation: str = "geodesic",
+        pose: bool | None = None,
+        gmr_mode: str = "joint",
+        n_samples: int = 200,
+        smoothing_sigma: float = 2.0,
+        reg_covar: float = 1e-6,
+        random_state: int = 0,
+        tol_pos: float | None = None,
+        tol_rot: float = 0.01,
+    ) -> None:
+        for name, allowed in _CHOICES.items():
+            value = locals()[name]
+            if value not in allowed:
+                raise SkillError(f"unknown {name} {value!r}; valid: {', '.join(allowed)}")
+        if not (isinstance(n_components, str) or int(n_components) >= 1):
+            raise SkillError(f"expected n_components >= 1 or 'bic', got {n_components!r}")
+        for name, value in (("kp", kp), ("kd", kd), ("alpha_z", alpha_z), ("tol_rot", tol_rot)):
+            if not (math.isfinite(value) and value > 0.0):
+                raise SkillError(f"expected {name} > 0, got {value!r}")
+        if n_samples < 3:
+            raise SkillError(f"expected n_samples >= 3, got {n_samples}")
+        self.n_components = n_components
+        self.formulation = formulation
+        self.schedule = schedule
+        self.kp = float(kp)
+        self.kd = float(kd)
+        self.alpha_z = float(alpha_z)
+        self.goal_scaling = goal_scaling
+        self.orientation = orientation
+        self.pose = pose
+        self.gmr_mode = gmr_mode
+        self.n_samples = int(n_samples)
+        self.smoothing_sigma = float(smoothing_sigma)
+        self.reg_covar = float(reg_covar)
+        self.random_state = int(random_state)
+        self.tol_pos = tol_pos
+        self.tol_rot = float(tol_rot)
+        self._gamma = Schedule(schedule)
+        self.model_: GMR | PerComponentGMR | None = None
+
+    # ------------------------------------------------------------------ learning
+    def get_params(self) -> dict[str, Any]:
+        """Constructor parameters (JSON-able), as the registry stores them."""
+        names = GMRDMP.__init__.__code__.co_varnames[1 : GMRDMP.__init__.__code__.co_argcount]
+        return {n: getattr(self, n) for n in names}
+
+    def imitate(self, T: FloatArray | Sequence[FloatArray], Y: Any) -> GMRDMP:
+        """Learn from demonstrations.
+
+        Args:
+            T: (n_steps,) times [s] shared by all demonstrations, or one (n_i,) per demo.
+            Y: (n_demos, n_steps, n_dims) positions, or a sequence of (n_i, n_dims) arrays;
+                7-D pose data is ``[x, y, z, qx, qy, qz, qw]``.
+
+        Raises:
+            SkillError: see :func:`skills.preprocessing.validate_demonstrations`, and
+                n_components above the number of training samples.
+        """
+        ts, ys = validate_demonstrations(T, Y)
+        n_dims = ys[0].shape[1]
+        is_pose = self.pose
+        if is_pose is None:
+            is_pose = n_dims == 7 and all(
+                np.allclose(np.linalg.norm(y[:, 3:], axis=1), 1.0, atol=1e-3) for y in ys
+            )
+        if is_pose and n_dims != 7:
+            raise SkillError(f"expected pose demonstrations with 7 elements, got {n_dims}")
+        lin, rot = [], []
+        for t, y in zip(ts, ys):
+            if is_pose:
+                qs = align_quaternions(y[:, 3:])
+                if self.orientation == "quaternion" and qs[0, 3] < 0.0:
+                    qs = -qs
+                y = np.hstack([y[:, :3], qs])
+            y = resample_phase(t, smooth(y, self.smoothing_sigma), self.n_samples)
+            if is_pose:
+                qs = quat.normalize(y[:, 3:])
+                if self.orientation == "quaternion":
+                    lin.append(np.hstack([y[:, :3], qs[:, :3]]))
+                else:
+                    lin.append(y[:, :3])
+                    rot.append(qs)
+            else:
+                lin.append(y)
+        taus = [float(t[-1] - t[0]) for t in ts]
+        self.n_dims_ = n_dims
+        self.pose_ = bool(is_pose)
+        self.tau_ = float(np.mean(taus))
+        self.dt_ = float(np.median(np.concatenate([np.diff(t) for t in ts])))
+        n_pos = 3 if is_pose else n_dims
+        positions = np.vstack([y[:, :n_pos] for y in lin])
+        self.extent_ = float(np.max(np.ptp(positions, axis=0)))
+        dists = [float(np.linalg.norm(y[-1, :n_pos] - y[0, :n_pos])) for y in lin]
+        self.amplitude_ = float(np.mean(dists))
+        geo_rot = rot if (is_pose and self.orientation == "geodesic") else None
+        if self.formulation == "modulated":
+            data = velocity_targets(lin, geo_rot, self.tau_)
+        else:
+            amps = self._amplitude_factors(dists)
+            data = forcing_targets(
+                lin, geo_rot, taus, self.alpha_z, self.alpha_z / 4.0, amps, n_pos
+            )
+        self.model_ = self._fit(data)
+        self.start_ = np.mean([y[0] for y in ys], axis=0)
+        self.goal_ = np.mean([y[-1] for y in ys], axis=0)
+        if is_pose:
+            self.start_[3:] = quat.normalize(self.start_[3:])
+            self.goal_[3:] = quat.normalize(self.goal_[3:])
+        self.configure(start=self.start_, goal=self.goal_)
+        return self
+
+    def _amplitude_factors(self, dists: list[float]) -> list[float]:
+        if self.goal_scaling == "none" or self.amplitude_ < 1e-12:
+            return [1.0] * len(dists)
+        return [max(d / self.amplitude_, 1e-3) for d in dists]
+
+    def _fit(self, data: FloatArray) -> GMR | PerComponentGMR:
+        kw = {"reg_covar": self.reg_covar, "random_state": self.random_state}
+        if self.gmr_mode == "joint":
+            return GMR(fit_gmm(data, self.n_components, **kw))  # type: ignore[arg-type]
+        return PerComponentGMR(
+            [
+                GMR(fit_gmm(data[:, [0, j]], self.n_components, **kw))  # type: ignore[arg-type]
+                for j in range(1, data.shape[1])
+            ]
+        )
+
+    def _require_model(self) -> GMR | PerComponentGMR:
+        if self.model_ is None:
+            raise SkillError("expected a trained skill (call imitate first), got an untrained one")
+        return self.model_
+
+    def predict(self, phase: FloatArray) -> tuple[FloatArray, FloatArray]:
+        """GMR mean (n, n_out) and conditional covariance (n, n_out, n_out) at phases (n,).
+
+        Outputs: velocities (modulated) or forcing terms (forcing), ``[linear, angular]``.
+        A monitor can compare the measured rates against ``mean +- 2 sqrt(diag(cov))``.
+        """
+        return self._require_model().predict_with_covariance(np.atleast_1d(phase))
+
+    def conditional_covariance(self, phase: float | None = None) -> FloatArray:
+        """(n_out, n_out) conditional covariance of the learned model at ``phase``
+        (default: the current phase, clipped to [0, 1])."""
+        s = min(max(self.phase if phase is None else phase, 0.0), 1.0)
+        return self.predict(np.array([s]))[1][0]
+
+    # ------------------------------------------------------------------ persistence
+    def to_arrays(self) -> dict[str, FloatArray]:
+        """Learned state as float arrays (NPZ-able, exact round trip)."""
+        arrays = gmr_to_arrays(self._require_model())
+        scalars = [self.n_dims_, float(self.pose_), self.tau_, self.dt_, self.extent_,
+                   self.amplitude_]
+        arrays["scalars"] = np.array(scalars, dtype=float)
+        arrays["start"] = np.asarray(self.start_, dtype=float)
+        arrays["goal"] = np.asarray(self.goal_, dtype=float)
+        return arrays
+
+    @classmethod
+    def from_arrays(cls, params: dict[str, Any], arrays: dict[str, FloatArray]) -> GMRDMP:
+        """Rebuild a trained primitive from :meth:`get_params` and :meth:`to_arrays`."""
+        prim = cls(**params)
+        n_dims, pose, prim.tau_, prim.dt_, prim.extent_, prim.amplitude_ = (
+            float(v) for v in arrays["scalars"]
+        )
+        prim.n_dims_ = int(n_dims)
+        prim.pose_ = bool(pose)
+        prim.model_ = gmr_from_arrays(arrays)
+        prim.start_ = np.array(arrays["start"], dtype=float)
+        prim.goal_ = np.array(arrays["goal"], dtype=float)
+        prim.configure(start=prim.start_, goal=prim.goal_)
+        return prim
