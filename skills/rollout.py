@@ -1,0 +1,268 @@
+"""Execution of a trained :class:`skills.gmr_dmp.GMRDMP`: configure, step, open loop.
+
+Kept apart from learning so the control-loop code is short and easy to audit. The hot
+path (:meth:`RolloutMixin.step`) uses one GMR query, a few numpy operations on the
+(3,) linear channel and ``math`` on the quaternion (no ``scipy`` ``Rotation`` objects):
+about 20-30 us per tick for a pose skill.
+
+Internal state: a linear channel ``x, v`` (positions; for the thesis's orientation variant
+also ``qx, qy, qz``) and, for geodesic pose skills, a quaternion ``q`` and angular velocity
+``w`` (world frame, rad/s).
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Any
+
+import numpy as np
+
+from skills import quaternion as quat
+from skills.exceptions import SkillError
+from skills.gmr import GMR, PerComponentGMR
+from skills.schedule import Schedule
+from skills.skill import FloatArray, SkillStep
+
+
+class RolloutMixin:
+    """Configure/step/open-loop part of GMRDMP; relies on the attributes declared here."""
+
+    formulation: str
+    orientation: str
+    goal_scaling: str
+    kp: float
+    kd: float
+    alpha_z: float
+    tol_pos: float | None
+    tol_rot: float
+    model_: GMR | PerComponentGMR | None
+    _gamma: Schedule
+    n_dims_: int
+    pose_: bool
+    tau_: float
+    dt_: float
+    extent_: float
+    amplitude_: float
+
+    def _split(self, y: Any, what: str) -> tuple[FloatArray, quat.Quat]:
+        """pose or position -> (linear channel, quaternion); validates the shape."""
+        if self.model_ is None:
+            raise SkillError("expected a trained skill (call imitate first), got an untrained one")
+        arr = np.asarray(y, dtype=float).reshape(-1)
+        if arr.shape != (self.n_dims_,):
+            raise SkillError(f"expected {what} with {self.n_dims_} elements, got {arr.size}")
+        if not np.isfinite(arr).all():
+            raise SkillError(f"expected a finite {what}, got {arr.tolist()}")
+        if not self.pose_:
+            return arr.copy(), (0.0, 0.0, 0.0, 1.0)
+        n = float(np.linalg.norm(arr[3:]))
+        if n < 1e-9:
+            raise SkillError(f"expected a unit quaternion in {what}, got norm {n:.3g}")
+        q = arr[3:] / n
+        if self.orientation == "quaternion":
+            if q[3] < 0.0:
+                q = -q
+            return np.concatenate([arr[:3], q[:3]]), (q[0], q[1], q[2], q[3])
+        return arr[:3].copy(), (q[0], q[1], q[2], q[3])
+
+    @property
+    def _geodesic(self) -> bool:
+        return self.pose_ and self.orientation == "geodesic"
+
+    def configure(self, start: Any = None, goal: Any = None) -> None:
+        """Set the start (resets the state to it, time 0) and/or the goal.
+
+        Args:
+            start: (n_dims,) start; pose7 ``[x, y, z, qx, qy, qz, qw]`` for a pose skill.
+            goal: (n_dims,) goal, same layout. May be called mid-run with only ``goal``.
+
+        Raises:
+            SkillError: wrong number of elements ("expected goal with 7 elements, got 3"),
+                NaN/inf, a zero quaternion, or an untrained skill.
+        """
+        if start is not None:
+            self._x0, self._q0 = self._split(start, "start")
+            if goal is None and not hasattr(self, "_g"):
+                goal = start
+        if goal is not None:
+            self.set_goal(goal)
+        if start is not None:
+            self.reset()
+
+    def set_goal(self, goal: Any) -> None:
+        """Change the goal, at any time (also during a motion); same layout as ``configure``."""
+        self._g, self._gq = self._split(goal, "goal")
+        self._update_scale()
+
+    def _update_scale(self) -> None:
+        n_out = self.model_.n_outputs  # type: ignore[union-attr]
+        scale = np.ones(n_out)
+        if self.formulation == "forcing" and self.goal_scaling == "amplitude":
+            if self.amplitude_ > 1e-12 and hasattr(self, "_x0"):
+                n_pos = 3 if self.pose_ else self.n_dims_
+                d = float(np.linalg.norm(self._g[:n_pos] - self._x0[:n_pos]))
+                scale[:n_pos] = d / self.amplitude_
+        self._scale = scale
+
+    def reset(self) -> None:
+        """Back to the configured start at rest, time 0 (goal kept)."""
+        self._t = 0.0
+        self._x = self._x0.copy()
+        self._v = np.zeros_like(self._x0)
+        self._q = self._q0
+        self._w = (0.0, 0.0, 0.0)
+        self._update_scale()
+
+    @property
+    def phase(self) -> float:
+        """``t / tau``: 0 at the start, 1 at the demonstrations' mean duration."""
+        return self._t / self.tau_
+
+    def state(self) -> FloatArray:
+        """(n_dims,) current state in the data's layout (pose7 for pose skills)."""
+        if not self.pose_:
+            return self._x.copy()
+        return np.array([*self._x[:3].tolist(), *self._q])
+
+    def step(self, y: Any = None, dt: float | None = None) -> SkillStep:
+        """Advance one control tick of ``dt`` seconds (default: the demonstrations' period).
+
+        Args:
+            y: optional measured (n_dims,) state (pose7 for a pose skill); replaces the
+                skill's position/orientation before the tick, its velocity is kept. None =
+                open loop on the skill's own state.
+            dt: tick period [s], e.g. 0.01 at 100 Hz.
+
+        Returns:
+            :class:`SkillStep` with the desired next pose, twist (linear, angular), the phase
+            after the tick and ``done``.
+        """
+        dt = self.dt_ if dt is None else float(dt)
+        if y is not None:
+            self._x, q = self._split(y, "y")
+            if self._geodesic:
+                self._q = q
+        tau = self.tau_
+        s = self._t / tau
+        model = self.model_
+        x, v = self._x, self._v
+        nl = len(x)
+        if self.formulation == "modulated":
+            gam = self._gamma(s)
+            kp, kd = self.kp, self.kd
+            v = v + dt * (kp * (self._g - x) - kd * v)
+            if gam > 0.0:
+                F = model.predict_one((self._t + dt) / tau)  # type: ignore[union-attr]
+                v = gam * F[:nl] + (1.0 - gam) * v
+            else:
+                F = None
+        else:
+            F = model.predict_one(s) * self._scale if s < 1.0 else None  # type: ignore[union-attr]
+            a, b = self.alpha_z, 0.25 * self.alpha_z
+            acc = a * (b * (self._g - x) - tau * v)
+            if F is not None:
+                acc = acc + F[:nl]
+            v = v + (dt / (tau * tau)) * acc
+        x = x + dt * v
+        self._t += dt
+        if self._geodesic:
+            self._step_rotation(F, nl, dt)
+            twist = np.array([*v.tolist(), *self._w])
+        elif self.pose_:
+            x, w = self._project_quaternion(x, dt)
+            twist = np.concatenate([v[:3], w])
+        else:
+            twist = v.copy()
+        self._x, self._v = x, v
+        s_new = self._t / tau
+        done = s_new >= 1.0 and self.converged()
+        return SkillStep(self.state(), twist, s_new, done)
+
+    def _step_rotation(self, F: FloatArray | None, nl: int, dt: float) -> None:
+        ex, ey, ez = quat.error_rotvec_s(self._gq, self._q)
+        wx, wy, wz = self._w
+        if self.formulation == "modulated":
+            gam = self._gamma((self._t - dt) / self.tau_)
+            kp, kd = self.kp, self.kd
+            wx, wy, wz = (
+                wx + dt * (kp * ex - kd * wx),
+                wy + dt * (kp * ey - kd * wy),
+                wz + dt * (kp * ez - kd * wz),
+            )
+            if F is not None:
+                c = 1.0 - gam
+                wx, wy, wz = (gam * F[nl] + c * wx, gam * F[nl + 1] + c * wy,
+                              gam * F[nl + 2] + c * wz)
+        else:
+            tau = self.tau_
+            a, b = self.alpha_z, 0.25 * self.alpha_z
+            fx, fy, fz = (F[nl], F[nl + 1], F[nl + 2]) if F is not None else (0.0, 0.0, 0.0)
+            k = dt / (tau * tau)
+            wx += k * (a * (b * ex - tau * wx) + fx)
+            wy += k * (a * (b * ey - tau * wy) + fy)
+            wz += k * (a * (b * ez - tau * wz) + fz)
+        self._w = (wx, wy, wz)
+        self._q = quat.integrate_s(self._q, wx, wy, wz, dt)
+
+    def _project_quaternion(self, x: FloatArray, dt: float) -> tuple[FloatArray, FloatArray]:
+        """Thesis variant: recover ``qw = sqrt(1 - |qv|^2)`` (erratum fixed) after the step."""
+        qv = x[3:6]
+        n2 = float(qv @ qv)
+        if n2 > 1.0:
+            qv = qv / math.sqrt(n2)
+            qw = 0.0
+        else:
+            qw = math.sqrt(1.0 - n2)
+        x = np.concatenate([x[:3], qv])
+        q_new = (float(qv[0]), float(qv[1]), float(qv[2]), qw)
+        w = np.array(quat.error_rotvec_s(q_new, self._q)) / dt
+        self._q = q_new
+        return x, w
+
+    def converged(self, tol_pos: float | None = None, tol_rot: float | None = None) -> bool:
+        """True when at the goal and nearly still.
+
+        Position error <= ``tol_pos`` (default: the constructor's, else 1e-3 of the data's
+        extent) and speed <= 10 ``tol_pos`` per second; for pose skills also the rotation
+        angle to the goal <= ``tol_rot`` [rad] and angular speed <= 10 ``tol_rot`` rad/s.
+        """
+        tp = tol_pos if tol_pos is not None else self.tol_pos
+        tp = 1e-3 * self.extent_ if tp is None else tp
+        tr = self.tol_rot if tol_rot is None else tol_rot
+        n_pos = 3 if self.pose_ else self.n_dims_
+        if float(np.linalg.norm(self._g[:n_pos] - self._x[:n_pos])) > tp:
+            return False
+        if float(np.linalg.norm(self._v[:n_pos])) > 10.0 * tp:
+            return False
+        if not self.pose_:
+            return True
+        e = quat.error_rotvec_s(self._gq, self._q)
+        if math.sqrt(e[0] ** 2 + e[1] ** 2 + e[2] ** 2) > tr:
+            return False
+        w = self._w if self._geodesic else tuple(self._v[3:6].tolist())
+        return math.sqrt(sum(c * c for c in w)) <= 10.0 * tr or not self._geodesic
+
+    def open_loop(
+        self, dt: float | None = None, max_time: float | None = None, run_t: float | None = None
+    ) -> tuple[FloatArray, FloatArray]:
+        """Roll out from the configured start until done (or ``max_time``, default 5 tau).
+
+        Args:
+            dt: tick [s], default the demonstrations' sampling period.
+            run_t: if given, run exactly this long [s] instead of stopping when done.
+
+        Returns:
+            T (n,) times [s] from 0 and Y (n, n_dims) states, the start included.
+        """
+        dt = self.dt_ if dt is None else float(dt)
+        self.reset()
+        limit = run_t if run_t is not None else (max_time or 5.0 * self.tau_)
+        n_max = round(limit / dt)
+        ys = [self.state()]
+        for _ in range(n_max):
+            out = self.step(dt=dt)
+            ys.append(out.pose)
+            if run_t is None and out.done:
+                break
+        Y = np.array(ys)
+        return dt * np.arange(len(Y)), Y
