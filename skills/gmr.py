@@ -33,7 +33,7 @@ class GMR:
 
     def __init__(self, gmm: GMMParameters, n_inputs: int = 1) -> None:
         means, covs, priors = gmm.means, gmm.covariances, gmm.priors
-        k, d = means.shape
+        d = means.shape[1]
         if not 1 <= n_inputs < d:
             raise SkillError(f"expected n_inputs between 1 and {d - 1}, got {n_inputs}")
         self.gmm = gmm

@@ -65,8 +65,7 @@ def skill_class(skill_type: str) -> type:
 
 def allowed_params(skill_type: str) -> list[str]:
     """Constructor parameter names of ``skill_type``, in signature order."""
-    sig = inspect.signature(skill_class(skill_type).__init__)
-    return [p for p in sig.parameters if p != "self"]
+    return list(inspect.signature(skill_class(skill_type)).parameters)
 
 
 def create_skill(skill_type: str, params: Mapping[str, Any] | None = None) -> Any:
@@ -129,7 +128,9 @@ def load_skill(path_stem: Path) -> tuple[Any, dict[str, Any]]:
         raise SkillError(f"{path_stem}: unreadable model files ({err!r})") from err
 
 
-def train_skill(skill_type: str, params: Mapping[str, Any], demo_paths: Sequence[str | Path]) -> Any:
+def train_skill(
+    skill_type: str, params: Mapping[str, Any], demo_paths: Sequence[str | Path]
+) -> Any:
     """Create and train a skill on demonstration MCAP files (see :mod:`hal.demonstration`).
 
     Pose skills learn from ``Demonstration.pose`` (n, 7); a skill created with

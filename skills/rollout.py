@@ -265,4 +265,5 @@ class RolloutMixin:
             if run_t is None and out.done:
                 break
         Y = np.array(ys)
-        return dt * np.arange(len(Y)), Y
+        T: FloatArray = dt * np.arange(len(Y), dtype=float)
+        return T, Y
