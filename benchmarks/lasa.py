@@ -37,7 +37,7 @@ import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
-from skills import GMRDMP  # noqa: E402
+from skills import GMRDMP
 
 SHAPES = [
     "Angle", "BendedLine", "CShape", "DoubleBendedLine", "GShape", "heee", "JShape",

@@ -22,6 +22,7 @@ import numpy as np
 from numpy.typing import NDArray
 from sklearn.exceptions import ConvergenceWarning
 from sklearn.mixture import GaussianMixture
+from threadpoolctl import threadpool_limits
 
 from skills.exceptions import SkillError
 
@@ -60,7 +61,8 @@ def _fit_one(
         init_params="kmeans",
         **kwargs,  # type: ignore[arg-type]
     )
-    with warnings.catch_warnings(record=True) as caught:
+    # small (D, D) matrices: BLAS threads only add synchronisation (seconds under load)
+    with warnings.catch_warnings(record=True) as caught, threadpool_limits(1, "blas"):
         warnings.simplefilter("always", ConvergenceWarning)
         gm.fit(X)
     if any(issubclass(w.category, ConvergenceWarning) for w in caught):

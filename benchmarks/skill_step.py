@@ -1,0 +1,75 @@
+"""Cost of one control tick of a 6-D pose GMRDMP and of training it.
+
+Usage: ``python benchmarks/skill_step.py``; prints JSON with ``step_us_median`` (one
+``step(dt=0.01)`` of a pose7 skill: GMR query + spring-damper on position and geodesic
+orientation, open loop) for both formulations, and ``train_s`` (median of 5 trainings on 14
+synthetic demonstrations of 200 samples, K = 8).
+"""
+
+from __future__ import annotations
+
+import json
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
+
+from skills import GMRDMP
+from skills.quaternion import from_rotvec
+
+
+def synthetic_pose_demos(n_demos: int = 14, n: int = 200, seed: int = 0):
+    """14 reaching motions with a 90-degree turn about z, pose7, 50 Hz."""
+    rng = np.random.default_rng(seed)
+    t = np.arange(n) * 0.02
+    s = t / t[-1]
+    blend = 10 * s**3 - 15 * s**4 + 6 * s**5
+    demos = []
+    for _ in range(n_demos):
+        p0 = rng.uniform(-0.1, 0.1, 3) + [0.6, -0.3, 0.2]
+        p1 = rng.uniform(-0.05, 0.05, 3) + [0.7, 0.0, 0.0]
+        pos = p0 + blend[:, None] * (p1 - p0)
+        pos[:, 2] += 0.1 * np.sin(np.pi * s)
+        rv = np.outer(blend, [0.0, 0.0, np.pi / 2]) + rng.normal(0, 0.05, 3)
+        demos.append(np.hstack([pos, from_rotvec(rv)]))
+    return t, np.stack(demos)
+
+
+def median_us(fn, repeats: int, inner: int) -> float:
+    times = []
+    for _ in range(repeats):
+        t0 = time.perf_counter()
+        for _ in range(inner):
+            fn()
+        times.append((time.perf_counter() - t0) / inner)
+    return float(np.median(times) * 1e6)
+
+
+def main() -> dict[str, float]:
+    T, Y = synthetic_pose_demos()
+    train = []
+    for _ in range(5):
+        t0 = time.perf_counter()
+        prim = GMRDMP(n_components=8, random_state=0).imitate(T, Y)
+        train.append(time.perf_counter() - t0)
+    result: dict[str, float] = {"train_s": float(np.median(train))}
+    for form in ("modulated", "forcing"):
+        prim = GMRDMP(n_components=8, formulation=form, random_state=0).imitate(T, Y)
+        prim.configure(start=Y[0, 0], goal=Y[0, -1])
+
+        def tick(prim: GMRDMP = prim) -> None:
+            if prim.phase > 0.9:  # stay in the part where the GMR is evaluated
+                prim.reset()
+            prim.step(dt=0.01)
+
+        key = "step_us_median" if form == "modulated" else "step_us_median_forcing"
+        result[key] = median_us(tick, repeats=50, inner=500)
+    print(json.dumps(result, indent=1))
+    return result
+
+
+if __name__ == "__main__":
+    main()
