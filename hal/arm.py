@@ -119,7 +119,9 @@ class Arm(ABC):
         """Hold the current position."""
 
     @abstractmethod
-    def forward_kinematics(self, frame: str | None = None, q: ArrayLike | None = None) -> FloatArray:
+    def forward_kinematics(
+        self, frame: str | None = None, q: ArrayLike | None = None
+    ) -> FloatArray:
         """(4, 4) pose of ``frame`` (default: the gripper) at ``q`` (default: current)."""
 
     @abstractmethod

@@ -139,9 +139,7 @@ def write_demonstration(path: str | Path, demo: Demonstration) -> Path:
             }
             for ch, msg in ((ch_pose, pose), (ch_twist, twist), (ch_joint, joints)):
                 writer.add_message(ch, ns, json.dumps(msg, default=float).encode(), ns)
-        writer.add_metadata(
-            "demonstration", {k: json.dumps(v) for k, v in demo.metadata.items()}
-        )
+        writer.add_metadata("demonstration", {k: json.dumps(v) for k, v in demo.metadata.items()})
         writer.finish()
     return path
 

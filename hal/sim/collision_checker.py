@@ -64,7 +64,9 @@ class CollisionChecker:
 
     def in_collision(self, q: FloatArray) -> bool:
         """Whether configuration ``q`` (the model's full nq vector) collides anywhere."""
-        return bool(pin.computeCollisions(self.model, self.data, self.geom, self.geom_data, q, True))
+        return bool(
+            pin.computeCollisions(self.model, self.data, self.geom, self.geom_data, q, True)
+        )
 
     def colliding_pairs(self, q: FloatArray) -> list[tuple[str, str]]:
         """All colliding geometry pairs at ``q``, by geometry name."""

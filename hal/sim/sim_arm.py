@@ -11,7 +11,7 @@ from numpy.typing import ArrayLike
 
 from hal.arm import Arm, ControlMode, FloatArray, JointState, side_joint_names
 from hal.events import Event, EventKind
-from hal.exceptions import CommandError
+from hal.exceptions import CommandError, HalError
 
 if TYPE_CHECKING:
     from hal.sim.sim_baxter import SimBaxter
@@ -32,6 +32,10 @@ class SimArm(Arm):
         joint_ids = [model.getJointId(j) for j in self.joint_names]
         self.idx_q = np.array([model.joints[j].idx_q for j in joint_ids])
         self.idx_v = np.array([model.joints[j].idx_v for j in joint_ids])
+        if not np.array_equal(self.idx_q, np.arange(self.idx_q[0], self.idx_q[0] + 7)):
+            raise HalError(f"{side} arm joints are not contiguous in the model")
+        #: the arm's slice of the robot's configuration vector
+        self.sl = slice(int(self.idx_q[0]), int(self.idx_q[0]) + 7)
         self._lower = np.array(model.lowerPositionLimit[self.idx_q], dtype=float)
         self._upper = np.array(model.upperPositionLimit[self.idx_q], dtype=float)
         self._vmax = np.array(model.velocityLimit[self.idx_v], dtype=float)
@@ -81,7 +85,7 @@ class SimArm(Arm):
     @property
     def q(self) -> FloatArray:
         """(7,) current joint positions in rad (a copy)."""
-        return np.array(self._robot.q[self.idx_q])
+        return np.array(self._robot.q[self.sl])
 
     def state(self) -> JointState:
         return JointState(q=self.q, dq=self.dq.copy(), time=self._robot.time)
@@ -144,7 +148,9 @@ class SimArm(Arm):
         full[self.idx_q] = vec
         return full
 
-    def forward_kinematics(self, frame: str | None = None, q: ArrayLike | None = None) -> FloatArray:
+    def forward_kinematics(
+        self, frame: str | None = None, q: ArrayLike | None = None
+    ) -> FloatArray:
         frame_id = self._frame_ids[self.check_frame(frame)]
         full = self._full_q(q)
         robot = self._robot

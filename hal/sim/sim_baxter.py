@@ -114,13 +114,29 @@ class SimBaxter(Robot):
             arm.target = vec.copy()
             self._arms[side] = arm
         self._grippers = {side: SimGripper(self, side) for side in ("left", "right")}
+        if any(c.world.glass_offset):
+            self._move_left_for_glass(np.asarray(c.world.glass_offset, dtype=float))
         self._arm_list = [self._arms["left"], self._arms["right"]]
+        self._dt = 1.0 / c.rate_hz
+        self._timeout_s = c.velocity_timeout + 1e-9
+        self._zeros7 = np.zeros(7)
+        self._zeros7.flags.writeable = False
+        self._dq_buf = np.zeros(self.model.nq)
+        self._lower_all = np.full(self.model.nq, -np.inf)
+        self._upper_all = np.full(self.model.nq, np.inf)
+        for arm in self._arm_list:
+            self._lower_all[arm.sl] = arm.lower
+            self._upper_all[arm.sl] = arm.upper
+        self._limit_active = False
+        self._collision_active = False
         self._gripper_fids = {
             side: self.model.getFrameId(f"{side}_gripper") for side in ("left", "right")
         }
         self._finger_idx = {
             side: [
-                self.model.joints[self.model.getJointId(f"{side[0]}_gripper_{f}_finger_joint")].idx_q
+                self.model.joints[
+                    self.model.getJointId(f"{side[0]}_gripper_{f}_finger_joint")
+                ].idx_q
                 for f in ("l", "r")
             ]
             for side in ("left", "right")
@@ -128,7 +144,11 @@ class SimBaxter(Robot):
         self._trackers = {
             (side, kind): _ClipTracker()
             for side in ("left", "right")
-            for kind in (EventKind.VELOCITY_CLIPPED, EventKind.POSITION_CLIPPED)
+            for kind in (
+                EventKind.VELOCITY_CLIPPED,
+                EventKind.POSITION_CLIPPED,
+                EventKind.COLLISION_REFUSED,
+            )
         }
         table = np.eye(4)
         table[:3, 3] = c.world.table_center
@@ -145,6 +165,22 @@ class SimBaxter(Robot):
             self._grippers["left"].hold("glass", 2 * c.world.glass_radius)
         self._update_kinematics()
         self._world.update(0.0, self._gripper_poses)
+
+    def _move_left_for_glass(self, offset: FloatArray) -> None:
+        """Solve the left arm's joints so that its gripper (and glass) moves by ``offset``."""
+        from hal.diff_ik import solve_ik  # local: diff_ik imports the arm interface only
+
+        arm = self._arms["left"]
+        target = arm.forward_kinematics(q=arm.q)
+        target[:3, 3] += offset
+        q, residual = solve_ik(arm, target, arm.q, iterations=600)
+        if residual > 1e-3:
+            raise HalError(
+                f"glass offset {offset.tolist()} m is out of the left arm's reach "
+                f"(inverse kinematics residual {residual:.3g})"
+            )
+        self.q[arm.sl] = q
+        arm.target = q.copy()
 
     # -- Robot interface -----------------------------------------------------------------
     @property
@@ -226,74 +262,73 @@ class SimBaxter(Robot):
         self._world.update(0.0, self._gripper_poses)
 
     # -- the motor controller ----------------------------------------------------------
+    def _timeout(self, arm: SimArm) -> None:
+        arm.timed_out = True
+        self.events.emit(
+            Event(
+                self._time,
+                EventKind.VELOCITY_TIMEOUT,
+                arm.name,
+                f"{arm.name} arm: no velocity command for more than "
+                f"{self.config.velocity_timeout} s; stopping",
+                {"last_command_time": arm.velocity_stamp},
+            )
+        )
+
+    def _clip_event(self, arm: SimArm, kind: EventKind, mask: FloatArray, detail: dict) -> None:
+        joints = [arm.joint_names[i] for i in np.flatnonzero(mask)]
+        what = (
+            "velocity command above the limit"
+            if kind is EventKind.VELOCITY_CLIPPED
+            else ("joint limit reached")
+        )
+        action = "clipped" if kind is EventKind.VELOCITY_CLIPPED else "held at the limit"
+        self.events.emit(
+            Event(
+                self._time,
+                kind,
+                arm.name,
+                f"{arm.name} arm: {what} for {', '.join(joints)}; {action}",
+                {"joints": joints, **detail},
+            )
+        )
+
     def _arm_velocity(self, arm: SimArm, dt: float) -> FloatArray:
-        now = self._time
+        """The joint velocity the motor controller applies for ``arm`` this step."""
+        vmax = arm.velocity_limit
         if arm.mode is ControlMode.VELOCITY:
-            if now - arm.velocity_stamp > self.config.velocity_timeout + 1e-9:
+            if self._time - arm.velocity_stamp > self._timeout_s:
                 if not arm.timed_out:
-                    arm.timed_out = True
-                    self.events.emit(
-                        Event(
-                            now,
-                            EventKind.VELOCITY_TIMEOUT,
-                            arm.name,
-                            f"{arm.name} arm: no velocity command for more than "
-                            f"{self.config.velocity_timeout} s; stopping",
-                            {"last_command_time": arm.velocity_stamp},
-                        )
-                    )
-                return np.zeros(7)
+                    self._timeout(arm)
+                return self._zeros7
             dq = arm.velocity_command
-            vmax = arm.velocity_limit
-            clipped = np.clip(dq, -vmax, vmax)
+            clipped = np.minimum(np.maximum(dq, -vmax), vmax)
+            tracker = self._trackers[(arm.name, EventKind.VELOCITY_CLIPPED)]
             over = clipped != dq
-            if self._trackers[(arm.name, EventKind.VELOCITY_CLIPPED)].should_emit(
-                bool(over.any()), now
-            ):
-                joints = [arm.joint_names[i] for i in np.flatnonzero(over)]
-                self.events.emit(
-                    Event(
-                        now,
+            if over.any() or tracker.active:
+                if tracker.should_emit(bool(over.any()), self._time):
+                    self._clip_event(
+                        arm,
                         EventKind.VELOCITY_CLIPPED,
-                        arm.name,
-                        f"{arm.name} arm: velocity command above the limit for "
-                        f"{', '.join(joints)}; clipped",
-                        {"joints": joints, "requested": dq.tolist(), "applied": clipped.tolist()},
+                        over,
+                        {"requested": dq.tolist(), "applied": clipped.tolist()},
                     )
-                )
             return clipped
-        scale = arm.position_speed if arm.mode is ControlMode.POSITION else 1.0
-        vlim = arm.velocity_limit * scale
-        q = self.q[arm.idx_q]
-        return np.clip((arm.target - q) / dt, -vlim, vlim)
+        vlim = vmax * arm.position_speed if arm.mode is ControlMode.POSITION else vmax
+        err = (arm.target - self.q[arm.sl]) * (1.0 / dt)
+        return np.minimum(np.maximum(err, -vlim), vlim)
 
     def step(self) -> None:
-        dt = 1.0 / self.config.rate_hz
-        q_old = self.q.copy()
-        q_new = self.q.copy()
-        moved = []
+        dt = self._dt
+        q_old = self.q
+        dq = self._dq_buf
         for arm in self._arm_list:
-            dq = self._arm_velocity(arm, dt)
-            q_arm = q_old[arm.idx_q]
-            q_next = q_arm + dq * dt
-            q_lim = np.clip(q_next, arm.lower, arm.upper)
-            hit = q_lim != q_next
-            if arm.mode is ControlMode.VELOCITY and self._trackers[
-                (arm.name, EventKind.POSITION_CLIPPED)
-            ].should_emit(bool(hit.any()), self._time):
-                joints = [arm.joint_names[i] for i in np.flatnonzero(hit)]
-                self.events.emit(
-                    Event(
-                        self._time,
-                        EventKind.POSITION_CLIPPED,
-                        arm.name,
-                        f"{arm.name} arm: joint limit reached for {', '.join(joints)}; held",
-                        {"joints": joints},
-                    )
-                )
-            q_new[arm.idx_q] = q_lim
-            if np.any(q_lim != q_arm):
-                moved.append(arm)
+            dq[arm.sl] = self._arm_velocity(arm, dt)
+        q_next = q_old + dq * dt
+        q_new = np.minimum(np.maximum(q_next, self._lower_all), self._upper_all)
+        if (q_new != q_next).any() or self._limit_active:
+            self._limit_events(q_new, q_next)
+        moved = [arm for arm in self._arm_list if (q_new[arm.sl] != q_old[arm.sl]).any()]
         self._step_count += 1
         if (
             self.collisions is not None
@@ -302,14 +337,30 @@ class SimBaxter(Robot):
             and self.collisions.in_collision(q_new)
         ):
             q_new = self._refuse_colliding(q_old, q_new, moved)
+        elif self._collision_active:
+            self._collision_active = False
+            for arm in self._arm_list:
+                self._trackers[(arm.name, EventKind.COLLISION_REFUSED)].active = False
+        vel = (q_new - q_old) * (1.0 / dt)
         for arm in self._arm_list:
-            arm.dq = (q_new[arm.idx_q] - q_old[arm.idx_q]) / dt
+            arm.dq = vel[arm.sl]
         self.q = q_new
         self._time = self._step_count * dt
         self._update_kinematics()
         for gripper in self._grippers.values():
-            gripper.step(dt)
+            if gripper.is_moving:
+                gripper.step(dt)
         self._world.update(dt, self._gripper_poses)
+
+    def _limit_events(self, q_new: FloatArray, q_next: FloatArray) -> None:
+        active = False
+        for arm in self._arm_list:
+            hit = q_new[arm.sl] != q_next[arm.sl]
+            tracker = self._trackers[(arm.name, EventKind.POSITION_CLIPPED)]
+            if tracker.should_emit(bool(hit.any()), self._time):
+                self._clip_event(arm, EventKind.POSITION_CLIPPED, hit, {})
+            active = active or tracker.active
+        self._limit_active = active
 
     def _refuse_colliding(
         self, q_old: FloatArray, q_new: FloatArray, moved: list[SimArm]
@@ -320,21 +371,30 @@ class SimBaxter(Robot):
         if len(moved) == 2:
             for arm in moved:
                 solo = q_old.copy()
-                solo[arm.idx_q] = q_new[arm.idx_q]
+                solo[arm.sl] = q_new[arm.sl]
                 if self.collisions.in_collision(solo):
                     refused.append(arm)
         if not refused:
             refused = list(moved)
         out = q_new.copy()
-        for arm in refused:
-            out[arm.idx_q] = q_old[arm.idx_q]
+        self._collision_active = True
+        shown = "; ".join(f"{a} with {b}" for a, b in pairs[:4])
+        if len(pairs) > 4:
+            shown += f"; and {len(pairs) - 4} more"
+        for arm in self._arm_list:
+            tracker = self._trackers[(arm.name, EventKind.COLLISION_REFUSED)]
+            if arm not in refused:
+                tracker.should_emit(False, self._time)
+                continue
+            out[arm.sl] = q_old[arm.sl]
+            if not tracker.should_emit(True, self._time):
+                continue
             self.events.emit(
                 Event(
                     self._time,
                     EventKind.COLLISION_REFUSED,
                     arm.name,
-                    f"{arm.name} arm: command refused, it would collide "
-                    f"({'; '.join(f'{a} with {b}' for a, b in pairs)})",
+                    f"{arm.name} arm: command refused, it would collide ({shown})",
                     {"pairs": [list(p) for p in pairs]},
                 )
             )

@@ -85,8 +85,12 @@ class SimGripper(Gripper):
             return
         if self._target > self._width:
             self._width = min(self._target, self._width + self.speed * dt)
+            if self._target - self._width < 1e-9:
+                self._width = self._target
             return
         new_width = max(self._target, self._width - self.speed * dt)
+        if new_width - self._target < 1e-9:
+            new_width = self._target
         world = self._robot.world
         grasp_point = self._robot.gripper_pose(self.name)[:3, 3]
         name = world.graspable_at(grasp_point, self.radial_tolerance)

@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 import numpy as np
 from scipy.spatial.transform import Rotation
@@ -25,6 +25,9 @@ class WorldConfig:
         glass_radius, glass_height: the glass's cylinder in m.
         glass_in_gripper: (3,) glass centre relative to the left gripper frame origin,
             in base-frame axes at the start (the glass is upright at the start).
+        glass_offset: (3,) displacement in m of the glass (and the left gripper holding it)
+            from where the left arm's configured pose puts it; the simulated robot finds
+            the left arm's joint positions by inverse kinematics.
         liquid_ml: liquid in the bottle at the start.
         glass_capacity_ml: what the glass holds.
     """
@@ -38,6 +41,7 @@ class WorldConfig:
     glass_radius: float = 0.045
     glass_height: float = 0.10
     glass_in_gripper: tuple[float, float, float] = (0.0, 0.0, 0.0)
+    glass_offset: tuple[float, float, float] = (0.0, 0.0, 0.0)
     liquid_ml: float = 200.0
     glass_capacity_ml: float = 300.0
 
@@ -45,16 +49,18 @@ class WorldConfig:
         self,
         seed: int,
         bottle_range: tuple[float, float] = (0.10, 0.10),
+        glass_range: tuple[float, float, float] = (0.05, 0.05, 0.05),
     ) -> WorldConfig:
-        """A copy with the bottle moved uniformly within ``±bottle_range`` (m) in x and y,
-        drawn from ``numpy.random.default_rng(seed)``."""
+        """A copy with the bottle moved uniformly within ``±bottle_range`` (m) in x and y
+        and the glass within ``±glass_range`` (m) in x, y and z, both drawn from
+        ``numpy.random.default_rng(seed)`` (same seed, same world)."""
         rng = np.random.default_rng(seed)
-        dx, dy = rng.uniform(-1.0, 1.0, size=2) * np.asarray(bottle_range)
-        return WorldConfig(
-            **{
-                **self.__dict__,
-                "bottle_xy": (self.bottle_xy[0] + float(dx), self.bottle_xy[1] + float(dy)),
-            }
+        dx, dy = rng.uniform(-1.0, 1.0, size=2) * np.asarray(bottle_range, dtype=float)
+        glass = rng.uniform(-1.0, 1.0, size=3) * np.asarray(glass_range, dtype=float)
+        return replace(
+            self,
+            bottle_xy=(self.bottle_xy[0] + float(dx), self.bottle_xy[1] + float(dy)),
+            glass_offset=tuple(float(o + g) for o, g in zip(self.glass_offset, glass)),  # type: ignore[arg-type]
         )
 
 
@@ -138,9 +144,7 @@ class SimWorld(World):
         """Let go of object ``name``; it stays where it is (kinematic world)."""
         self._get(name).attached_to = None
 
-    def graspable_at(
-        self, grasp_point: FloatArray, radial_tolerance: float = 0.025
-    ) -> str | None:
+    def graspable_at(self, grasp_point: FloatArray, radial_tolerance: float = 0.025) -> str | None:
         """A free object whose axis passes within ``radial_tolerance`` of ``grasp_point``
         (3,) and whose height spans it; None if there is none."""
         for name, obj in self._objects.items():

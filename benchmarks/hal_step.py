@@ -1,0 +1,85 @@
+"""Speed of the simulated Baxter: one control step, and one full collision check.
+
+Prints one JSON object::
+
+    {"step_us_median": ..., "collision_check_us_median": ..., ...}
+
+``step_us_median``: one :meth:`SimBaxter.step` with both arms under velocity control
+(commands renewed every step, as a 100 Hz controller does), forward kinematics of both
+grippers, grippers and world updated, no collision check. ``collision_check_us_median``:
+one full check of every collision pair (arms, torso, head, pedestal, table) with
+Pinocchio + coal. Targets (2-core machine): <= 30 us and <= 300 us.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import platform
+import time
+
+import numpy as np
+
+from hal.sim import SimBaxter, SimBaxterConfig
+
+
+def bench_step(n: int) -> list[float]:
+    robot = SimBaxter(SimBaxterConfig(check_collisions=False))
+    left, right = robot.arm("left"), robot.arm("right")
+    rng = np.random.default_rng(0)
+    commands = rng.uniform(-0.05, 0.05, size=(n, 2, 7))
+    times = []
+    for k in range(n):
+        left.set_joint_velocities(commands[k, 0])
+        right.set_joint_velocities(commands[k, 1])
+        t0 = time.perf_counter()
+        robot.step()
+        times.append(time.perf_counter() - t0)
+    return times
+
+
+def bench_collision(n: int) -> tuple[list[float], int]:
+    robot = SimBaxter()
+    assert robot.collisions is not None
+    rng = np.random.default_rng(1)
+    configs = []
+    for _ in range(n):
+        q = robot.q.copy()
+        for arm in robot.arms.values():
+            sl = robot.sim_arm(arm.name).sl
+            q[sl] = np.clip(q[sl] + rng.normal(0.0, 0.05, 7), arm.lower, arm.upper)
+        configs.append(q)
+    times = []
+    for q in configs:
+        t0 = time.perf_counter()
+        robot.collisions.in_collision(q)
+        times.append(time.perf_counter() - t0)
+    return times, robot.collisions.n_pairs
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--steps", type=int, default=20000)
+    parser.add_argument("--checks", type=int, default=3000)
+    args = parser.parse_args()
+    steps = bench_step(args.steps)
+    checks, n_pairs = bench_collision(args.checks)
+    print(
+        json.dumps(
+            {
+                "step_us_median": round(float(np.median(steps)) * 1e6, 2),
+                "step_us_p90": round(float(np.percentile(steps, 90)) * 1e6, 2),
+                "collision_check_us_median": round(float(np.median(checks)) * 1e6, 2),
+                "collision_check_us_p90": round(float(np.percentile(checks, 90)) * 1e6, 2),
+                "collision_pairs": n_pairs,
+                "targets": {"step_us_median": 30, "collision_check_us_median": 300},
+                "steps": args.steps,
+                "checks": args.checks,
+                "python": platform.python_version(),
+            }
+        )
+    )
+
+
+if __name__ == "__main__":
+    main()

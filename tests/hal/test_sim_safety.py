@@ -1,0 +1,124 @@
+"""Safety of the simulated Baxter's motor controller: limits, clipping, collisions."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from hal.diff_ik import DifferentialIK
+from hal.events import EventKind
+from hal.exceptions import HalError
+from hal.sim import SimBaxter, SimBaxterConfig
+from hal.testing.contract import collect, run
+
+wild = st.floats(min_value=-1e6, max_value=1e6, allow_nan=False, allow_infinity=False)
+command = st.tuples(
+    st.sampled_from(["velocity", "position", "raw", "stop", "bad"]),
+    st.sampled_from(["left", "right"]),
+    st.lists(wild, min_size=7, max_size=7),
+    st.integers(min_value=1, max_value=40),
+)
+
+
+@settings(max_examples=60, deadline=None)
+@given(commands=st.lists(command, min_size=1, max_size=12))
+def test_no_command_sequence_drives_a_joint_past_its_limits(commands) -> None:
+    robot = SimBaxter(SimBaxterConfig(check_collisions=False))
+    for mode, side, values, steps in commands:
+        arm = robot.arm(side)
+        try:
+            if mode == "velocity":
+                arm.set_joint_velocities(values)
+            elif mode in ("position", "raw"):
+                arm.set_joint_positions(values, raw=mode == "raw")
+            elif mode == "stop":
+                arm.stop()
+            else:
+                arm.set_joint_velocities([*values[:3], float("nan"), *values[4:]])
+        except HalError:
+            pass
+        for _ in range(steps):
+            robot.step()
+            for a in robot.arms.values():
+                state = a.state()
+                assert np.all(state.q >= a.lower - 1e-12)
+                assert np.all(state.q <= a.upper + 1e-12)
+                assert np.all(np.abs(state.dq) <= a.velocity_limit * (1 + 1e-9))
+
+
+def test_joint_limit_reached_under_velocity_is_reported_once_per_second() -> None:
+    robot = SimBaxter(SimBaxterConfig(check_collisions=False))
+    events = collect(robot)
+    arm = robot.arm("right")
+    cmd = np.zeros(7)
+    cmd[3] = 1.5
+    for _ in range(300):  # 3 s: the elbow hits its limit after about 1 s
+        arm.set_joint_velocities(cmd)
+        robot.step()
+    hits = [e for e in events if e.kind is EventKind.POSITION_CLIPPED]
+    assert arm.state().q[3] == pytest.approx(arm.upper[3])
+    assert 2 <= len(hits) <= 3
+    assert "right_e1" in hits[0].message
+
+
+CROSSED = {"left": [-1.2, 0, 0, 0.5, 0, 0, 0], "right": [1.2, 0, 0, 0.5, 0, 0, 0]}
+
+
+def test_arms_crossing_are_detected_as_a_collision() -> None:
+    robot = SimBaxter(SimBaxterConfig(glass_in_left=False))
+    assert robot.collisions is not None
+    q = robot.q.copy()
+    q[robot.sim_arm("left").sl] = CROSSED["left"]
+    q[robot.sim_arm("right").sl] = CROSSED["right"]
+    pairs = robot.collisions.colliding_pairs(q)
+    assert any(a.startswith("left_") and b.startswith("right_") for a, b in pairs)
+
+
+def test_a_command_that_would_collide_is_refused_and_the_arm_holds() -> None:
+    robot = SimBaxter(SimBaxterConfig(glass_in_left=False))
+    robot.teleport("left", CROSSED["left"])
+    robot.teleport("right", [0.6, 0, 0, 0.5, 0, 0, 0])
+    events = collect(robot)
+    right = robot.arm("right")
+    right.set_joint_positions(CROSSED["right"], raw=True)
+    run(robot, 2.0)
+    refused = [e for e in events if e.kind is EventKind.COLLISION_REFUSED]
+    assert refused and refused[0].source == "right"
+    assert "would collide" in refused[0].message
+    assert robot.collisions is not None
+    assert not robot.collisions.in_collision(robot.q)
+    held = right.state().q
+    run(robot, 0.5)
+    assert np.allclose(right.state().q, held)
+    assert len(refused) <= 3  # reported when it starts and once a second, not every step
+    assert right.state().q[0] < 1.2  # never got there
+
+
+def test_an_arm_driven_into_the_table_is_stopped_above_it() -> None:
+    robot = SimBaxter()
+    events = collect(robot)
+    right = robot.arm("right")
+    ik = DifferentialIK(right)
+    down = np.array([0.0, 0.0, -0.15, 0.0, 0.0, 0.0])  # straight down, 15 cm/s
+    for _ in range(400):
+        right.set_joint_velocities(ik.joint_velocities(down, robot.dt))
+        robot.step()
+    refused = [e for e in events if e.kind is EventKind.COLLISION_REFUSED]
+    assert refused and "table" in refused[0].message
+    assert robot.gripper_pose("right")[2, 3] > robot.world.pose("table")[2, 3] - 0.05
+
+
+def test_initial_configuration_in_collision_is_an_error() -> None:
+    with pytest.raises(HalError, match="initial configuration collides"):
+        SimBaxter(
+            SimBaxterConfig(q_left=CROSSED["left"], q_right=CROSSED["right"], glass_in_left=False)
+        )
+
+
+def test_glass_offset_out_of_reach_is_an_error() -> None:
+    from hal.sim import WorldConfig
+
+    with pytest.raises(HalError, match="out of the left arm's reach"):
+        SimBaxter(SimBaxterConfig(world=WorldConfig(glass_offset=(2.0, 0.0, 0.0))))
