@@ -53,6 +53,14 @@ class World(ABC):
     def liquid(self) -> LiquidState:
         """Volumes of liquid in the bottle, poured into the glass and spilled."""
 
+    @abstractmethod
+    def attach(self, name: str, gripper: str, gripper_pose: FloatArray) -> None:
+        """Fix object ``name`` rigidly to ``gripper``, whose pose is ``gripper_pose`` (4, 4)."""
+
+    @abstractmethod
+    def release(self, name: str) -> None:
+        """Let go of object ``name``; it stays where it is."""
+
     def locate(self, name: str) -> FloatArray:
         """(3,) position of object ``name``: the query the thesis relies on (the bottle)."""
         return np.array(self.pose(name)[:3, 3])
