@@ -92,8 +92,15 @@ def create_skill(skill_type: str, params: Mapping[str, Any] | None = None) -> An
 
 
 def file_sha256(path: str | Path) -> str:
-    """Hex sha256 of a file's bytes."""
-    return hashlib.sha256(Path(path).read_bytes()).hexdigest()
+    """Hex sha256 of a file's bytes.
+
+    Raises:
+        SkillError: the file cannot be read.
+    """
+    try:
+        return hashlib.sha256(Path(path).read_bytes()).hexdigest()
+    except OSError as err:
+        raise SkillError(f"{path}: demonstration file not found or unreadable ({err})") from err
 
 
 def _metadata(skill_type: str, skill: Any, demo_paths: Sequence[str | Path]) -> dict[str, Any]:

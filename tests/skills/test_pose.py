@@ -1,0 +1,99 @@
+"""Pose skills (pose7): geodesic and thesis quaternion orientation, unit quaternions."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from skills import GMRDMP, SkillError
+from skills.quaternion import conjugate, from_rotvec, multiply, to_rotvec
+
+VARIANTS = [
+    (f, o) for f in ("modulated", "forcing") for o in ("geodesic", "quaternion")
+]
+
+
+def _angle(a: np.ndarray, b: np.ndarray) -> float:
+    return float(np.linalg.norm(to_rotvec(multiply(a, conjugate(b)))))
+
+
+@pytest.fixture(scope="module", params=VARIANTS, ids=["-".join(v) for v in VARIANTS])
+def prim(request: pytest.FixtureRequest, demos_pose) -> GMRDMP:
+    T, Y = demos_pose
+    formulation, orientation = request.param
+    return GMRDMP(formulation=formulation, orientation=orientation).imitate(T, Y)
+
+
+def test_pose_data_is_detected(prim: GMRDMP) -> None:
+    assert prim.pose_ and prim.n_dims_ == 7
+
+
+@pytest.mark.parametrize("rotvec", [[0.3, -0.2, 2.0], [0.0, 0.0, -2.5], [0.0, 0.0, 0.0]])
+def test_reaches_new_position_and_orientation_goals(
+    prim: GMRDMP, demos_pose, rotvec: list[float]
+) -> None:
+    _, Y = demos_pose
+    goal = np.concatenate([Y[0, -1, :3] + [0.05, -0.05, 0.1], from_rotvec(np.array(rotvec))])
+    prim.configure(start=Y[1, 0], goal=goal)
+    _, out = prim.open_loop(dt=0.01)
+    assert np.linalg.norm(out[-1, :3] - goal[:3]) < 2e-3
+    assert _angle(out[-1, 3:], goal[3:]) < 0.02
+    np.testing.assert_allclose(np.linalg.norm(out[:, 3:], axis=1), 1.0, atol=1e-9)
+
+
+def test_step_contract_for_the_orchestrator(prim: GMRDMP, demos_pose) -> None:
+    _, Y = demos_pose
+    prim.configure(start=Y[0, 0], goal=Y[0, -1])
+    out = prim.step(dt=0.01)
+    assert out.pose.shape == (7,) and out.twist.shape == (6,)
+    out = prim.step(y=Y[0, 3], dt=0.01)  # measured pose fed back
+    assert np.linalg.norm(out.pose[:3] - Y[0, 3, :3]) < 0.01
+    prim.set_goal(Y[1, -1])
+    for _ in range(600):
+        out = prim.step(dt=0.01)
+        if out.done:
+            break
+    assert out.done and prim.converged(tol_pos=2e-3, tol_rot=0.02)
+    assert prim.conditional_covariance().shape == (6, 6)
+
+
+def test_pose_goal_of_the_wrong_shape_says_what_was_expected(prim: GMRDMP) -> None:
+    with pytest.raises(SkillError, match="expected goal with 7 elements, got 3"):
+        prim.set_goal([0.1, 0.2, 0.3])
+    with pytest.raises(SkillError, match="expected a unit quaternion in goal"):
+        prim.set_goal([0.1, 0.2, 0.3, 0.0, 0.0, 0.0, 0.0])
+
+
+_GEODESIC: dict[str, GMRDMP] = {}
+
+
+@settings(max_examples=20, deadline=None)
+@given(
+    rv_start=st.lists(st.floats(-3.0, 3.0), min_size=3, max_size=3),
+    rv_goal=st.lists(st.floats(-3.0, 3.0), min_size=3, max_size=3),
+    formulation=st.sampled_from(["modulated", "forcing"]),
+)
+def test_orientation_stays_a_unit_quaternion_and_converges(
+    demos_pose, rv_start: list[float], rv_goal: list[float], formulation: str
+) -> None:
+    T, Y = demos_pose
+    if formulation not in _GEODESIC:
+        _GEODESIC[formulation] = GMRDMP(formulation=formulation).imitate(T, Y)
+    prim = _GEODESIC[formulation]
+    start = np.concatenate([Y[0, 0, :3], from_rotvec(np.array(rv_start))])
+    goal = np.concatenate([Y[0, -1, :3], from_rotvec(np.array(rv_goal))])
+    prim.configure(start=start, goal=goal)
+    _, out = prim.open_loop(dt=0.02)
+    np.testing.assert_allclose(np.linalg.norm(out[:, 3:], axis=1), 1.0, atol=1e-9)
+    assert _angle(out[-1, 3:], goal[3:]) < 0.05
+
+
+def test_position_only_three_d_skill_works(demos_pose) -> None:
+    T, Y = demos_pose
+    prim = GMRDMP(formulation="forcing").imitate(T, Y[:, :, :3])
+    assert not prim.pose_
+    prim.configure(start=Y[0, 0, :3], goal=Y[0, -1, :3] + 0.1)
+    _, out = prim.open_loop(dt=0.01)
+    assert np.linalg.norm(out[-1] - (Y[0, -1, :3] + 0.1)) < 1e-3
