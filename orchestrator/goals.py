@@ -1,0 +1,75 @@
+"""Declarative goals (:class:`~orchestrator.schema.models.GoalSpec`) resolved to poses.
+
+A goal is data: "the bottle's position", "the left gripper's pose translated by an offset
+and rotated by 90 degrees about x" (METHOD §9). :class:`GoalResolver` turns it into a
+(4, 4) pose in the robot base frame from the current world and HAL state, so a goal that
+``follow``-s its source moves with it (the glass arm moving during a reach).
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numpy.typing import NDArray
+
+from hal.robot import Robot
+from orchestrator.schema.models import GoalSpec, Rotation
+
+FloatArray = NDArray[np.float64]
+
+
+def axis_rotation(axis: str, deg: float) -> FloatArray:
+    """(3, 3) rotation by ``deg`` degrees about the unit ``axis`` ("x", "y" or "z")."""
+    c, s = math.cos(math.radians(deg)), math.sin(math.radians(deg))
+    if axis == "x":
+        return np.array([[1.0, 0.0, 0.0], [0.0, c, -s], [0.0, s, c]])
+    if axis == "y":
+        return np.array([[c, 0.0, s], [0.0, 1.0, 0.0], [-s, 0.0, c]])
+    return np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
+
+
+def apply_rotations(R: FloatArray, rotations: list[Rotation]) -> FloatArray:
+    """``R`` after each rotation in turn: world ``Rot @ R``, tool ``R @ Rot``."""
+    for rot in rotations:
+        M = axis_rotation(rot.axis, rot.deg)
+        R = M @ R if rot.frame == "world" else R @ M
+    return R
+
+
+class GoalResolver:
+    """Resolves goals against a robot's world and grippers."""
+
+    def __init__(self, robot: Robot) -> None:
+        self.robot = robot
+        self._fast = getattr(robot, "gripper_pose", None)
+
+    def gripper_pose(self, side: str) -> FloatArray:
+        """(4, 4) pose of the ``side`` gripper frame."""
+        if self._fast is not None:
+            return np.array(self._fast(side))
+        return self.robot.arm(side).forward_kinematics()
+
+    def source_pose(self, source: str, entry: FloatArray) -> FloatArray:
+        """(4, 4) pose of a goal source (``entry``: the arm's pose at state entry)."""
+        if source == "entry":
+            return entry
+        if source.endswith("_gripper"):
+            return self.gripper_pose(source.removesuffix("_gripper"))
+        return self.robot.world.pose(source)
+
+    def resolve(self, spec: GoalSpec, entry: FloatArray) -> FloatArray:
+        """(4, 4) goal pose of ``spec`` now."""
+        src = self.source_pose(spec.source, entry)
+        offset = np.asarray(spec.offset)
+        goal = np.eye(4)
+        if spec.offset_frame == "source":
+            offset = src[:3, :3] @ offset
+        goal[:3, 3] = src[:3, 3] + offset
+        rsrc = (
+            src
+            if spec.orientation_from in (None, spec.source)
+            else self.source_pose(spec.orientation_from, entry)
+        )
+        goal[:3, :3] = apply_rotations(rsrc[:3, :3], spec.rotate)
+        return goal

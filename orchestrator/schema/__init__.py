@@ -1,0 +1,1 @@
+"""Task-file schema: the safe YAML loader, the pydantic models, the semantic checks."""

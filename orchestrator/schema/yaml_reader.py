@@ -1,0 +1,169 @@
+"""A safe YAML reader that remembers where every value came from.
+
+* Only the safe constructors: a tag that would build a Python object (``!!python/...``) or
+  any unknown tag is an error naming its line.
+* Duplicate keys in a mapping are an error (PyYAML silently keeps the last one).
+* Aliases are bounded: at most :data:`MAX_ALIASES` alias uses per document, and at most
+  :data:`MAX_NODES` nodes after expanding them, so an "alias bomb" (billion laughs) fails
+  fast instead of eating the memory.
+* Booleans follow YAML 1.2 (only ``true``/``false``): YAML 1.1 reads bare ``on``, ``off``,
+  ``yes``, ``no``, ``y``, ``n`` as booleans, which would turn an ``on:`` key or a ``no``
+  value into ``True``/``False``. Mapping keys are always strings.
+* :class:`Located` returns the data together with a map from a field path (a tuple of keys
+  and list indices) to its 1-based line.
+"""
+
+from __future__ import annotations
+
+import re
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import yaml
+
+from orchestrator.exceptions import TaskFileError
+
+MAX_ALIASES = 100
+MAX_NODES = 100_000
+MAX_BYTES = 2_000_000
+PathKey = tuple[str | int, ...]
+
+
+class _Loader(yaml.SafeLoader):
+    """SafeLoader with YAML 1.2 booleans and bounded aliases."""
+
+    alias_count = 0
+
+    def compose_node(self, parent: Any, index: Any) -> Any:
+        if self.check_event(yaml.AliasEvent):
+            self.alias_count += 1
+            if self.alias_count > MAX_ALIASES:
+                mark = self.peek_event().start_mark
+                raise yaml.MarkedYAMLError(
+                    None, None, f"more than {MAX_ALIASES} aliases (alias bomb?)", mark
+                )
+        return super().compose_node(parent, index)
+
+
+# YAML 1.2 booleans: drop the resolvers' yes/no/on/off forms.
+_Loader.yaml_implicit_resolvers = {
+    k: [(tag, rx) for tag, rx in v if tag != "tag:yaml.org,2002:bool"]
+    for k, v in yaml.SafeLoader.yaml_implicit_resolvers.items()
+}
+_Loader.add_implicit_resolver(
+    "tag:yaml.org,2002:bool", re.compile(r"^(?:true|True|TRUE|false|False|FALSE)$"), list("tTfF")
+)
+
+_SAFE_TAGS = {
+    "tag:yaml.org,2002:" + t
+    for t in ("str", "int", "float", "bool", "null", "map", "seq", "timestamp")
+}
+
+
+@dataclass
+class Located:
+    """Plain data read from YAML and the line of every field in it."""
+
+    data: Any
+    lines: dict[PathKey, int] = field(default_factory=dict)
+
+    def line(self, path: PathKey) -> int:
+        """The line of ``path`` or, if it is missing, of its nearest present parent."""
+        p = tuple(path)
+        while p and p not in self.lines:
+            p = p[:-1]
+        return self.lines.get(p, 1)
+
+
+class _Builder:
+    def __init__(self, path: Path) -> None:
+        self.path = path
+        self.lines: dict[PathKey, int] = {}
+        self.nodes = 0
+
+    def fail(self, node: yaml.Node, message: str) -> TaskFileError:
+        return TaskFileError(self.path, node.start_mark.line + 1, "", message)
+
+    def build(self, node: yaml.Node, where: PathKey) -> Any:
+        self.nodes += 1
+        if self.nodes > MAX_NODES:
+            raise self.fail(node, f"document expands to more than {MAX_NODES} nodes (alias bomb?)")
+        self.lines.setdefault(where, node.start_mark.line + 1)
+        if node.tag not in _SAFE_TAGS:
+            raise self.fail(
+                node,
+                f"YAML tag {node.tag!r} is not allowed (task files are plain data; "
+                "allowed: maps, lists, strings, numbers, true/false, null)",
+            )
+        if isinstance(node, yaml.MappingNode):
+            out: dict[str, Any] = {}
+            for key_node, value_node in node.value:
+                if not isinstance(key_node, yaml.ScalarNode):
+                    raise self.fail(key_node, "mapping keys must be plain names")
+                if key_node.tag == "tag:yaml.org,2002:merge":
+                    raise self.fail(key_node, "merge keys (<<) are not allowed")
+                key = str(key_node.value)
+                here: PathKey = (*where, key)
+                if key in out:
+                    raise TaskFileError(
+                        self.path,
+                        key_node.start_mark.line + 1,
+                        ".".join(str(p) for p in here),
+                        f"duplicate key {key!r} (first at line {self.lines[here]})",
+                    )
+                self.lines[here] = key_node.start_mark.line + 1
+                out[key] = self.build(value_node, here)
+            return out
+        if isinstance(node, yaml.SequenceNode):
+            return [self.build(item, (*where, i)) for i, item in enumerate(node.value)]
+        return _SCALARS.construct_object(node, deep=True)
+
+
+_SCALARS = yaml.constructor.SafeConstructor()
+
+
+def read_yaml(path: str | Path) -> Located:
+    """Read one YAML document safely, with line numbers.
+
+    Raises:
+        TaskFileError: missing or unreadable file, empty document, syntax error, a tag,
+            a duplicate key, an alias bomb.
+    """
+    path = Path(path)
+    try:
+        raw = path.read_bytes()
+    except FileNotFoundError:
+        raise TaskFileError(path, 0, "", "task file not found") from None
+    except OSError as err:
+        raise TaskFileError(path, 0, "", f"cannot read the task file ({err.strerror})") from err
+    if len(raw) > MAX_BYTES:
+        raise TaskFileError(path, 0, "", f"task file larger than {MAX_BYTES} bytes")
+    try:
+        text = raw.decode("utf-8")
+    except UnicodeDecodeError as err:
+        raise TaskFileError(path, 0, "", f"not UTF-8 text ({err.reason})") from err
+    loader = _Loader(text)
+    try:
+        node = loader.get_single_node()
+    except yaml.MarkedYAMLError as err:
+        mark = err.problem_mark or err.context_mark
+        line = mark.line + 1 if mark is not None else 0
+        problem = err.problem or err.context or "invalid YAML"
+        raise TaskFileError(path, line, "", f"YAML syntax error: {problem}") from err
+    except yaml.YAMLError as err:
+        raise TaskFileError(path, 0, "", f"YAML error: {err}") from err
+    finally:
+        loader.dispose()
+    if node is None:
+        raise TaskFileError(path, 1, "", "the task file is empty (expected a mapping)")
+    builder = _Builder(path)
+    try:
+        data = builder.build(node, ())
+    except (yaml.constructor.ConstructorError, ValueError) as err:
+        raise TaskFileError(path, 0, "", f"unreadable value: {err}") from err
+    if not isinstance(data, dict):
+        raise TaskFileError(
+            path, node.start_mark.line + 1, "", "expected a mapping at the top of the file"
+        )
+    return Located(data, builder.lines)

@@ -1,0 +1,109 @@
+"""The orchestrator's view of a skill: start at a pose, follow a goal, step, report.
+
+One adapter around the skills library (:mod:`skills.registry`), so the control loop
+depends on this small protocol only: switching skill libraries changes this module.
+"""
+
+from __future__ import annotations
+
+import logging
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+from numpy.typing import NDArray
+
+from orchestrator.schema.checks import demo_files
+from orchestrator.schema.loader import LoadedTask
+
+FloatArray = NDArray[np.float64]
+log = logging.getLogger(__name__)
+
+
+@dataclass(frozen=True)
+class Reference:
+    """One step of a skill.
+
+    Attributes:
+        pose: (7,) desired pose7 after the tick (m, unit quaternion xyzw).
+        twist: (6,) desired twist ``[v (m/s), w (rad/s)]``, base frame.
+        phase: 0 at the start, 1 at the end of the learned motion.
+    """
+
+    pose: FloatArray
+    twist: FloatArray
+    phase: float
+
+    def finite(self) -> bool:
+        """Whether every number is finite (a NaN from a skill means a safe stop)."""
+        return bool(np.isfinite(self.pose).all() and np.isfinite(self.twist).all())
+
+
+class SkillRunner:
+    """A trained pose skill stepped by the control loop.
+
+    Args:
+        name: the skill's name in the task file.
+        skill: a trained :class:`skills.Skill` (pose7 data).
+        skill_type: its registry type.
+    """
+
+    def __init__(self, name: str, skill: Any, skill_type: str) -> None:
+        self.name = name
+        self.skill = skill
+        self.skill_type = skill_type
+
+    def start(self, current: FloatArray, goal: FloatArray) -> None:
+        """Start the motion at pose7 ``current`` toward pose7 ``goal``."""
+        self.skill.configure(start=current, goal=goal)
+
+    def set_goal(self, goal: FloatArray) -> None:
+        """Move the goal (pose7) during the motion."""
+        self.skill.set_goal(goal)
+
+    def step(self, dt: float) -> Reference:
+        """Advance ``dt`` s (open loop on the skill's own state)."""
+        out = self.skill.step(dt=dt)
+        return Reference(np.asarray(out.pose, dtype=float), np.asarray(out.twist), out.phase)
+
+    @property
+    def duration(self) -> float:
+        """The learned motion's duration in s (the demonstrations' mean)."""
+        return float(getattr(self.skill, "tau_", 0.0))
+
+    def params(self) -> dict[str, Any]:
+        """The learned model for the log: constructor parameters and learned arrays."""
+        arrays = self.skill.to_arrays()
+        return {
+            "name": self.name,
+            "type": self.skill_type,
+            "params": self.skill.get_params(),
+            "arrays": {k: np.asarray(v).tolist() for k, v in arrays.items()},
+        }
+
+
+def models_dir(loaded: LoadedTask) -> Path:
+    """Where trained models are cached (``models_dir`` relative to the task file)."""
+    path = Path(loaded.task.models_dir)
+    return path if path.is_absolute() else loaded.base_dir / path
+
+
+def train_runners(loaded: LoadedTask) -> dict[str, SkillRunner]:
+    """A runner for every skill of the task, trained on demand or loaded from the cache.
+
+    Raises:
+        TaskFileError: training failed (names the skill in the file and the cause).
+    """
+    from skills import SkillError, get_or_train
+
+    runners = {}
+    for name, spec in loaded.task.skills.items():
+        files = demo_files(loaded, name)
+        try:
+            skill = get_or_train(name, spec.type, dict(spec.params), files, models_dir(loaded))
+        except SkillError as err:
+            raise loaded.error(("skills", name), f"cannot train the skill: {err}") from err
+        log.info("skill %s ready (%d demonstrations)", name, len(files))
+        runners[name] = SkillRunner(name, skill, spec.type)
+    return runners

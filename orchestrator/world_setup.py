@@ -1,0 +1,84 @@
+"""Build the robot and its world from a task file, drawing the random parts from a seed."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from hal.diff_ik import solve_ik
+from hal.sim.sim_baxter import LEFT_GLASS, RIGHT_START, SimBaxter, SimBaxterConfig
+from hal.sim.sim_world import WorldConfig
+from orchestrator.exceptions import TaskRuntimeError
+from orchestrator.schema.models import RobotSpec
+
+
+@dataclass(frozen=True)
+class WorldDraw:
+    """What the seed chose: the bottle's position and the glass (left gripper) offset [m]."""
+
+    seed: int | None
+    bottle_xy: tuple[float, float]
+    glass_offset: tuple[float, float, float]
+
+    def to_dict(self) -> dict[str, object]:
+        return {
+            "seed": self.seed,
+            "bottle_xy": list(self.bottle_xy),
+            "glass_offset": list(self.glass_offset),
+        }
+
+
+def draw_world(spec: RobotSpec, seed: int | None) -> WorldDraw:
+    """The world for ``seed`` (None: the nominal world): uniform within the file's ranges,
+    from ``numpy.random.default_rng(seed)`` (bottle dx, dy, then glass dx, dy, dz)."""
+    bottle = spec.world.bottle
+    if seed is None:
+        return WorldDraw(None, tuple(bottle.xy), (0.0, 0.0, 0.0))  # type: ignore[arg-type]
+    rng = np.random.default_rng(seed)
+    db = rng.uniform(-1.0, 1.0, 2) * np.asarray(bottle.range)
+    dg = rng.uniform(-1.0, 1.0, 3) * np.asarray(spec.world.glass.range)
+    xy = (bottle.xy[0] + float(db[0]), bottle.xy[1] + float(db[1]))
+    return WorldDraw(seed, xy, (float(dg[0]), float(dg[1]), float(dg[2])))
+
+
+def build_robot(spec: RobotSpec, seed: int | None = None) -> SimBaxter:
+    """A simulated Baxter in the world of ``spec`` drawn with ``seed``.
+
+    The glass offset moves the left gripper (which holds the glass) by solving its IK.
+
+    Raises:
+        TaskRuntimeError: the drawn left-arm pose cannot be reached.
+    """
+    return build_robot_with_draw(spec, draw_world(spec, seed))
+
+
+def build_robot_with_draw(spec: RobotSpec, draw: WorldDraw) -> SimBaxter:
+    """A simulated Baxter in the world ``draw``."""
+    bottle = spec.world.bottle
+    world = WorldConfig(
+        bottle_xy=draw.bottle_xy, bottle_yaw_deg=bottle.yaw_deg, liquid_ml=spec.world.liquid_ml
+    )
+    config = SimBaxterConfig(
+        rate_hz=spec.rate_hz,
+        check_collisions=spec.check_collisions,
+        q_left=spec.q_left or LEFT_GLASS,
+        q_right=spec.q_right or RIGHT_START,
+        world=world,
+    )
+    try:
+        robot = SimBaxter(config)
+    except Exception as err:
+        raise TaskRuntimeError(f"cannot build the simulated robot: {err}") from err
+    if any(draw.glass_offset):
+        left = robot.arm("left")
+        target = np.array(robot.gripper_pose("left"))
+        target[:3, 3] += np.asarray(draw.glass_offset)
+        q, residual = solve_ik(left, target)
+        if residual > 1e-3:
+            raise TaskRuntimeError(
+                f"the left gripper cannot reach the glass offset {list(draw.glass_offset)} m "
+                f"(IK residual {residual:.3g})"
+            )
+        robot.teleport("left", q.tolist())
+    return robot
