@@ -171,15 +171,26 @@ class ControlLoop:
         for arm in self.robot.arms.values():
             arm.stop()
 
-    def run(self, realtime: bool = False, max_time: float | None = None) -> RunResult:
+    def run(
+        self,
+        realtime: bool = False,
+        max_time: float | None = None,
+        should_stop: Callable[[], str | None] | None = None,
+    ) -> RunResult:
         """Tick until a final outcome (or ``max_time`` s of robot time).
 
-        ``realtime`` paces the ticks to the wall clock.
+        ``realtime`` paces the ticks to the wall clock; ``should_stop`` is polled every tick
+        and, when it returns a reason, the run is interrupted (Ctrl-C).
         """
         start_wall = wall.perf_counter()
         t0 = self.robot.time
         limit = max_time if max_time is not None else self._time_budget()
         while not self.finished:
+            if should_stop is not None:
+                reason = should_stop()
+                if reason:
+                    self.interrupt(reason)
+                    break
             if self.robot.time - t0 > limit:
                 self.end_state(Ending("timeout", f"the task took longer than {limit:.0f} s"))
                 continue

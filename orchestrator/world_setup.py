@@ -62,6 +62,7 @@ def build_robot_with_draw(spec: RobotSpec, draw: WorldDraw) -> SimBaxter:
     config = SimBaxterConfig(
         rate_hz=spec.rate_hz,
         check_collisions=spec.check_collisions,
+        collision_every=spec.collision_every,
         q_left=spec.q_left or LEFT_GLASS,
         q_right=spec.q_right or RIGHT_START,
         world=world,

@@ -80,11 +80,15 @@ class Workspace(Frozen):
 
 
 class RobotSpec(Frozen):
-    """The robot: the simulated Baxter and its world."""
+    """The robot: the simulated Baxter and its world.
+
+    ``collision_every``: check collisions every n-th control step (1: every step).
+    """
 
     type: Literal["sim_baxter"] = "sim_baxter"
     rate_hz: Annotated[float, Field(gt=0.0, le=1000.0)] = 100.0
     check_collisions: bool = True
+    collision_every: Annotated[int, Field(ge=1, le=10)] = 1
     q_left: Joints7 | None = None
     q_right: Joints7 | None = None
     world: WorldSpec = WorldSpec()
@@ -204,11 +208,16 @@ class StateSpec(Frozen):
 
 
 class LoggingSpec(Frozen):
-    """MCAP logging options (rates in Hz; telemetry at most the control rate)."""
+    """MCAP logging options (rates in Hz, each at most the control rate).
+
+    ``telemetry_hz``: joint states, gripper poses, task status; ``world_hz``: objects,
+    liquid, grippers; ``links_hz``: every link's transform (0: none).
+    """
 
     dir: str = "logs"
     telemetry_hz: PositiveFloat = 100.0
-    links_hz: NonNegativeFloat = 20.0
+    links_hz: NonNegativeFloat = 10.0
+    world_hz: PositiveFloat = 20.0
     flush_s: Annotated[float, Field(gt=0.0, le=1.0)] = 1.0
     chunk_kib: Annotated[int, Field(ge=16, le=65536)] = 1024
 

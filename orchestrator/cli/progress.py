@@ -1,0 +1,42 @@
+"""A one-line progress display for a terminal: state, time, distance to the goal."""
+
+from __future__ import annotations
+
+import sys
+import time as wall
+from typing import TextIO
+
+from orchestrator.control_loop import ControlLoop
+
+
+class Progress:
+    """Redraws one status line at most ``hz`` times per wall second (tick observer)."""
+
+    def __init__(self, stream: TextIO = sys.stderr, hz: float = 10.0) -> None:
+        self.stream = stream
+        self.period = 1.0 / hz
+        self._last = 0.0
+
+    def attach(self, loop: ControlLoop) -> None:
+        loop.subscribe_tick(self)
+
+    def __call__(self, loop: ControlLoop) -> None:
+        now = wall.perf_counter()
+        if now - self._last < self.period:
+            return
+        self._last = now
+        active = loop.active
+        liquid = loop.robot.world.liquid()
+        if active is None:
+            text = f"{loop.state}"
+        else:
+            text = (
+                f"{active.name:<14} {active.phase:<5} t={loop.robot.time:6.2f} s  "
+                f"goal {active.distance * 100:6.1f} cm  poured {liquid.poured:5.1f} ml"
+            )
+        self.stream.write("\r" + text.ljust(78)[:78])
+        self.stream.flush()
+
+    def done(self) -> None:
+        self.stream.write("\r" + " " * 78 + "\r")
+        self.stream.flush()

@@ -1,0 +1,150 @@
+"""``run-task TASK.yaml``: validate a task file and run it on the simulated Baxter.
+
+Exit status: 0 the task ended in a success outcome, 1 in a failure outcome, 2 invalid
+input (one line naming the file and the line, no traceback).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import logging
+import sys
+from pathlib import Path
+
+from orchestrator.exceptions import TaskFileError
+
+EXIT_SUCCESS, EXIT_FAILURE, EXIT_INVALID = 0, 1, 2
+
+
+def build_parser() -> argparse.ArgumentParser:
+    p = argparse.ArgumentParser(prog="run-task", description=__doc__.splitlines()[0])
+    p.add_argument("task", nargs="?", help="the task file (YAML)")
+    p.add_argument("--log", metavar="PATH", help="MCAP log (default: logs/<task>-<time>.mcap)")
+    p.add_argument("--no-log", action="store_true", help="do not write a log")
+    p.add_argument("--seed", type=int, help="draw the world from the file's ranges")
+    p.add_argument(
+        "--set",
+        dest="overrides",
+        action="append",
+        default=[],
+        metavar="KEY=VALUE",
+        help="override a field, e.g. states.pour.timeout=5 (repeatable)",
+    )
+    p.add_argument(
+        "--validate", action="store_true", help="check the file and its goals (IK) without moving"
+    )
+    p.add_argument("--realtime", action="store_true", help="pace to the wall clock")
+    p.add_argument("--quiet", action="store_true", help="print only errors")
+    p.add_argument("--json", action="store_true", help="print the result as JSON")
+    p.add_argument("--diagram", metavar="FILE", help="write the state machine (Mermaid)")
+    p.add_argument("--schema", action="store_true", help="print the task file JSON Schema")
+    return p
+
+
+def _validate_goals(loaded: object) -> list[str]:
+    """IK for every goal in the nominal world; returns problems (empty: fine)."""
+    import numpy as np
+
+    from hal.diff_ik import solve_ik
+    from orchestrator.goals import GoalResolver
+    from orchestrator.schema.loader import LoadedTask
+    from orchestrator.world_setup import build_robot
+
+    assert isinstance(loaded, LoadedTask)
+    robot = build_robot(loaded.task.robot)
+    resolver = GoalResolver(robot)
+    predicted = {side: resolver.gripper_pose(side) for side in ("left", "right")}
+    q = {side: robot.arm(side).state().q for side in ("left", "right")}
+    problems = []
+    for name, state in loaded.task.states.items():
+        if state.goal is None:
+            continue
+        goal = resolver.resolve(state.goal, predicted[state.arm])
+        sol, residual = solve_ik(robot.arm(state.arm), goal, q0=q[state.arm])
+        if residual > 5e-3:
+            line = loaded.line("states", name, "goal")
+            problems.append(
+                f"{loaded.path}:{line}: field states.{name}.goal: the {state.arm} arm cannot "
+                f"reach {np.round(goal[:3, 3], 3).tolist()} (IK residual {residual:.3g})"
+            )
+        predicted[state.arm], q[state.arm] = goal, sol
+    return problems
+
+
+def main(argv: list[str] | None = None) -> int:
+    args = build_parser().parse_args(argv)
+    if args.schema:
+        from orchestrator.schema.models import TaskFile
+
+        print(json.dumps(TaskFile.model_json_schema(by_alias=True), indent=2))
+        return EXIT_SUCCESS
+    if not args.task:
+        print("run-task: error: a task file is required (or --schema)", file=sys.stderr)
+        return EXIT_INVALID
+    logging.basicConfig(
+        level=logging.WARNING if args.quiet else logging.INFO if args.json else logging.WARNING,
+        format="%(levelname)s %(name)s: %(message)s",
+    )
+    from orchestrator.schema.loader import load_task_file
+
+    try:
+        loaded = load_task_file(args.task, args.overrides)
+        if args.diagram:
+            from orchestrator.machine import TaskMachine
+
+            Path(args.diagram).write_text(TaskMachine(loaded.task).mermaid())
+        if args.validate:
+            problems = _validate_goals(loaded)
+            if problems:
+                print(problems[0], file=sys.stderr)
+                return EXIT_INVALID
+            if not args.quiet:
+                print(f"{args.task}: valid ({len(loaded.task.states)} states)")
+            return EXIT_SUCCESS
+        return _run(args, loaded, argv)
+    except TaskFileError as err:
+        print(f"run-task: {err}", file=sys.stderr)
+        return EXIT_INVALID
+
+
+def _run(args: argparse.Namespace, loaded: object, argv: list[str] | None) -> int:
+    from orchestrator.cli.progress import Progress
+    from orchestrator.exceptions import TaskRuntimeError
+    from orchestrator.schema.loader import LoadedTask
+    from orchestrator.session import run_task
+
+    assert isinstance(loaded, LoadedTask)
+    progress = Progress() if (sys.stderr.isatty() and not args.quiet) else None
+    log_path = "" if args.no_log else args.log
+    try:
+        result, path = run_task(
+            loaded,
+            seed=args.seed,
+            log_path=log_path,
+            realtime=args.realtime,
+            on_loop=progress.attach if progress else None,
+            argv=["run-task", *(argv if argv is not None else sys.argv[1:])],
+        )
+    except TaskRuntimeError as err:
+        print(f"run-task: {loaded.path}: {err}", file=sys.stderr)
+        return EXIT_INVALID
+    finally:
+        if progress is not None:
+            progress.done()
+    if args.json:
+        print(json.dumps({**result.to_dict(), "log": str(path) if path else None}))
+    elif not args.quiet:
+        status = "success" if result.success else "FAILURE"
+        print(
+            f"{loaded.task.name}: {status}: {result.outcome} after {result.time:.2f} s "
+            f"(wall {result.wall_s:.2f} s); poured {result.poured_ml:.1f} ml, "
+            f"spilled {result.spilled_ml:.1f} ml; {result.reason}"
+        )
+        if path is not None:
+            print(f"log: {path}")
+    return EXIT_SUCCESS if result.success else EXIT_FAILURE
+
+
+if __name__ == "__main__":
+    sys.exit(main())

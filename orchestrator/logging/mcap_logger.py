@@ -1,0 +1,266 @@
+"""The MCAP run log: an observer of the state machine, the control loop and the HAL events.
+
+Topics (JSON encoding, JSON Schemas in :mod:`orchestrator.logging.messages`):
+
+* ``/task/transitions`` (``task.Transition``): every state change;
+* ``/task/status`` (``task.Status``): state, phase, goal, skill reference, distance;
+* ``/robot/joint_states`` (``baxter.JointState``): both arms' positions, velocities and
+  commanded velocities;
+* ``/robot/<arm>/ee_pose`` (``foxglove.PoseInFrame``): the gripper frames;
+* ``/tf`` (``foxglove.FrameTransforms``): every link relative to its parent (the URDF
+  animates in Foxglove's 3-D panel), at ``links_hz``;
+* ``/events`` (``foxglove.Log``): clipped, timed-out, refused commands, gripper events;
+* ``/robot/grippers``, ``/world/objects``, ``/world/liquid`` at ``world_hz``.
+
+Attachments: the task file and every learned skill (JSON). Metadata: ``run`` (task, seed,
+package version, world draw, time offset) and ``result`` (outcome, poured_ml, spilled_ml,
+...). Log times are ``time_offset_ns`` (the wall clock at the start) plus robot time.
+
+The writer ends the current chunk at every transition and at least every ``flush_s``
+seconds of wall time, so a killed process loses at most that much; :meth:`close` writes
+the summary (call it from ``finally``).
+"""
+
+from __future__ import annotations
+
+import json
+import time as wall
+from pathlib import Path
+from typing import IO, Any
+
+import numpy as np
+
+from hal.events import Event, EventKind
+from orchestrator.control_loop import ControlLoop, RunResult
+from orchestrator.logging import messages as msg
+from orchestrator.logging.link_frames import LinkFrames
+from orchestrator.machine import TransitionRecord
+from orchestrator.pose import to_pose7
+
+_LEVELS = {
+    EventKind.COLLISION_REFUSED: 4,
+    EventKind.COMMAND_REJECTED: 4,
+    EventKind.VELOCITY_TIMEOUT: 3,
+    EventKind.VELOCITY_CLIPPED: 3,
+    EventKind.POSITION_CLIPPED: 3,
+}
+_OBJECTS_FMT = (
+    '{"t":%.4f,"objects":{'
+    + ",".join(
+        f'"{n}":{{"pose":[{",".join(["%.6f"] * 7)}],"held_by":%s}}' for n in ("bottle", "glass")
+    )
+    + "}}"
+)
+
+
+class McapLogger:
+    """Writes one run to an MCAP file.
+
+    Args:
+        path: the log file (parent folders are created).
+        loop: the control loop to observe (its machine, ticks and robot events).
+        run_info: JSON-able run metadata (task, seed, version, ...).
+        telemetry_hz: rate of joint states, gripper poses and task status (<= control rate).
+        links_hz: rate of ``/tf`` (0: never); world_hz: objects, liquid and grippers.
+        flush_s: longest wall time between two chunk ends.
+        chunk_kib: chunk size that also ends a chunk.
+    """
+
+    def __init__(
+        self,
+        path: str | Path,
+        loop: ControlLoop,
+        run_info: dict[str, Any],
+        telemetry_hz: float = 100.0,
+        links_hz: float = 10.0,
+        world_hz: float = 20.0,
+        flush_s: float = 1.0,
+        chunk_kib: int = 1024,
+    ) -> None:
+        from mcap.writer import CompressionType, Writer
+
+        self.path = Path(path)
+        self.path.parent.mkdir(parents=True, exist_ok=True)
+        self.loop = loop
+        self.robot = loop.robot
+        rate = self.robot.rate_hz
+        self._every = max(1, round(rate / min(telemetry_hz, rate)))
+        self._links_every = max(1, round(rate / min(links_hz, rate))) if links_hz > 0 else 0
+        self.flush_s = flush_s
+        self._stream: IO[bytes] = self.path.open("wb")
+        self.writer = Writer(
+            self._stream, chunk_size=chunk_kib * 1024, compression=CompressionType.NONE
+        )
+        self.writer.start(profile="", library="baxter-pbd orchestrator")
+        self._schemas: dict[str, int] = {}
+        self._channels: dict[str, int] = {}
+        self.offset_ns = wall.time_ns()
+        self.closed = False
+        self._ticks = 0
+        self._last_flush = wall.perf_counter()
+        self._arms = list(self.robot.arms)
+        names = [n for side in self._arms for n in self.robot.arm(side).joint_names]
+        self._joint_fmt = msg.joint_state_formatter(names)
+        self._world_every = max(1, round(rate / min(world_hz, rate)))
+        self._links_msg = LinkFrames(self.robot) if self._links_every else None
+        run = {**run_info, "time_offset_ns": self.offset_ns}
+        self.writer.add_metadata("run", {k: json.dumps(v) for k, v in run.items()})
+        loop.machine.subscribe(self.on_transition)
+        loop.subscribe_tick(self.on_tick)
+        self._unsubscribe = self.robot.events.subscribe(self.on_event)
+
+    # -- set-up --------------------------------------------------------------------------
+    def channel(self, topic: str, schema: str) -> int:
+        """The channel id of ``topic`` (registered on first use)."""
+        cid = self._channels.get(topic)
+        if cid is None:
+            sid = self._schemas.get(schema)
+            if sid is None:
+                body = json.dumps(msg.SCHEMAS[schema]).encode()
+                sid = self.writer.register_schema(schema, "jsonschema", body)
+                self._schemas[schema] = sid
+            cid = self.writer.register_channel(topic, "json", sid)
+            self._channels[topic] = cid
+        return cid
+
+    def attach(self, name: str, media_type: str, data: bytes) -> None:
+        """Add an attachment (the task file, a learned skill)."""
+        now = self.offset_ns + round(self.robot.time * 1e9)
+        self.writer.add_attachment(now, now, name, media_type, data)
+
+    # -- observers -----------------------------------------------------------------------
+    def _ns(self) -> int:
+        return self.offset_ns + round(self.robot.time * 1e9)
+
+    def _write(self, topic: str, schema: str, ns: int, data: bytes) -> None:
+        self.writer.add_message(self.channel(topic, schema), ns, data, ns)
+
+    def on_transition(self, record: TransitionRecord) -> None:
+        """Log a state change and end the chunk (so it survives a crash)."""
+        ns = self.offset_ns + round(record.time * 1e9)
+        self._write("/task/transitions", "task.Transition", ns, msg.json_message(record.to_dict()))
+        self.flush()
+
+    def on_event(self, event: Event) -> None:
+        """Log a HAL event."""
+        ns = self.offset_ns + round(event.time * 1e9)
+        level = _LEVELS.get(event.kind, 2)
+        text = f"[{event.kind.value}] {event.message}"
+        self._write(
+            "/events",
+            "foxglove.Log",
+            ns,
+            msg.log_message(ns, level, event.source, text, event.data),
+        )
+
+    def on_tick(self, loop: ControlLoop) -> None:
+        """Log the telemetry of one tick (decimated to the configured rates)."""
+        self._ticks += 1
+        ns = self._ns()
+        if self._ticks % self._every == 0:
+            self._telemetry(loop, ns)
+        if self._ticks % self._world_every == 0:
+            self._world()
+        if self._links_every and self._ticks % self._links_every == 0:
+            self._links(ns)
+        if wall.perf_counter() - self._last_flush >= self.flush_s:
+            self.flush()
+
+    def _telemetry(self, loop: ControlLoop, ns: int) -> None:
+        robot = self.robot
+        active = loop.active
+        values: list[float] = []
+        for side in self._arms:
+            state = robot.arm(side).state()
+            values.extend(state.q.tolist())
+        for side in self._arms:
+            values.extend(robot.arm(side).state().dq.tolist())
+        for side in self._arms:
+            cmd = active.command if active is not None and active.spec.arm == side else _ZERO7
+            values.extend(cmd.tolist())
+        self._write(
+            "/robot/joint_states",
+            "baxter.JointState",
+            ns,
+            (self._joint_fmt % (*msg.stamp(ns), *values)).encode(),
+        )
+        for side in self._arms:
+            pose = to_pose7(loop.resolver.gripper_pose(side)).tolist()
+            self._write(
+                f"/robot/{side}/ee_pose",
+                "foxglove.PoseInFrame",
+                ns,
+                msg.pose_message(ns, "base", pose),
+            )
+        if active is not None:
+            ref = active.reference
+            self._write(
+                "/task/status",
+                "task.Status",
+                ns,
+                msg.status_message(
+                    robot.time,
+                    active.name,
+                    active.phase,
+                    active.spec.arm,
+                    active.distance,
+                    to_pose7(active.goal).tolist(),
+                    None if ref is None else ref.pose.tolist(),
+                ),
+            )
+
+    def _world(self) -> None:
+        robot = self.robot
+        world = robot.world
+        t = robot.time
+        ns = self._ns()
+        values: list[object] = [t]
+        for name in ("bottle", "glass"):
+            values.extend(to_pose7(world.pose(name)).tolist())
+            values.append(json.dumps(world.attached_to(name)))
+        self._write("/world/objects", "world.Objects", ns, (_OBJECTS_FMT % tuple(values)).encode())
+        liquid = world.liquid()
+        self._write(
+            "/world/liquid",
+            "world.Liquid",
+            ns,
+            b'{"t":%.4f,"in_bottle_ml":%.4f,'
+            b'"poured_ml":%.4f,"spilled_ml":%.4f}'
+            % (t, liquid.in_bottle, liquid.poured, liquid.spilled),
+        )
+        grippers = {
+            side: {"width": g.width, "holding": g.holding, "moving": g.is_moving}
+            for side, g in robot.grippers.items()
+        }
+        self._write(
+            "/robot/grippers", "baxter.Grippers", ns, msg.json_message({"t": t, **grippers})
+        )
+
+    def _links(self, ns: int) -> None:
+        if self._links_msg is not None:
+            self._write("/tf", "foxglove.FrameTransforms", ns, self._links_msg.message(ns))
+
+    # -- output --------------------------------------------------------------------------
+    def flush(self) -> None:
+        """End the current chunk and push everything to the file."""
+        if not self.closed:
+            self.writer.flush()
+            self._last_flush = wall.perf_counter()
+
+    def close(self, result: RunResult | None = None, error: str | None = None) -> None:
+        """Write the ``result`` metadata and the summary; safe to call twice."""
+        if self.closed:
+            return
+        self._unsubscribe()
+        if result is not None or error is not None:
+            data: dict[str, Any] = result.to_dict() if result is not None else {}
+            if error is not None:
+                data["error"] = error
+                data.setdefault("outcome", "error")
+            self.writer.add_metadata("result", {k: json.dumps(v) for k, v in data.items()})
+        self.writer.finish()
+        self._stream.close()
+        self.closed = True
+
+
+_ZERO7 = np.zeros(7)

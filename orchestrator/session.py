@@ -1,0 +1,139 @@
+"""One run of a task: world, skills, control loop and log, wired together and cleaned up.
+
+:func:`run_task` is what ``run-task`` calls; it is usable from Python and tests too. The
+log is finished whatever happens: a final outcome, Ctrl-C (SIGINT/SIGTERM become an
+``interrupted`` outcome at the next tick, never in the middle of a write) or an exception
+(the ``result`` metadata then carries the error).
+"""
+
+from __future__ import annotations
+
+import json
+import logging
+import signal
+import sys
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from datetime import datetime, timezone
+from pathlib import Path
+from types import FrameType
+from typing import Any
+
+from orchestrator.control_loop import ControlLoop, RunResult
+from orchestrator.schema.loader import LoadedTask
+from orchestrator.skill_runner import train_runners
+from orchestrator.world_setup import build_robot_with_draw, draw_world
+
+log = logging.getLogger(__name__)
+
+
+def package_version() -> str:
+    """The installed package's version (or "unknown")."""
+    from importlib.metadata import PackageNotFoundError, version
+
+    try:
+        return version("baxter-pbd")
+    except PackageNotFoundError:
+        return "unknown"
+
+
+def default_log_path(loaded: LoadedTask) -> Path:
+    """``<logging.dir>/<task>-<UTC timestamp>.mcap`` (dir relative to the working dir)."""
+    stamp = datetime.now(timezone.utc).strftime("%Y%m%dT%H%M%S%fZ")
+    return Path(loaded.task.logging.dir) / f"{loaded.task.name}-{stamp}.mcap"
+
+
+@dataclass
+class _StopFlag:
+    reason: str | None = None
+    previous: dict[int, Any] = field(default_factory=dict)
+
+    def __call__(self) -> str | None:
+        return self.reason
+
+    def handler(self, signum: int, frame: FrameType | None) -> None:
+        name = signal.Signals(signum).name
+        if self.reason is not None:  # second Ctrl-C: the user insists
+            raise KeyboardInterrupt
+        self.reason = f"interrupted by {name}"
+
+    def install(self) -> None:
+        for sig in (signal.SIGINT, signal.SIGTERM):
+            try:
+                self.previous[sig] = signal.signal(sig, self.handler)
+            except ValueError:  # not the main thread
+                return
+
+    def restore(self) -> None:
+        for sig, old in self.previous.items():
+            signal.signal(sig, old)
+
+
+def run_task(
+    loaded: LoadedTask,
+    seed: int | None = None,
+    log_path: str | Path | None = None,
+    realtime: bool = False,
+    on_loop: Callable[[ControlLoop], None] | None = None,
+    argv: list[str] | None = None,
+) -> tuple[RunResult, Path | None]:
+    """Run ``loaded`` once; returns the result and the log's path (None: no log).
+
+    Args:
+        seed: draws the world from the file's ranges (None: the nominal world).
+        log_path: where to write the MCAP log; ``""`` disables logging; None: default.
+        on_loop: called with the control loop before the first tick (progress display).
+    """
+    from orchestrator.logging.mcap_logger import McapLogger
+
+    task = loaded.task
+    draw = draw_world(task.robot, seed)
+    robot = build_robot_with_draw(task.robot, draw)
+    runners = train_runners(loaded)
+    loop = ControlLoop(loaded, robot, runners)
+    logger = None
+    path = None if log_path == "" else Path(log_path or default_log_path(loaded))
+    if path is not None:
+        info = {
+            "task": task.name,
+            "task_file": str(loaded.path),
+            "seed": seed,
+            "version": package_version(),
+            "world": draw.to_dict(),
+            "rate_hz": robot.rate_hz,
+            "argv": argv if argv is not None else sys.argv,
+            "started": datetime.now(timezone.utc).isoformat(),
+        }
+        cfg = task.logging
+        logger = McapLogger(
+            path,
+            loop,
+            info,
+            cfg.telemetry_hz,
+            cfg.links_hz,
+            cfg.world_hz,
+            cfg.flush_s,
+            cfg.chunk_kib,
+        )
+        logger.attach(f"task/{loaded.path.name}", "application/yaml", loaded.text.encode())
+        for name, runner in runners.items():
+            logger.attach(
+                f"skills/{name}.json", "application/json", json.dumps(runner.params()).encode()
+            )
+        logger.flush()
+    if on_loop is not None:
+        on_loop(loop)
+    stop = _StopFlag()
+    stop.install()
+    result: RunResult | None = None
+    try:
+        result = loop.run(realtime=realtime, should_stop=stop)
+        return result, path
+    except BaseException as err:
+        if logger is not None:
+            logger.close(loop.result(), error=f"{type(err).__name__}: {err}")
+        raise
+    finally:
+        stop.restore()
+        if logger is not None and result is not None:
+            logger.close(result)
