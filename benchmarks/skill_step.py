@@ -48,6 +48,37 @@ def median_us(fn, repeats: int, inner: int) -> float:
     return float(np.median(times) * 1e6)
 
 
+def compare_orientation(T: np.ndarray, Y: np.ndarray) -> dict[str, dict[str, float]]:
+    """Geodesic vs the thesis's quaternion-component variant on the same data.
+
+    ``demo_rot_rmse_rad``: orientation RMSE against each demonstration reproduced from its
+    start to its goal; ``final_err_rad_<angle>``: final orientation error for a goal rotated
+    by ``angle`` rad about z from the start (3.0 rad is near ``qw = 0``).
+    """
+    from skills.quaternion import conjugate, multiply, to_rotvec
+
+    out: dict[str, dict[str, float]] = {}
+    for variant in ("geodesic", "quaternion"):
+        prim = GMRDMP(n_components=8, orientation=variant, random_state=0).imitate(T, Y)
+        errs = []
+        for y in Y:
+            prim.configure(start=y[0], goal=y[-1])
+            _, r = prim.open_loop(dt=0.02)
+            d = to_rotvec(multiply(r[: len(y), 3:], conjugate(y[:, 3:])))
+            errs.append(float(np.sqrt(np.mean(np.sum(d**2, axis=1)))))
+        row = {"demo_rot_rmse_rad": float(np.mean(errs))}
+        for angle in (0.5, 2.0, 3.0):
+            goal = Y[0, -1].copy()
+            goal[3:] = multiply(from_rotvec(np.array([0.0, 0.0, angle])), Y[0, 0, 3:])
+            prim.configure(start=Y[0, 0], goal=goal)
+            _, r = prim.open_loop(dt=0.01)
+            row[f"final_err_rad_{angle}"] = float(
+                np.linalg.norm(to_rotvec(multiply(goal[3:], conjugate(r[-1, 3:]))))
+            )
+        out[variant] = row
+    return out
+
+
 def main() -> dict[str, float]:
     T, Y = synthetic_pose_demos()
     train = []
@@ -67,6 +98,7 @@ def main() -> dict[str, float]:
 
         key = "step_us_median" if form == "modulated" else "step_us_median_forcing"
         result[key] = median_us(tick, repeats=50, inner=500)
+    result["orientation_comparison"] = compare_orientation(T, Y)  # type: ignore[assignment]
     print(json.dumps(result, indent=1))
     return result
 

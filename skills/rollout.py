@@ -20,6 +20,7 @@ import numpy as np
 from skills import quaternion as quat
 from skills.exceptions import SkillError
 from skills.gmr import GMR, PerComponentGMR
+from skills.goal_scaling import goal_transform
 from skills.schedule import Schedule
 from skills.skill import FloatArray, SkillStep
 
@@ -43,6 +44,7 @@ class RolloutMixin:
     dt_: float
     extent_: float
     amplitude_: float
+    direction_: FloatArray
 
     def _split(self, y: Any, what: str) -> tuple[FloatArray, quat.Quat]:
         """pose or position -> (linear channel, quaternion); validates the shape."""
@@ -95,14 +97,15 @@ class RolloutMixin:
         self._update_scale()
 
     def _update_scale(self) -> None:
-        n_out = self.model_.n_outputs  # type: ignore[union-attr]
-        scale = np.ones(n_out)
-        if self.formulation == "forcing" and self.goal_scaling == "amplitude":
-            if self.amplitude_ > 1e-12 and hasattr(self, "_x0"):
-                n_pos = 3 if self.pose_ else self.n_dims_
-                d = float(np.linalg.norm(self._g[:n_pos] - self._x0[:n_pos]))
-                scale[:n_pos] = d / self.amplitude_
-        self._scale = scale
+        """The forcing term's goal transform for the current start and goal."""
+        self._fmat: FloatArray | None = None
+        if self.formulation == "forcing" and self.goal_scaling != "none" and hasattr(self, "_x0"):
+            n_pos = 3 if self.pose_ else self.n_dims_
+            d = self._g[:n_pos] - self._x0[:n_pos]
+            m = goal_transform(d, self.direction_, self.amplitude_, self.goal_scaling)
+            full = np.eye(self.model_.n_outputs)  # type: ignore[union-attr]
+            full[:n_pos, :n_pos] = m
+            self._fmat = full
 
     def reset(self) -> None:
         """Back to the configured start at rest, time 0 (goal kept)."""
@@ -140,7 +143,7 @@ class RolloutMixin:
         dt = self.dt_ if dt is None else float(dt)
         if y is not None:
             self._x, q = self._split(y, "y")
-            if self._geodesic:
+            if self.pose_:
                 self._q = q
         tau = self.tau_
         s = self._t / tau
@@ -157,7 +160,9 @@ class RolloutMixin:
             else:
                 F = None
         else:
-            F = model.predict_one(s) * self._scale if s < 1.0 else None  # type: ignore[union-attr]
+            F = model.predict_one(s) if s < 1.0 else None  # type: ignore[union-attr]
+            if F is not None and self._fmat is not None:
+                F = self._fmat @ F
             a, b = self.alpha_z, 0.25 * self.alpha_z
             acc = a * (b * (self._g - x) - tau * v)
             if F is not None:
@@ -239,8 +244,9 @@ class RolloutMixin:
         e = quat.error_rotvec_s(self._gq, self._q)
         if math.sqrt(e[0] ** 2 + e[1] ** 2 + e[2] ** 2) > tr:
             return False
-        w = self._w if self._geodesic else tuple(self._v[3:6].tolist())
-        return math.sqrt(sum(c * c for c in w)) <= 10.0 * tr or not self._geodesic
+        if self._geodesic:
+            return math.sqrt(self._w[0] ** 2 + self._w[1] ** 2 + self._w[2] ** 2) <= 10.0 * tr
+        return float(np.linalg.norm(self._v[3:6])) <= 5.0 * tr  # qv rates ~ half the angular
 
     def open_loop(
         self, dt: float | None = None, max_time: float | None = None, run_t: float | None = None

@@ -49,15 +49,15 @@ def forcing_targets(
     taus: list[float],
     alpha_z: float,
     beta_z: float,
-    amplitudes: list[float],
+    inverse_transforms: list[FloatArray],
     n_scaled: int,
 ) -> FloatArray:
     """Rows ``[s, f_lin, f_rot]`` of the DMP forcing term (METHOD §7b), every demonstration.
 
     ``f = tau^2 ydd - alpha_z (beta_z (g - y) - tau yd)`` per demonstration, with its own
     goal ``g`` (last sample) and duration; derivatives are central differences in real time.
-    The first ``n_scaled`` linear columns are divided by the demonstration's amplitude factor
-    (its start-goal distance over the mean one): see :class:`skills.gmr_dmp.GMRDMP`.
+    The first ``n_scaled`` linear columns are mapped by the demonstration's inverse goal
+    transform (n_scaled, n_scaled), see :mod:`skills.goal_scaling`.
     Orientation (geodesic): ``f = tau^2 wd - alpha_z (beta_z log(g q^-1) - tau w)``.
     """
     n = len(lin[0])
@@ -69,7 +69,7 @@ def forcing_targets(
         yd = finite_difference(y, dt, "central")
         ydd = finite_difference(yd, dt, "central")
         f = tau * tau * ydd - alpha_z * (beta_z * (y[-1] - y) - tau * yd)
-        f[:, :n_scaled] /= amplitudes[i]
+        f[:, :n_scaled] = f[:, :n_scaled] @ inverse_transforms[i].T
         parts = [s[:, None], f]
         if rot is not None:
             q = rot[i]
