@@ -21,6 +21,12 @@ Per shape (7 demonstrations of 1000 samples, 2-D, dataset units ~mm):
 ``ratio_forcing_vs_dmp`` = mean forcing RMSE / mean DMP RMSE (target <= 0.75);
 ``converged_within_1pct``: every forcing rollout (demo and novel starts) ends within 1 % of
 the shape's extent of its goal.
+
+Measured on the 2-core development machine (30 shapes, ~110 s): forcing mean RMSE 2.85,
+leave-one-out 3.31, modulated 12.4, DMP 5.52 (0.24 reproducing its own training
+demonstration); ratio forcing/DMP 0.52 (leave-one-out 0.60); all rollouts within 1 %.
+LASA data are smooth already, so ``smoothing_sigma=0``; K = 12 (BIC picks about the same
+and gives the same error, 10 shapes: 3.58 vs 3.58 with amplitude scaling).
 """
 
 from __future__ import annotations
@@ -46,7 +52,10 @@ SHAPES = [
     "WShape", "Zshape", "Multi_Models_1", "Multi_Models_2", "Multi_Models_3",
     "Multi_Models_4",
 ]
-FORCING = {"formulation": "forcing", "n_components": 12, "smoothing_sigma": 0.0}
+FORCING = {
+    "formulation": "forcing", "n_components": 12, "smoothing_sigma": 0.0,
+    "goal_scaling": "similarity", "alpha_z": 25.0,
+}
 MODULATED = {"formulation": "modulated", "n_components": 12, "smoothing_sigma": 0.0}
 
 

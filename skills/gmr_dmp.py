@@ -32,6 +32,8 @@ velocity with the error ``log(q_goal q^-1)`` as a rotation vector and integrates
 sphere; ``orientation="quaternion"`` is the thesis's variant: the linear system runs on
 ``qx, qy, qz`` and ``qw = sqrt(1 - qx^2 - qy^2 - qz^2)`` (erratum fixed); start and goal are
 put in the ``qw >= 0`` hemisphere, so it cannot represent rotations through ``qw = 0``.
+Its learned rates are finite differences of the hemisphere-aligned ``qx, qy, qz`` (what the
+thesis gets by converting RPY rates to quaternion rates, without the Euler singularity).
 
 The GMR is one joint model phase -> all outputs by default (``gmr_mode="joint"``): it keeps
 the correlations between outputs and computes one set of weights per tick;
