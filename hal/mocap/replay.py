@@ -1,0 +1,97 @@
+"""Replay of a recorded mocap session as if it came live from the tracker."""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Callable
+from pathlib import Path
+
+import numpy as np
+
+from hal.exceptions import MocapError
+from hal.mocap.session import MocapSession, read_session
+from hal.mocap_source import FloatArray, MocapFrame, MocapSource
+
+PACINGS = ("step", "wall")
+
+
+class ReplaySource(MocapSource):
+    """Streams a :class:`MocapSession` frame by frame at its recorded rate.
+
+    Args:
+        session: the recording, or a path to an ``.mcap`` / Vicon ``.csv`` file.
+        pacing: ``"step"``: each :meth:`next_frame` returns the next frame at once (the
+            control loop owns time); ``"wall"``: :meth:`next_frame` sleeps until the
+            frame's time has come on the wall clock, like a live tracker.
+        require: objects that must be in the recording (MocapError otherwise).
+        clock, sleep: injectable for tests of the wall-clock pacing.
+
+    Frames where an object was not seen carry a None pose for it (a dropout).
+    """
+
+    def __init__(
+        self,
+        session: MocapSession | str | Path,
+        pacing: str = "step",
+        require: tuple[str, ...] = (),
+        clock: Callable[[], float] = time.monotonic,
+        sleep: Callable[[float], None] = time.sleep,
+    ) -> None:
+        if pacing not in PACINGS:
+            raise MocapError(f"unknown pacing {pacing!r}; allowed: {', '.join(PACINGS)}")
+        self.session = session if isinstance(session, MocapSession) else read_session(session)
+        self.session.require(require)
+        self.pacing = pacing
+        self._clock = clock
+        self._sleep = sleep
+        self._names = self.session.objects
+        self._arrays = [self.session.poses[n] for n in self._names]
+        self._seen = [self.session.visible(n) for n in self._names]
+        self._index = 0
+        self._t0: float | None = None
+
+    @property
+    def objects(self) -> tuple[str, ...]:
+        return self._names
+
+    @property
+    def rate_hz(self) -> float:
+        return self.session.rate_hz
+
+    @property
+    def name(self) -> str:
+        return self.session.source
+
+    def __len__(self) -> int:
+        return len(self.session)
+
+    @property
+    def index(self) -> int:
+        """Index of the next frame to be returned."""
+        return self._index
+
+    def reset(self) -> None:
+        self._index = 0
+        self._t0 = None
+
+    def next_frame(self) -> MocapFrame | None:
+        k = self._index
+        if k >= len(self.session):
+            return None
+        t = k / self.session.rate_hz
+        if self.pacing == "wall":
+            now = self._clock()
+            if self._t0 is None:
+                self._t0 = now - t
+            wait = self._t0 + t - now
+            if wait > 0:
+                self._sleep(wait)
+        poses: dict[str, FloatArray | None] = {}
+        for name, arr, seen in zip(self._names, self._arrays, self._seen):
+            poses[name] = arr[k] if seen[k] else None
+        self._index = k + 1
+        return MocapFrame(k, t, poses)
+
+    def skip_to(self, t: float) -> None:
+        """Continue from the first frame at or after time ``t`` (s)."""
+        self._index = int(np.ceil(t * self.session.rate_hz - 1e-9))

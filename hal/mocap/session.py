@@ -1,0 +1,161 @@
+"""A recorded motion-capture session: per-object pose arrays at a fixed rate.
+
+Both file formats (:mod:`hal.mocap.mcap_io`, :mod:`hal.mocap.vicon_csv`) read into and
+write from :class:`MocapSession`; :class:`hal.mocap.replay.ReplaySource` streams one.
+Validation happens once, when a session is built, so that a bad file fails before any
+robot moves, with a message naming the file and the object.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+from numpy.typing import NDArray
+
+from hal.exceptions import MocapError
+
+FloatArray = NDArray[np.float64]
+BoolArray = NDArray[np.bool_]
+
+#: A position farther than this from the tracker origin (m) is taken for millimetres.
+MAX_POSITION_M = 20.0
+#: Largest tolerated deviation of a recorded quaternion's norm from 1.
+QUATERNION_NORM_TOLERANCE = 1e-3
+
+
+@dataclass
+class MocapSession:
+    """Poses of tracked objects sampled at ``rate_hz``.
+
+    Attributes:
+        source: file name or session name (used in every error message).
+        rate_hz: frame rate in Hz.
+        poses: per object, a (T, 7) array ``[x, y, z, qx, qy, qz, qw]`` in metres with
+            unit quaternions; rows of a frame where the object was not seen are NaN.
+        metadata: JSON-able description (operator, seed, calibration phases, ...).
+    """
+
+    source: str
+    rate_hz: float
+    poses: dict[str, FloatArray]
+    metadata: dict[str, object] = field(default_factory=dict)
+
+    def __post_init__(self) -> None:
+        if not self.rate_hz > 0:
+            raise MocapError(f"{self.source}: frame rate must be positive, got {self.rate_hz}")
+        if not self.poses:
+            raise MocapError(f"{self.source}: no tracked objects")
+        lengths = {
+            name: np.shape(p)[0] if np.ndim(p) == 2 else -1 for name, p in self.poses.items()
+        }
+        n = max(lengths.values())
+        for name, arr in self.poses.items():
+            arr = np.asarray(arr, dtype=float)
+            if arr.shape != (n, 7):
+                raise MocapError(
+                    f"{self.source}: object {name!r}: expected poses of shape ({n}, 7), "
+                    f"got {arr.shape} (truncated recording?)"
+                )
+            self.poses[name] = arr
+            self._validate(name, arr)
+
+    def _validate(self, name: str, arr: FloatArray) -> None:
+        seen = ~np.isnan(arr).any(axis=1)
+        if not seen.any():
+            raise MocapError(f"{self.source}: object {name!r} is never visible")
+        good = arr[seen]
+        far = np.abs(good[:, :3]).max()
+        if far > MAX_POSITION_M:
+            raise MocapError(
+                f"{self.source}: object {name!r}: position {far:.1f} from the origin; "
+                f"positions must be in metres (millimetres given?)"
+            )
+        norms = np.linalg.norm(good[:, 3:], axis=1)
+        bad = np.flatnonzero(np.abs(norms - 1.0) > QUATERNION_NORM_TOLERANCE)
+        if bad.size:
+            frame = int(np.flatnonzero(seen)[bad[0]])
+            raise MocapError(
+                f"{self.source}: object {name!r}: quaternion of norm {norms[bad[0]]:.4f} at "
+                f"frame {frame}; expected unit quaternions [qx, qy, qz, qw]"
+            )
+
+    # -- queries -----------------------------------------------------------------------
+    @property
+    def objects(self) -> tuple[str, ...]:
+        return tuple(self.poses)
+
+    def __len__(self) -> int:
+        return next(iter(self.poses.values())).shape[0]
+
+    @property
+    def times(self) -> FloatArray:
+        """(T,) frame times in s from the first frame."""
+        return np.arange(len(self)) / self.rate_hz
+
+    def visible(self, name: str) -> BoolArray:
+        """(T,) True where object ``name`` was seen."""
+        return np.asarray(~np.isnan(self.object(name)).any(axis=1))
+
+    def object(self, name: str) -> FloatArray:
+        """(T, 7) poses of object ``name`` (NaN rows: not seen)."""
+        try:
+            return self.poses[name]
+        except KeyError:
+            valid = ", ".join(sorted(self.poses))
+            raise MocapError(
+                f"{self.source}: no tracked object {name!r}; objects in the file: {valid}"
+            ) from None
+
+    def require(self, names: Sequence[str]) -> None:
+        """Raise :class:`MocapError` naming the file and every missing object."""
+        missing = [n for n in names if n not in self.poses]
+        if missing:
+            raise MocapError(
+                f"{self.source}: missing tracked object(s) {', '.join(map(repr, missing))}; "
+                f"objects in the file: {', '.join(sorted(self.poses))}"
+            )
+
+    def slice(self, start: float, stop: float) -> MocapSession:
+        """The frames with ``start <= t < stop`` (s), as a new session."""
+        t = self.times
+        keep = (t >= start - 1e-9) & (t < stop - 1e-9)
+        return MocapSession(
+            self.source,
+            self.rate_hz,
+            {k: v[keep].copy() for k, v in self.poses.items()},
+            dict(self.metadata),
+        )
+
+
+def from_arrays(
+    source: str,
+    rate_hz: float,
+    poses: Mapping[str, FloatArray],
+    visible: Mapping[str, BoolArray] | None = None,
+    metadata: dict[str, object] | None = None,
+) -> MocapSession:
+    """A session from pose arrays and optional visible flags (False: set to NaN)."""
+    out = {}
+    for name, arr in poses.items():
+        a = np.array(arr, dtype=float, copy=True)
+        if visible is not None and name in visible:
+            a[~np.asarray(visible[name], dtype=bool)] = np.nan
+        out[name] = a
+    return MocapSession(source, rate_hz, out, dict(metadata or {}))
+
+
+def read_session(path: str | Path) -> MocapSession:
+    """Read a session from ``.mcap`` or Vicon Tracker ``.csv`` (by suffix)."""
+    path = Path(path)
+    if path.suffix.lower() == ".mcap":
+        from hal.mocap.mcap_io import read_session_mcap
+
+        return read_session_mcap(path)
+    if path.suffix.lower() == ".csv":
+        from hal.mocap.vicon_csv import read_vicon_csv
+
+        return read_vicon_csv(path)
+    raise MocapError(f"{path}: unknown mocap file type {path.suffix!r}; expected .mcap or .csv")

@@ -1,0 +1,40 @@
+"""Minimum-jerk profiles (Flash and Hogan): the shape of human point-to-point motions."""
+
+from __future__ import annotations
+
+import numpy as np
+from numpy.typing import NDArray
+
+FloatArray = NDArray[np.float64]
+
+
+def min_jerk(s: FloatArray) -> FloatArray:
+    """``10 s^3 - 15 s^4 + 6 s^5`` for phase ``s`` (clipped to [0, 1]): 0 -> 1 at rest."""
+    s = np.clip(s, 0.0, 1.0)
+    return s**3 * (10.0 + s * (-15.0 + 6.0 * s))
+
+
+def segments(
+    t: FloatArray, knots: FloatArray, durations: list[float], holds: list[float]
+) -> FloatArray:
+    """Piecewise minimum-jerk path through ``knots`` (K, D), sampled at times ``t`` (T,) s.
+
+    Before segment i the path holds ``knots[i]`` for ``holds[i]`` s, then moves to
+    ``knots[i + 1]`` in ``durations[i]`` s; after the last segment it holds the last knot.
+    Returns (T, D).
+    """
+    knots = np.asarray(knots, dtype=float)
+    out = np.repeat(knots[:1], len(t), axis=0)
+    start = 0.0
+    for i, (dur, hold) in enumerate(zip(durations, holds)):
+        start += hold
+        s = min_jerk((t - start) / dur)[:, None]
+        after = t >= start
+        out[after] = knots[i] + s[after] * (knots[i + 1] - knots[i])
+        start += dur
+    return out
+
+
+def total_time(durations: list[float], holds: list[float], final_hold: float) -> float:
+    """Length in s of a :func:`segments` motion ending with ``final_hold`` s at rest."""
+    return float(sum(durations) + sum(holds) + final_hold)

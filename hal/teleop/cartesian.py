@@ -1,0 +1,233 @@
+"""Cartesian teleoperation (METHOD.md §3): the robot's gripper follows the scaled wrist.
+
+Per arm, every tick of period ``T`` (50 Hz):
+
+1. wrist pose relative to ``body`` from the filtered tracker poses; its orientation is
+   corrected for the elbow-wrist misalignment: ``R_E * R_E,MISS^-1 * R_W^E`` (METHOD §2);
+2. scaling about the shoulders: ``p_R = s_R + A (p_H - s_H) R_arm / H_arm`` with ``A`` the
+   body-to-base rotation, ``s_H`` the calibrated shoulder, ``s_R`` the robot's shoulder
+   (the ``<side>_s1`` joint, at the zero configuration) and ``R_arm`` the robot's
+   shoulder-to-gripper length at full stretch;
+3. saturation of ``p_R`` to the workspace box (``X_sat``, ``Y_sat``, ``Z_sat``);
+4. inverse differential kinematics (:class:`hal.diff_ik.DifferentialIK`: weighted,
+   damped pseudo-inverse, never past a joint limit) on the twist
+   ``v_e = feedforward + K * pose error``, the feed-forward being the target's own motion
+   over the last period;
+5. Euler integration ``q_k = q_{k-1} + qdot T``, sent as a raw joint-position command
+   (or ``qdot`` as a velocity command).
+
+The owner of the loop feeds every tracker frame (:meth:`CartesianTeleop.feed`, 100 Hz)
+and calls :meth:`CartesianTeleop.tick` every second frame; it steps the robot.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from hal.arm import Arm
+from hal.diff_ik import DifferentialIK, rotation_error
+from hal.mocap_source import MocapFrame
+from hal.robot import Robot
+from hal.teleop.body_frame import (
+    BODY_TO_BASE,
+    BODY_TO_BASE_QUAT,
+    HAND_TO_GRIPPER_QUAT,
+    SIDES,
+    FloatArray,
+    elbow_object,
+    wrist_object,
+)
+from hal.teleop.calibration import Calibration
+from hal.teleop.filters import FilterBank
+from hal.teleop.quat import qconj, qmul, quat_to_matrix, relative_pose
+
+Box = tuple[tuple[float, float], tuple[float, float], tuple[float, float]]
+
+#: Default workspace boxes per arm, base frame, m: (x, y, z) intervals.
+DEFAULT_WORKSPACE: dict[str, Box] = {
+    "right": ((0.30, 1.10), (-1.00, 0.30), (-0.15, 0.60)),
+    "left": ((0.30, 1.10), (-0.30, 1.00), (-0.15, 0.60)),
+}
+COMMANDS = ("raw_position", "velocity")
+
+
+@dataclass(frozen=True)
+class CartesianConfig:
+    """Settings of :class:`CartesianTeleop`.
+
+    Attributes:
+        rate_hz: teleoperation rate (period ``T``), Hz.
+        gain_position, gain_rotation: ``K`` of the pose error, 1/s.
+        feedforward: add the target's own velocity to the twist.
+        feedforward_smoothing: ``a`` of the first-order low-pass on the feed-forward,
+            ``v_k = a v_{k-1} + (1 - a) (target_k - target_{k-1}) / T`` (tracker noise
+            would otherwise reach the joints amplified by ``1 / T``).
+        workspace: per arm, the saturation box (base frame, m).
+        command: ``"raw_position"`` (integrated joint positions) or ``"velocity"``.
+        correct_misalignment: apply ``R_E,MISS^-1`` to the wrist orientation.
+        robot_arm_length: ``R_arm`` in m; None: measured on the robot model.
+    """
+
+    rate_hz: float = 50.0
+    gain_position: float = 15.0
+    gain_rotation: float = 8.0
+    feedforward: bool = True
+    feedforward_smoothing: float = 0.8
+    workspace: Mapping[str, Box] = field(default_factory=lambda: dict(DEFAULT_WORKSPACE))
+    command: str = "velocity"
+    correct_misalignment: bool = True
+    robot_arm_length: float | None = None
+
+    @property
+    def period(self) -> float:
+        return 1.0 / self.rate_hz
+
+
+@dataclass(frozen=True)
+class RobotShoulder:
+    """The robot's shoulder of one arm: position (3,) in the base frame (m), ``R_arm`` (m)."""
+
+    position: FloatArray
+    arm_length: float
+
+    @classmethod
+    def of(cls, arm: Arm, arm_length: float | None = None) -> RobotShoulder:
+        zero = np.zeros(7)
+        s1 = arm.forward_kinematics(f"{arm.name}_s1", zero)[:3, 3]
+        if arm_length is None:
+            arm_length = float(np.linalg.norm(arm.forward_kinematics(None, zero)[:3, 3] - s1))
+        return cls(np.array(s1), float(arm_length))
+
+
+class CartesianTeleop:
+    """Both arms (or ``sides``) of ``robot`` follow the operator's wrists.
+
+    Args:
+        robot: the robot (commands through its arms, the caller steps it).
+        calibration: the operator's calibration (shoulders, misalignment, arm lengths).
+        config: settings.
+        sides: the arms to teleoperate.
+    """
+
+    def __init__(
+        self,
+        robot: Robot,
+        calibration: Calibration,
+        config: CartesianConfig | None = None,
+        sides: Sequence[str] = SIDES,
+    ) -> None:
+        self.robot = robot
+        self.calibration = calibration
+        self.config = config or CartesianConfig()
+        if self.config.command not in COMMANDS:
+            raise ValueError(f"unknown command {self.config.command!r}; allowed: {COMMANDS}")
+        self.sides = tuple(sides)
+        self.arms = {s: robot.arm(s) for s in self.sides}
+        self.ik = {s: DifferentialIK(a) for s, a in self.arms.items()}
+        self.shoulders = {
+            s: RobotShoulder.of(a, self.config.robot_arm_length) for s, a in self.arms.items()
+        }
+        names = ["body"] + [n for s in self.sides for n in (elbow_object(s), wrist_object(s))]
+        self.filters = FilterBank(names)
+        self._mis_inv = {s: qconj(calibration[s].misalignment.tolist()) for s in self.sides}
+        self._scale = {
+            s: self.shoulders[s].arm_length / calibration[s].arm_length for s in self.sides
+        }
+        self._lo = {s: np.array([b[0] for b in self.config.workspace[s]]) for s in self.sides}
+        self._hi = {s: np.array([b[1] for b in self.config.workspace[s]]) for s in self.sides}
+        self._previous: dict[str, FloatArray | None] = {s: None for s in self.sides}
+        self._feedforward = {s: np.zeros(6) for s in self.sides}
+        self.last_targets: dict[str, FloatArray] = {}
+
+    # -- input ---------------------------------------------------------------------------
+    def feed(self, frame: MocapFrame) -> None:
+        """Filter one tracker frame (call at the tracker rate)."""
+        self.filters.update(frame.poses)
+
+    def ready(self) -> bool:
+        return self.filters.ready()
+
+    def target(self, side: str) -> FloatArray | None:
+        """(4, 4) gripper target in the base frame from the filtered poses, or None."""
+        body = self.filters.value("body")
+        wrist = self.filters.value(wrist_object(side))
+        if body is None or wrist is None:
+            return None
+        w = relative_pose(body, wrist)
+        q = w[3:]
+        if self.config.correct_misalignment:
+            elbow = self.filters.value(elbow_object(side))
+            if elbow is not None:
+                qe = relative_pose(body, elbow)[3:]
+                q = qmul(qe, qmul(self._mis_inv[side], qmul(qconj(qe), q)))
+        return self.map_to_robot(side, np.array(w[:3]), q)
+
+    def map_to_robot(self, side: str, p_body: FloatArray, q_body: Sequence[float]) -> FloatArray:
+        """(4, 4) gripper pose for a wrist at ``p_body`` (3,) m and ``q_body`` (4,) in the
+        body frame: scaling about the shoulders, then workspace saturation."""
+        cal = self.calibration[side]
+        p = (
+            self.shoulders[side].position
+            + BODY_TO_BASE @ (p_body - cal.shoulder) * self._scale[side]
+        )
+        T = np.eye(4)
+        T[:3, 3] = np.minimum(np.maximum(p, self._lo[side]), self._hi[side])
+        T[:3, :3] = quat_to_matrix(qmul(BODY_TO_BASE_QUAT, qmul(q_body, HAND_TO_GRIPPER_QUAT)))
+        return T
+
+    def wrist_for(self, side: str, gripper: FloatArray) -> tuple[FloatArray, FloatArray]:
+        """Inverse of :meth:`map_to_robot` without saturation: the wrist position (3,) and
+        rotation (3, 3) in the body frame that put the gripper at ``gripper`` (4, 4)."""
+        cal = self.calibration[side]
+        p = (
+            cal.shoulder
+            + BODY_TO_BASE.T
+            @ (gripper[:3, 3] - self.shoulders[side].position)
+            / (self._scale[side])
+        )
+        R = BODY_TO_BASE.T @ gripper[:3, :3] @ quat_to_matrix(HAND_TO_GRIPPER_QUAT).T
+        return p, R
+
+    # -- control -------------------------------------------------------------------------
+    def tick(self) -> dict[str, FloatArray]:
+        """One teleoperation period for every arm; returns the commanded qdot per arm."""
+        T = self.config.period
+        c = self.config
+        out = {}
+        for side in self.sides:
+            target = self.target(side)
+            if target is None:
+                continue
+            arm = self.arms[side]
+            q = arm.state().q
+            current = arm.forward_kinematics()
+            twist = np.empty(6)
+            twist[:3] = c.gain_position * (target[:3, 3] - current[:3, 3])
+            twist[3:] = c.gain_rotation * rotation_error(current[:3, :3], target[:3, :3])
+            prev = self._previous[side]
+            if c.feedforward and prev is not None:
+                a = c.feedforward_smoothing
+                ff = np.empty(6)
+                ff[:3] = (target[:3, 3] - prev[:3, 3]) / T
+                ff[3:] = rotation_error(prev[:3, :3], target[:3, :3]) / T
+                ff = a * self._feedforward[side] + (1.0 - a) * ff
+                self._feedforward[side] = ff
+                twist += ff
+            self._previous[side] = target
+            self.last_targets[side] = target
+            qdot = self.ik[side].joint_velocities(twist, T, q=q, jacobian=arm.jacobian(None, q))
+            if c.command == "velocity":
+                arm.set_joint_velocities(qdot)
+            else:
+                arm.set_joint_positions(q + qdot * T, raw=True)
+            out[side] = qdot
+        return out
+
+    def reset(self) -> None:
+        """Forget the filter state and the previous targets."""
+        self.filters.reset()
+        self._previous = {s: None for s in self.sides}
+        self._feedforward = {s: np.zeros(6) for s in self.sides}

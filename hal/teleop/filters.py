@@ -1,0 +1,176 @@
+"""Fault rejection and smoothing of tracked poses (METHOD.md §1).
+
+Per object and per sample ``[x, y, z, qx, qy, qz, qw]``:
+
+1. *Fault rejection*: if any position element moved more than ``position_jump`` (0.10 m)
+   or any quaternion element more than ``quaternion_jump`` (0.1) from the previous
+   accepted sample, the sample is replaced by the previous accepted one (hold-last). A
+   dropout (None, NaN) is handled the same way.
+2. *Smoothing*: simple moving average of the last ``window`` (5) samples, per element;
+   quaternions are first flipped into the hemisphere of the newest one and the average is
+   re-normalised.
+
+Additions (documented, not in the thesis): before the jump test the new quaternion is
+flipped into the hemisphere of the last accepted one (``q`` and ``-q`` are the same
+rotation, a sign flip is not a jump); and after ``reacquire_after`` consecutive rejected
+samples the next valid sample is accepted (otherwise one real fast motion during a dropout
+would freeze the stream for ever). Set ``reacquire_after=None`` for the strict thesis rule.
+
+This is on the control loop's hot path: plain Python floats, no numpy per sample.
+"""
+
+from __future__ import annotations
+
+import math
+from collections import deque
+from collections.abc import Mapping, Sequence
+
+import numpy as np
+from numpy.typing import NDArray
+
+FloatArray = NDArray[np.float64]
+
+
+class PoseFilter:
+    """Jump rejection, hold-last and moving average for one tracked object.
+
+    Args:
+        position_jump: largest accepted change of a position element per sample, m.
+        quaternion_jump: largest accepted change of a quaternion element per sample.
+        window: moving-average length k (samples).
+        reacquire_after: accept a valid sample after this many rejected ones (None: never).
+    """
+
+    def __init__(
+        self,
+        position_jump: float = 0.10,
+        quaternion_jump: float = 0.1,
+        window: int = 5,
+        reacquire_after: int | None = 20,
+    ) -> None:
+        if window < 1:
+            raise ValueError(f"window must be at least 1, got {window}")
+        self.position_jump = position_jump
+        self.quaternion_jump = quaternion_jump
+        self.window = window
+        self.reacquire_after = reacquire_after
+        self.reset()
+
+    def reset(self) -> None:
+        """Forget every sample."""
+        self._last: list[float] | None = None
+        self._buffer: deque[list[float]] = deque(maxlen=self.window)
+        self.rejected = 0  #: consecutive rejected or missing samples
+        self.total_rejected = 0  #: rejected or missing samples since the reset
+
+    @property
+    def last_accepted(self) -> list[float] | None:
+        """The last accepted raw sample (7 floats) or None."""
+        return self._last
+
+    def accept(self, pose: Sequence[float] | None) -> bool:
+        """Run fault rejection on ``pose`` (7,) or None; push the result. True if accepted."""
+        last = self._last
+        valid = pose is not None and not any(v != v for v in pose)  # NaN test
+        if valid:
+            p = [float(v) for v in pose]  # type: ignore[union-attr]
+            if last is None:
+                ok = True
+            else:
+                if p[3] * last[3] + p[4] * last[4] + p[5] * last[5] + p[6] * last[6] < 0.0:
+                    p[3], p[4], p[5], p[6] = -p[3], -p[4], -p[5], -p[6]
+                pj, qj = self.position_jump, self.quaternion_jump
+                ok = (
+                    abs(p[0] - last[0]) <= pj
+                    and abs(p[1] - last[1]) <= pj
+                    and abs(p[2] - last[2]) <= pj
+                    and abs(p[3] - last[3]) <= qj
+                    and abs(p[4] - last[4]) <= qj
+                    and abs(p[5] - last[5]) <= qj
+                    and abs(p[6] - last[6]) <= qj
+                )
+                if not ok and self.reacquire_after is not None:
+                    ok = self.rejected >= self.reacquire_after
+        else:
+            ok = False
+        if ok:
+            self._last = p
+            self.rejected = 0
+        else:
+            self.rejected += 1
+            self.total_rejected += 1
+        if self._last is not None:
+            self._buffer.append(self._last)
+        return ok
+
+    def value(self) -> list[float] | None:
+        """Moving average of the buffered samples (7 floats, unit quaternion) or None."""
+        buf = self._buffer
+        n = len(buf)
+        if n == 0:
+            return None
+        newest = buf[-1]
+        sx = sy = sz = qx = qy = qz = qw = 0.0
+        for s in buf:
+            sx += s[0]
+            sy += s[1]
+            sz += s[2]
+            if s[3] * newest[3] + s[4] * newest[4] + s[5] * newest[5] + s[6] * newest[6] < 0.0:
+                qx -= s[3]
+                qy -= s[4]
+                qz -= s[5]
+                qw -= s[6]
+            else:
+                qx += s[3]
+                qy += s[4]
+                qz += s[5]
+                qw += s[6]
+        norm = math.sqrt(qx * qx + qy * qy + qz * qz + qw * qw)
+        inv = 1.0 / n
+        return [sx * inv, sy * inv, sz * inv, qx / norm, qy / norm, qz / norm, qw / norm]
+
+    def update(self, pose: Sequence[float] | None) -> list[float] | None:
+        """:meth:`accept` then :meth:`value`: the filtered pose after this sample."""
+        self.accept(pose)
+        return self.value()
+
+
+class FilterBank:
+    """One :class:`PoseFilter` per tracked object, fed frame by frame.
+
+    Args:
+        names: the objects to filter.
+        **settings: passed to every :class:`PoseFilter`.
+    """
+
+    def __init__(self, names: Sequence[str], **settings: float | int | None) -> None:
+        self.filters = {name: PoseFilter(**settings) for name in names}  # type: ignore[arg-type]
+
+    def update(self, poses: Mapping[str, FloatArray | Sequence[float] | None]) -> None:
+        """Feed one frame (objects absent from ``poses`` count as dropouts)."""
+        for name, f in self.filters.items():
+            f.accept(poses.get(name))  # type: ignore[arg-type]
+
+    def value(self, name: str) -> list[float] | None:
+        """Filtered pose of ``name`` (7 floats) or None before its first sample."""
+        return self.filters[name].value()
+
+    def ready(self) -> bool:
+        """Whether every object has had at least one accepted sample."""
+        return all(f.last_accepted is not None for f in self.filters.values())
+
+    def reset(self) -> None:
+        for f in self.filters.values():
+            f.reset()
+
+
+def filter_array(poses: FloatArray, **settings: float | int | None) -> FloatArray:
+    """Filter a (T, 7) pose array (NaN rows: dropouts); rows before the first valid
+    sample stay NaN. Offline convenience for calibration and tests."""
+    f = PoseFilter(**settings)  # type: ignore[arg-type]
+    out = np.full(poses.shape, np.nan)
+    for k, row in enumerate(poses):
+        v = f.update(None if np.isnan(row).any() else row.tolist())
+        if v is not None:
+            out[k] = v
+    return out

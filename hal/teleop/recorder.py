@@ -1,0 +1,69 @@
+"""Records one arm's end-effector and joint states into a :class:`Demonstration`."""
+
+from __future__ import annotations
+
+import numpy as np
+from scipy.spatial.transform import Rotation
+
+from hal.arm import Arm
+from hal.demonstration import Demonstration
+from hal.teleop.body_frame import FloatArray
+
+
+class DemoRecorder:
+    """Samples an arm at the teleoperation rate (METHOD §5).
+
+    Each :meth:`sample` stores the time, the gripper pose (base frame) and the joint state.
+    :meth:`demonstration` derives the velocities by finite differences over ``dt``:
+    ``v_k = (p_k - p_{k-1}) / dT`` with ``v_0 = 0``, and the angular velocity (rad/s, base
+    axes) from the rotation vector of ``R_k R_{k-1}^T``.
+
+    Args:
+        arm: the recorded arm.
+        dt: sampling period in s (0.02 at 50 Hz).
+    """
+
+    def __init__(self, arm: Arm, dt: float = 0.02) -> None:
+        self.arm = arm
+        self.dt = dt
+        self._pose: list[FloatArray] = []
+        self._q: list[FloatArray] = []
+        self._dq: list[FloatArray] = []
+
+    def sample(self) -> None:
+        """Store the arm's current state."""
+        state = self.arm.state()
+        self._pose.append(self.arm.forward_kinematics())
+        self._q.append(state.q)
+        self._dq.append(state.dq)
+
+    def __len__(self) -> int:
+        return len(self._pose)
+
+    def demonstration(self, metadata: dict[str, object] | None = None) -> Demonstration:
+        """The samples so far as a demonstration (times from 0)."""
+        n = len(self._pose)
+        T = np.asarray(self._pose).reshape(n, 4, 4)
+        pos = T[:, :3, 3].copy()
+        rot = Rotation.from_matrix(T[:, :3, :3])
+        quat = rot.as_quat()
+        quat[quat[:, 3] < 0] *= -1.0  # one hemisphere, then keep it continuous
+        for k in range(1, n):
+            if quat[k] @ quat[k - 1] < 0:
+                quat[k] *= -1.0
+        lin = np.zeros((n, 3))
+        ang = np.zeros((n, 3))
+        if n > 1:
+            lin[1:] = np.diff(pos, axis=0) / self.dt
+            ang[1:] = (rot[1:] * rot[:-1].inv()).as_rotvec() / self.dt
+        return Demonstration(
+            t=np.arange(n, dtype=float) * self.dt,
+            position=pos,
+            orientation=quat,
+            linear_velocity=lin,
+            angular_velocity=ang,
+            joint_names=list(self.arm.joint_names),
+            q=np.asarray(self._q).reshape(n, 7),
+            dq=np.asarray(self._dq).reshape(n, 7),
+            metadata=dict(metadata or {}),
+        )

@@ -1,0 +1,129 @@
+"""Demonstrations from the simulated operator: the sessions, the scene and the teaching.
+
+This is the seeded path that produces the shipped demonstrations: for each
+demonstration a :class:`~hal.sim.human_operator.HumanOperator` (seeded) performs the
+calibration and the task in front of a fresh simulated Baxter; the sessions are replayed
+through :class:`~hal.mocap.replay.ReplaySource` (optionally via MCAP files on disk) into
+:func:`~hal.teleop.teach.teach`.
+"""
+
+from __future__ import annotations
+
+from functools import lru_cache
+from pathlib import Path
+
+import numpy as np
+
+from hal.mocap.mcap_io import read_session_mcap, write_session_mcap
+from hal.mocap.replay import ReplaySource
+from hal.mocap.session import MocapSession
+from hal.robot import Robot
+from hal.sim.human_operator import HumanOperator, OperatorConfig, RobotReference
+from hal.sim.operator.scene import build_robot
+from hal.sim.operator.task_motions import TASKS, GripperPath, Scene, gripper_path
+from hal.sim.sim_baxter import SimBaxter
+from hal.teleop.body_frame import FloatArray
+from hal.teleop.calibration import Calibration
+from hal.teleop.teach import TeachResult, teach
+
+
+@lru_cache(maxsize=1)
+def robot_reference() -> RobotReference:
+    """What the simulated operator knows of the default simulated Baxter."""
+    return RobotReference.of(SimBaxter())
+
+
+def demo_seed(seed: int, task: str, index: int) -> int:
+    """The seed of demonstration ``index`` of ``task`` in a set seeded by ``seed``."""
+    state = np.random.SeedSequence([int(seed), TASKS.index(task), int(index)]).generate_state(1)
+    return int(state[0])
+
+
+def scene_from_metadata(session: MocapSession) -> tuple[str, Scene, GripperPath]:
+    """Rebuild the task, scene and intended path from a task session's metadata."""
+    m = session.metadata
+    task = str(m["task"])
+    start = np.asarray(m["start"], dtype=float)
+    scene = Scene(np.asarray(m["bottle"], dtype=float), np.asarray(m["glass"], dtype=float), start)
+    path = gripper_path(task, scene, float(m["time_scale"]), session.rate_hz)  # type: ignore[arg-type]
+    return task, scene, path
+
+
+def outcome(task: str, scene: Scene, path: GripperPath) -> object:
+    """``on_finish`` callback: what happened in the world, for the metadata."""
+
+    def check(robot: Robot) -> dict[str, object]:
+        gripper = robot.gripper("right")
+        pos: FloatArray = robot.arm("right").forward_kinematics()[:3, 3]
+        out: dict[str, object] = {"final_position_error_m": float(np.linalg.norm(pos - path.goal))}
+        if task == "grasp_bottle":
+            gripper.close()
+            for _ in range(int(1.5 * robot.rate_hz)):
+                robot.step()
+                if not gripper.is_moving:
+                    break
+            out["grasped"] = gripper.holding
+        else:
+            out["holding"] = gripper.holding
+        if task == "pour":
+            liquid = robot.world.liquid()
+            out["poured_ml"] = float(liquid.poured)
+            out["spilled_ml"] = float(liquid.spilled)
+        return out
+
+    return check
+
+
+def record_simulated(
+    task: str,
+    seed: int,
+    mode: str = "cartesian",
+    out_path: str | Path | None = None,
+    sessions_dir: str | Path | None = None,
+    calibration: Calibration | MocapSession | None = None,
+    operator: OperatorConfig | None = None,
+    metadata: dict[str, object] | None = None,
+) -> TeachResult:
+    """One demonstration of ``task`` by the simulated operator seeded with ``seed``.
+
+    Args:
+        sessions_dir: if given, the mocap sessions are written there as MCAP and
+            replayed from the files (otherwise replayed from memory; same result).
+        calibration: use this instead of the operator's own calibration recording.
+
+    Raises:
+        CalibrationError: the calibration recording is unusable (nothing is written).
+    """
+    op = HumanOperator(robot_reference(), seed, operator)
+    cal_session = op.calibration_session()
+    session, scene, path = op.task_session(task)
+    if sessions_dir is not None:
+        d = Path(sessions_dir)
+        cal_session = read_session_mcap(
+            write_session_mcap(d / f"{cal_session.source}.mcap", cal_session)
+        )
+        session = read_session_mcap(write_session_mcap(d / f"{session.source}.mcap", session))
+    robot = build_robot(task, scene, path)
+    meta: dict[str, object] = {
+        "task": task,
+        "operator": op.config.name,
+        "session": Path(session.source).stem,
+        "calibration_session": Path(cal_session.source).stem,
+        "seed": int(seed),
+        "bottle": scene.bottle.tolist(),
+        "glass": scene.glass.tolist(),
+        "intended_start": path.position[0].tolist(),
+        "goal": path.goal.tolist(),
+        "time_scale": session.metadata["time_scale"],
+        **(metadata or {}),
+    }
+    return teach(
+        robot,
+        calibration if calibration is not None else cal_session,
+        ReplaySource(session),
+        arm="right",
+        mode=mode,
+        out_path=out_path,
+        metadata=meta,
+        on_finish=outcome(task, scene, path),  # type: ignore[arg-type]
+    )

@@ -1,0 +1,179 @@
+"""The teaching pipeline: calibrate, align, teleoperate and record one demonstration.
+
+``teach`` is a library function so that a task file (orchestrator) can call it as a state;
+``python -m hal.teleop record`` wraps it for the simulated operator. The pipeline owns the
+control loop: per 50 Hz tick it feeds two 100 Hz tracker frames to the teleoperation,
+ticks it, steps the robot twice (100 Hz) and samples the recorded arm.
+"""
+
+from __future__ import annotations
+
+import logging
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from hal.demonstration import Demonstration, write_demonstration
+from hal.diff_ik import pose_error, solve_ik
+from hal.mocap.session import MocapSession
+from hal.mocap_source import MocapSource
+from hal.robot import Robot
+from hal.teleop.body_frame import SIDES
+from hal.teleop.calibration import Calibration, calibrate
+from hal.teleop.cartesian import CartesianConfig, CartesianTeleop
+from hal.teleop.joint_mapping import JointMappingConfig, JointMappingTeleop
+from hal.teleop.recorder import DemoRecorder
+
+logger = logging.getLogger(__name__)
+
+MODES = ("cartesian", "joint_mapping")
+
+
+@dataclass(frozen=True)
+class TeachResult:
+    """What :func:`teach` produced: the demonstration, the calibration, the file (or None)."""
+
+    demonstration: Demonstration
+    calibration: Calibration
+    path: Path | None
+
+
+def make_teleop(
+    robot: Robot,
+    calibration: Calibration,
+    mode: str,
+    sides: Sequence[str] = SIDES,
+    config: CartesianConfig | JointMappingConfig | None = None,
+) -> CartesianTeleop | JointMappingTeleop:
+    """The teleoperation of ``mode`` ("cartesian" or "joint_mapping")."""
+    if mode == "cartesian":
+        assert config is None or isinstance(config, CartesianConfig)
+        return CartesianTeleop(robot, calibration, config, sides)
+    if mode == "joint_mapping":
+        assert config is None or isinstance(config, JointMappingConfig)
+        return JointMappingTeleop(robot, calibration, config, sides)
+    raise ValueError(f"unknown teleoperation mode {mode!r}; allowed: {', '.join(MODES)}")
+
+
+def align(
+    robot: Robot,
+    teleop: CartesianTeleop | JointMappingTeleop,
+    source: MocapSource,
+    frames: int = 5,
+    timeout_s: float = 10.0,
+    tolerance: float = 1e-3,
+) -> None:
+    """Bring the arms to where the operator's first pose puts them, before recording.
+
+    Feeds the first ``frames`` tracker frames (the operator holds still at the start),
+    then moves each arm in joint-position mode to the mapped pose and waits until it is
+    within ``tolerance`` rad. The source is rewound afterwards.
+    """
+    for _ in range(frames):
+        frame = source.next_frame()
+        if frame is None:
+            break
+        teleop.feed(frame)
+    goals = {}
+    for side in teleop.sides:
+        arm = robot.arm(side)
+        if isinstance(teleop, CartesianTeleop):
+            target = teleop.target(side)
+            if target is None:
+                continue
+            q, _ = solve_ik(arm, target, arm.state().q)
+        else:
+            jt = teleop.joint_targets(side)
+            if jt is None:
+                continue
+            q = jt
+        goals[side] = q
+        arm.set_position_speed(1.0)
+        arm.set_joint_positions(q)
+    for _ in range(int(timeout_s * robot.rate_hz)):
+        if all(np.max(np.abs(robot.arm(s).state().q - q)) < tolerance for s, q in goals.items()):
+            break
+        robot.step()
+    source.reset()
+    teleop.reset()
+
+
+def teach(
+    robot: Robot,
+    calibration: Calibration | MocapSession,
+    source: MocapSource,
+    arm: str = "right",
+    mode: str = "cartesian",
+    out_path: str | Path | None = None,
+    metadata: dict[str, object] | None = None,
+    config: CartesianConfig | JointMappingConfig | None = None,
+    sides: Sequence[str] = SIDES,
+    align_first: bool = True,
+    on_finish: Callable[[Robot], dict[str, object]] | None = None,
+) -> TeachResult:
+    """Record one demonstration of ``arm`` teleoperated from ``source``.
+
+    Args:
+        robot: the robot, stepped here at its rate (twice per 50 Hz teleoperation tick).
+        calibration: a calibration, or the calibration recording to compute it from
+            (:func:`hal.teleop.calibration.calibrate`; a failure raises before anything
+            is recorded or written).
+        source: the task's tracker stream (100 Hz).
+        arm: the arm whose demonstration is recorded.
+        mode: "cartesian" or "joint_mapping"; both arms in ``sides`` are teleoperated.
+        out_path: where to write the demonstration MCAP (None: not written).
+        metadata: stored with the demonstration (task, operator, session, seed, ...);
+            mode, arm, the calibration and the tracker rejection count are added.
+        config: settings of the teleoperation mode.
+        align_first: move the arms to the operator's start pose before recording.
+        on_finish: called after the last tick; its dict is added to the metadata.
+
+    Raises:
+        CalibrationError: the calibration recording is unusable (nothing is recorded).
+    """
+    cal = calibration if isinstance(calibration, Calibration) else calibrate(calibration, sides)
+    teleop = make_teleop(robot, cal, mode, sides, config)
+    if align_first:
+        align(robot, teleop, source)
+    steps_per_tick = round(robot.rate_hz / teleop.config.rate_hz)
+    frames_per_tick = round(source.rate_hz / teleop.config.rate_hz)
+    recorder = DemoRecorder(robot.arm(arm), teleop.config.period)
+    done = False
+    while not done:
+        for _ in range(frames_per_tick):
+            frame = source.next_frame()
+            if frame is None:
+                done = True
+                break
+            teleop.feed(frame)
+        if done and len(recorder):
+            break
+        teleop.tick()
+        for _ in range(steps_per_tick):
+            robot.step()
+        recorder.sample()
+    meta: dict[str, object] = dict(metadata or {})
+    meta.update(
+        {
+            "mode": mode,
+            "arm": arm,
+            "rate_hz": teleop.config.rate_hz,
+            "mocap_source": Path(source.name).name,
+            "calibration": cal.to_dict(),
+            "rejected_samples": {n: f.total_rejected for n, f in teleop.filters.filters.items()},
+        }
+    )
+    if on_finish is not None:
+        meta.update(on_finish(robot))
+    demo = recorder.demonstration(meta)
+    path = write_demonstration(out_path, demo) if out_path is not None else None
+    if path is not None:
+        logger.info("wrote %s (%d samples)", path, len(demo))
+    return TeachResult(demo, cal, path)
+
+
+def final_error(robot: Robot, arm: str, target: np.ndarray) -> float:
+    """Position error (m) of ``arm``'s gripper from ``target`` (4, 4)."""
+    return float(np.linalg.norm(pose_error(robot.arm(arm).forward_kinematics(), target)[:3]))
