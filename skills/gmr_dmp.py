@@ -116,8 +116,12 @@ class GMRDMP(RolloutMixin, Skill):
             value = locals()[name]
             if value not in allowed:
                 raise SkillError(f"unknown {name} {value!r}; valid: {', '.join(allowed)}")
-        if not (isinstance(n_components, str) or int(n_components) >= 1):
+        if isinstance(n_components, bool) or not (
+            n_components == "bic" or (isinstance(n_components, int) and n_components >= 1)
+        ):
             raise SkillError(f"expected n_components >= 1 or 'bic', got {n_components!r}")
+        if pose not in (None, True, False):
+            raise SkillError(f"expected pose as true, false or null, got {pose!r}")
         for name, value in (("kp", kp), ("kd", kd), ("alpha_z", alpha_z), ("tol_rot", tol_rot)):
             if not (math.isfinite(value) and value > 0.0):
                 raise SkillError(f"expected {name} > 0, got {value!r}")
@@ -214,6 +218,7 @@ class GMRDMP(RolloutMixin, Skill):
                 lin, geo_rot, taus, self.alpha_z, self.alpha_z / 4.0, inv, n_pos
             )
         self.model_ = self._fit(data)
+        self.training_data_ = data  # (n, 1 + n_out) rows [s, targets]; not saved with the model
         self.start_ = np.mean([y[0] for y in ys], axis=0)
         self.goal_ = np.mean([y[-1] for y in ys], axis=0)
         if is_pose:

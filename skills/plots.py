@@ -68,6 +68,19 @@ def plot_gmr(
     return path
 
 
+def plot_primitive_gmr(prim: object, path: str | Path) -> Path:
+    """:func:`plot_gmr` of a GMRDMP just trained (joint GMR mode) on its own training rows."""
+    from skills.gmr import GMR as _GMR
+
+    model = prim.model_  # type: ignore[attr-defined]
+    data = getattr(prim, "training_data_", None)
+    if not isinstance(model, _GMR) or data is None:
+        from skills.exceptions import SkillError
+
+        raise SkillError("expected a GMRDMP trained in this process with gmr_mode='joint'")
+    return plot_gmr(data, model.gmm, path)
+
+
 def plot_reproductions(
     prim: object,
     demos: Sequence[FloatArray],

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from hypothesis import given
+from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from skills import GMRDMP
@@ -47,3 +47,23 @@ def test_start_and_goal_coinciding_in_a_dimension_stays_bounded(demos_pose, scal
         _, out = prim.open_loop(dt=0.01)
         assert np.abs(out).max() < 2.0  # metres: no blow-up
         assert np.linalg.norm(out[-1] - goal) < 1e-3
+
+
+_PRIMS: dict[str, GMRDMP] = {}
+
+
+@settings(max_examples=25, deadline=None)
+@given(
+    start=st.lists(st.floats(-1.0, 1.0), min_size=2, max_size=2).map(np.array),
+    goal=st.lists(st.floats(-1.0, 1.0), min_size=2, max_size=2).map(np.array),
+)
+def test_forcing_primitive_with_similarity_scaling_always_converges(
+    demos_pose, start: np.ndarray, goal: np.ndarray
+) -> None:
+    if "p" not in _PRIMS:
+        T, Y = demos_pose
+        _PRIMS["p"] = GMRDMP(formulation="forcing").imitate(T, Y[:, :, :2])
+    prim = _PRIMS["p"]
+    prim.configure(start=start, goal=goal)
+    _, out = prim.open_loop(dt=0.02)
+    assert np.linalg.norm(out[-1] - goal) < 1e-3

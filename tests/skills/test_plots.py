@@ -30,3 +30,11 @@ def test_two_dimensional_reproductions(tmp_path: Path, demos_pose) -> None:
     p = plot_reproductions(prim, list(Y[:, :, :2]), [Y[0, 0, :2]], [Y[0, -1, :2]],
                            tmp_path / "xy.png")
     assert p.stat().st_size > 1000
+
+
+def test_gmr_figure_of_a_trained_primitive(tmp_path: Path, demos_pose) -> None:
+    from skills.plots import plot_primitive_gmr
+
+    T, Y = demos_pose
+    prim = GMRDMP(n_components=4).imitate(T, Y)
+    assert plot_primitive_gmr(prim, tmp_path / "g.png").stat().st_size > 1000
