@@ -1,0 +1,47 @@
+"""Fixtures of the orchestrator tests: a pour task with synthetic demonstrations."""
+
+from __future__ import annotations
+
+import os
+import shutil
+import sys
+from pathlib import Path
+
+import pytest
+
+from orchestrator.testing.synthetic_demos import write_pour_demos
+
+REPO = Path(__file__).resolve().parents[2]
+POUR_YAML = REPO / "tasks" / "pour.yaml"
+
+
+@pytest.fixture(scope="session")
+def pour_dir(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    """A folder with a copy of tasks/pour.yaml and synthetic demos in ``demos/``."""
+    root = tmp_path_factory.mktemp("pour")
+    shutil.copy(POUR_YAML, root / "pour.yaml")
+    write_pour_demos(root / "demos", n=14, seed=0)
+    return root
+
+
+@pytest.fixture(scope="session")
+def pour_task(pour_dir: Path) -> Path:
+    """The pour task file (skills trained once per session, cached under the tmp dir)."""
+    from orchestrator.schema.loader import load_task_file
+    from orchestrator.skill_runner import train_runners
+
+    path = pour_dir / "pour.yaml"
+    train_runners(load_task_file(path, check_world=False))
+    return path
+
+
+def cli_env() -> dict[str, str]:
+    """Environment for running the CLI in a subprocess from this checkout."""
+    env = dict(os.environ)
+    env["PYTHONPATH"] = os.pathsep.join([str(REPO), env.get("PYTHONPATH", "")]).rstrip(os.pathsep)
+    return env
+
+
+def cli(module: str) -> list[str]:
+    """Command line running ``python -m orchestrator.cli.<module>``."""
+    return [sys.executable, "-m", f"orchestrator.cli.{module}"]
