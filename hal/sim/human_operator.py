@@ -35,6 +35,7 @@ from hal.teleop.body_frame import (
     elbow_object,
     wrist_object,
 )
+from hal.teleop.calibration import ArmCalibration, Calibration
 from hal.teleop.cartesian import RobotShoulder
 
 RATE_HZ = 100.0
@@ -153,6 +154,16 @@ class HumanOperator:
             for s, a in self.arms.items()
         }
         return MocapSession(name, RATE_HZ, faulty, meta)
+
+    def true_calibration(self) -> Calibration:
+        """The calibration a perfect procedure would find (for tests and benchmarks)."""
+        return Calibration(
+            {
+                s: ArmCalibration(s, a.shoulder.copy(), a.misalignment_rotation.as_quat(), a.length)
+                for s, a in self.arms.items()
+            },
+            source=f"operator{self.seed}-true",
+        )
 
     # -- calibration ---------------------------------------------------------------------
     def calibration_session(self) -> MocapSession:
