@@ -45,3 +45,14 @@ def cli_env() -> dict[str, str]:
 def cli(module: str) -> list[str]:
     """Command line running ``python -m orchestrator.cli.<module>``."""
     return [sys.executable, "-m", f"orchestrator.cli.{module}"]
+
+
+def pytest_collection_modifyitems(config: pytest.Config, items: list[pytest.Item]) -> None:
+    """Skip the orchestrator's ``slow`` tests unless ``-m slow`` or ``RUN_SLOW=1``."""
+    if "slow" in (config.getoption("markexpr") or "") or os.environ.get("RUN_SLOW") == "1":
+        return
+    skip = pytest.mark.skip(reason="slow: run with -m slow or RUN_SLOW=1")
+    here = Path(__file__).parent
+    for item in items:
+        if "slow" in item.keywords and here in Path(str(item.fspath)).parents:
+            item.add_marker(skip)
