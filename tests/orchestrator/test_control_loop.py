@@ -27,7 +27,9 @@ def test_reach_goal_follows_the_glass_when_the_left_arm_moves(pour_task: Path) -
     def move_glass(lp: ControlLoop) -> None:
         if lp.state == "reach_glass" and lp.active is not None and lp.active.phase == "move":
             if lp.robot.time - lp.active.started < 1.0:  # 4 cm toward +y in the first second
-                left.set_joint_velocities(ik.joint_velocities(np.array([0, 0.04, 0, 0, 0, 0]), 0.01))
+                left.set_joint_velocities(
+                    ik.joint_velocities(np.array([0, 0.04, 0, 0, 0, 0]), 0.01)
+                )
 
     def record(record: object) -> None:
         if loop.state == "pour":

@@ -61,12 +61,27 @@ def test_log_reads_back_in_the_mcap_reader_with_schemas_and_metadata(log_file: P
     result = {k: json.loads(v) for k, v in meta["result"].items()}
     assert result["outcome"] == "done" and result["poured_ml"] > 100
     assert {"outcome", "poured_ml", "spilled_ml"} <= set(result)
-    assert attachments == {"task/pour.yaml", "skills/grasp_bottle.json",
-                           "skills/reach_glass.json", "skills/pour.json"}
+    assert attachments == {
+        "task/pour.yaml",
+        "skills/grasp_bottle.json",
+        "skills/reach_glass.json",
+        "skills/pour.json",
+    }
     assert [(t["source"], t["dest"]) for t in transitions] == [
-        ("grasp_bottle", "reach_glass"), ("reach_glass", "pour"), ("pour", "done")]
-    assert {"time", "trigger", "source", "dest", "outcome", "reason", "time_in_state",
-            "goal"} <= set(transitions[0])
+        ("grasp_bottle", "reach_glass"),
+        ("reach_glass", "pour"),
+        ("pour", "done"),
+    ]
+    assert {
+        "time",
+        "trigger",
+        "source",
+        "dest",
+        "outcome",
+        "reason",
+        "time_in_state",
+        "goal",
+    } <= set(transitions[0])
 
 
 def test_log_reads_back_in_an_independent_parser(log_file: Path) -> None:
@@ -74,11 +89,12 @@ def test_log_reads_back_in_an_independent_parser(log_file: Path) -> None:
     assert parsed.complete
     by_topic = Counter(parsed.channels[cid][0] for cid, _, _ in parsed.messages)
     with log_file.open("rb") as f:
-        stats = make_reader(f).get_summary().statistics  # type: ignore[union-attr]
-    assert sum(by_topic.values()) == stats.message_count
+        summary = make_reader(f).get_summary()
+    assert summary is not None and summary.statistics is not None
+    assert sum(by_topic.values()) == summary.statistics.message_count
     assert by_topic["/task/transitions"] == 3
     assert by_topic["/robot/joint_states"] == by_topic["/task/status"] > 500
-    for cid, _, data in parsed.messages:
+    for _cid, _, data in parsed.messages:
         json.loads(data)  # every message is JSON
     tf = next(json.loads(d) for c, _, d in parsed.messages if parsed.channels[c][0] == "/tf")
     assert len(tf["transforms"]) > 40
@@ -105,7 +121,10 @@ def test_a_truncated_log_is_recovered_up_to_the_damage(log_file: Path, tmp_path:
 def _start(pour_task: Path, log: Path) -> subprocess.Popen[str]:
     return subprocess.Popen(
         [*cli("run_task"), str(pour_task), "--log", str(log), "--realtime", "--quiet"],
-        env=cli_env(), stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+        env=cli_env(),
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
     )
 
 

@@ -37,35 +37,91 @@ final: {done: success, failed: failure}
 CASES = [
     ("yaml_syntax", GOOD.replace("timeout: 5", "timeout: [5"), 10, r"YAML syntax error"),
     ("empty", "", 1, r"empty"),
-    ("unknown_key", GOOD.replace("timeout: 5", "timeout: 5\n    colour: red"), 10,
-     r"unknown key 'colour' \(allowed: .*timeout"),
-    ("unknown_skill", GOOD.replace("skill: s", "skill: nope"), 7,
-     r"unknown skill 'nope' \(allowed: s\)"),
-    ("missing_state", GOOD.replace("succeeded: b}", "succeeded: zz}"), 10,
-     r"unknown target 'zz' \(allowed: .*retry"),
-    ("unreachable", GOOD.replace("on: {succeeded: b}", "on: {succeeded: done}"), 11,
-     r"state 'b' is unreachable"),
+    (
+        "unknown_key",
+        GOOD.replace("timeout: 5", "timeout: 5\n    colour: red"),
+        10,
+        r"unknown key 'colour' \(allowed: .*timeout",
+    ),
+    (
+        "unknown_skill",
+        GOOD.replace("skill: s", "skill: nope"),
+        7,
+        r"unknown skill 'nope' \(allowed: s\)",
+    ),
+    (
+        "missing_state",
+        GOOD.replace("succeeded: b}", "succeeded: zz}"),
+        10,
+        r"unknown target 'zz' \(allowed: .*retry",
+    ),
+    (
+        "unreachable",
+        GOOD.replace("on: {succeeded: b}", "on: {succeeded: done}"),
+        11,
+        r"state 'b' is unreachable",
+    ),
     ("missing_initial", GOOD.replace("initial: a\n", ""), 1, r"field initial: required"),
-    ("unknown_initial", GOOD.replace("initial: a", "initial: q"), 14,
-     r"unknown initial state 'q' \(allowed: a, b\)"),
-    ("wrong_type", GOOD.replace("timeout: 5", "timeout: soon"), 9,
-     r"states.a.timeout: Input should be a valid number"),
-    ("negative_timeout", GOOD.replace("timeout: 5", "timeout: -1"), 9,
-     r"states.a.timeout: Input should be greater than 0"),
-    ("outside_workspace", GOOD.replace("offset: [0, 0, 0.05]", "offset: [0, 0, 3.0]"), 12,
-     r"goal position .* is outside the workspace"),
-    ("duplicate_key", GOOD.replace("timeout: 5", "timeout: 5\n    timeout: 6"), 10,
-     r"duplicate key 'timeout' \(first at line 9\)"),
-    ("python_tag", GOOD.replace("name: t", "name: !!python/object/apply:os.system [ls]"), 2,
-     r"YAML tag 'tag:yaml.org,2002:python/object/apply:os.system' is not allowed"),
-    ("alias_bomb", "a: &a [x, x, x, x, x, x, x, x, x, x]\n"
-     + "".join(f"{c}: &{c} [{', '.join(['*' + p] * 10)}]\n"
-               for p, c in zip("abcdefgh", "bcdefghi")) + GOOD, 1, r"more than 100000 nodes \(alias bomb\?\)"),
-    ("many_aliases", "a: &a x\nb: [" + ", ".join(["*a"] * 150) + "]\n" + GOOD, 2,
-     r"more than 100 aliases"),
-    ("bad_literal", GOOD.replace("arm", "arm").replace("goal: {from: bottle}",
-                                                       "goal: {from: bottle}\n    arm: middle"),
-     9, r"states.a.arm: Input should be 'left' or 'right'"),
+    (
+        "unknown_initial",
+        GOOD.replace("initial: a", "initial: q"),
+        14,
+        r"unknown initial state 'q' \(allowed: a, b\)",
+    ),
+    (
+        "wrong_type",
+        GOOD.replace("timeout: 5", "timeout: soon"),
+        9,
+        r"states.a.timeout: Input should be a valid number",
+    ),
+    (
+        "negative_timeout",
+        GOOD.replace("timeout: 5", "timeout: -1"),
+        9,
+        r"states.a.timeout: Input should be greater than 0",
+    ),
+    (
+        "outside_workspace",
+        GOOD.replace("offset: [0, 0, 0.05]", "offset: [0, 0, 3.0]"),
+        12,
+        r"goal position .* is outside the workspace",
+    ),
+    (
+        "duplicate_key",
+        GOOD.replace("timeout: 5", "timeout: 5\n    timeout: 6"),
+        10,
+        r"duplicate key 'timeout' \(first at line 9\)",
+    ),
+    (
+        "python_tag",
+        GOOD.replace("name: t", "name: !!python/object/apply:os.system [ls]"),
+        2,
+        r"YAML tag 'tag:yaml.org,2002:python/object/apply:os.system' is not allowed",
+    ),
+    (
+        "alias_bomb",
+        "a: &a [x, x, x, x, x, x, x, x, x, x]\n"
+        + "".join(
+            f"{c}: &{c} [{', '.join(['*' + p] * 10)}]\n" for p, c in zip("abcdefgh", "bcdefghi")
+        )
+        + GOOD,
+        1,
+        r"more than 100000 nodes \(alias bomb\?\)",
+    ),
+    (
+        "many_aliases",
+        "a: &a x\nb: [" + ", ".join(["*a"] * 150) + "]\n" + GOOD,
+        2,
+        r"more than 100 aliases",
+    ),
+    (
+        "bad_literal",
+        GOOD.replace("arm", "arm").replace(
+            "goal: {from: bottle}", "goal: {from: bottle}\n    arm: middle"
+        ),
+        9,
+        r"states.a.arm: Input should be 'left' or 'right'",
+    ),
 ]
 
 
@@ -99,7 +155,11 @@ def test_malformed_file_raises_task_file_error_with_file_and_line(
 
 @pytest.mark.parametrize(("name", "text", "line", "pattern"), CASES, ids=[c[0] for c in CASES])
 def test_run_task_exits_2_with_one_line_and_no_traceback(
-    task_dir: Path, name: str, text: str, line: int, pattern: str,
+    task_dir: Path,
+    name: str,
+    text: str,
+    line: int,
+    pattern: str,
     capsys: pytest.CaptureFixture[str],
 ) -> None:
     path = _write(task_dir, name, text)
@@ -121,8 +181,9 @@ def test_cli_subprocess_fails_fast_without_traceback(task_dir: Path, name: str) 
     text = next(c[1] for c in CASES if c[0] == name)
     path = _write(task_dir, name, text)
     start = time.perf_counter()
-    proc = subprocess.run([*cli("run_task"), str(path)], capture_output=True, text=True,
-                          env=cli_env(), timeout=30)
+    proc = subprocess.run(
+        [*cli("run_task"), str(path)], capture_output=True, text=True, env=cli_env(), timeout=30
+    )
     elapsed = time.perf_counter() - start
     assert proc.returncode == 2
     assert "Traceback" not in proc.stderr
