@@ -22,6 +22,7 @@ import numpy as np
 from scipy.spatial.transform import Rotation
 
 from hal.mocap.session import MocapSession
+from hal.mocap_source import MocapFrame
 from hal.sim.operator.arm_model import HumanArm
 from hal.sim.operator.faults import TrackerFaults, apply_faults
 from hal.sim.operator.min_jerk import segments
@@ -164,6 +165,20 @@ class HumanOperator:
             },
             source=f"operator{self.seed}-true",
         )
+
+    def frame_for_angles(
+        self, q: Mapping[str, FloatArray], body: FloatArray, index: int = 0
+    ) -> MocapFrame:
+        """A noise-free tracker frame for joint angles ``q`` (per side, (7,) rad) with the
+        body object at ``body`` (7,) in the tracker's world frame (tests, benchmarks)."""
+        r_body = Rotation.from_quat(body[3:])
+        poses: dict[str, FloatArray | None] = {"body": np.asarray(body, dtype=float)}
+        for side, arm in self.arms.items():
+            elbow, wrist = arm.forward(np.asarray(q[side])[None])
+            for name, m in ((elbow_object(side), elbow[0]), (wrist_object(side), wrist[0])):
+                p = body[:3] + r_body.apply(m[:3])
+                poses[name] = np.r_[p, (r_body * Rotation.from_quat(m[3:])).as_quat()]
+        return MocapFrame(index, index / RATE_HZ, poses)
 
     # -- calibration ---------------------------------------------------------------------
     def calibration_session(self) -> MocapSession:

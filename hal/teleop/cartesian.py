@@ -22,6 +22,7 @@ and calls :meth:`CartesianTeleop.tick` every second frame; it steps the robot.
 
 from __future__ import annotations
 
+import math
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
 
@@ -102,6 +103,28 @@ class RobotShoulder:
         return cls(np.array(s1), float(arm_length))
 
 
+_A: list[list[float]] = BODY_TO_BASE.tolist()
+
+
+def _matrix(pq: Sequence[float]) -> FloatArray:
+    T = np.eye(4)
+    T[:3, :3] = quat_to_matrix(pq[3:])
+    T[:3, 3] = pq[:3]
+    return T
+
+
+def _rotvec(q: Sequence[float]) -> list[float]:
+    """Rotation vector (rad) of unit quaternion ``q`` (the shorter way round)."""
+    x, y, z, w = q[0], q[1], q[2], q[3]
+    if w < 0.0:
+        x, y, z, w = -x, -y, -z, -w
+    n = math.sqrt(x * x + y * y + z * z)
+    if n < 1e-12:
+        return [2.0 * x, 2.0 * y, 2.0 * z]
+    k = 2.0 * math.atan2(n, w) / n
+    return [k * x, k * y, k * z]
+
+
 class CartesianTeleop:
     """Both arms (or ``sides``) of ``robot`` follow the operator's wrists.
 
@@ -138,8 +161,12 @@ class CartesianTeleop:
         }
         self._lo = {s: np.array([b[0] for b in self.config.workspace[s]]) for s in self.sides}
         self._hi = {s: np.array([b[1] for b in self.config.workspace[s]]) for s in self.sides}
-        self._previous: dict[str, FloatArray | None] = {s: None for s in self.sides}
-        self._feedforward = {s: np.zeros(6) for s in self.sides}
+        self._previous_pq: dict[str, list[float] | None] = {s: None for s in self.sides}
+        self._ff = {s: [0.0] * 6 for s in self.sides}
+        self._shoulder_h = {s: calibration[s].shoulder.tolist() for s in self.sides}
+        self._shoulder_r = {s: self.shoulders[s].position.tolist() for s in self.sides}
+        self._lo_l = {s: self._lo[s].tolist() for s in self.sides}
+        self._hi_l = {s: self._hi[s].tolist() for s in self.sides}
         self.last_targets: dict[str, FloatArray] = {}
 
     # -- input ---------------------------------------------------------------------------
@@ -152,6 +179,11 @@ class CartesianTeleop:
 
     def target(self, side: str) -> FloatArray | None:
         """(4, 4) gripper target in the base frame from the filtered poses, or None."""
+        pq = self._target(side)
+        return None if pq is None else _matrix(pq)
+
+    def _target(self, side: str) -> list[float] | None:
+        """The target as ``[x, y, z, qx, qy, qz, qw]`` (plain floats: the hot path)."""
         body = self.filters.value("body")
         wrist = self.filters.value(wrist_object(side))
         if body is None or wrist is None:
@@ -163,20 +195,27 @@ class CartesianTeleop:
             if elbow is not None:
                 qe = relative_pose(body, elbow)[3:]
                 q = qmul(qe, qmul(self._mis_inv[side], qmul(qconj(qe), q)))
-        return self.map_to_robot(side, np.array(w[:3]), q)
+        return self._map(side, w[:3], q)
+
+    def _map(self, side: str, p_body: Sequence[float], q_body: Sequence[float]) -> list[float]:
+        sh, s, lo, hi = (
+            self._shoulder_h[side],
+            self._scale[side],
+            self._lo_l[side],
+            self._hi_l[side],
+        )
+        d = [(p_body[i] - sh[i]) * s for i in range(3)]
+        A, o = _A, self._shoulder_r[side]
+        out = [
+            min(max(o[i] + A[i][0] * d[0] + A[i][1] * d[1] + A[i][2] * d[2], lo[i]), hi[i])
+            for i in range(3)
+        ]
+        return out + qmul(BODY_TO_BASE_QUAT, qmul(q_body, HAND_TO_GRIPPER_QUAT))
 
     def map_to_robot(self, side: str, p_body: FloatArray, q_body: Sequence[float]) -> FloatArray:
         """(4, 4) gripper pose for a wrist at ``p_body`` (3,) m and ``q_body`` (4,) in the
         body frame: scaling about the shoulders, then workspace saturation."""
-        cal = self.calibration[side]
-        p = (
-            self.shoulders[side].position
-            + BODY_TO_BASE @ (p_body - cal.shoulder) * self._scale[side]
-        )
-        T = np.eye(4)
-        T[:3, 3] = np.minimum(np.maximum(p, self._lo[side]), self._hi[side])
-        T[:3, :3] = quat_to_matrix(qmul(BODY_TO_BASE_QUAT, qmul(q_body, HAND_TO_GRIPPER_QUAT)))
-        return T
+        return _matrix(self._map(side, [float(v) for v in p_body], [float(v) for v in q_body]))
 
     def wrist_for(self, side: str, gripper: FloatArray) -> tuple[FloatArray, FloatArray]:
         """Inverse of :meth:`map_to_robot` without saturation: the wrist position (3,) and
@@ -194,31 +233,33 @@ class CartesianTeleop:
     # -- control -------------------------------------------------------------------------
     def tick(self) -> dict[str, FloatArray]:
         """One teleoperation period for every arm; returns the commanded qdot per arm."""
-        T = self.config.period
         c = self.config
+        T = c.period
+        kp, kr, a = c.gain_position, c.gain_rotation, c.feedforward_smoothing
         out = {}
         for side in self.sides:
-            target = self.target(side)
-            if target is None:
+            pq = self._target(side)
+            if pq is None:
                 continue
+            target = _matrix(pq)
             arm = self.arms[side]
             q = arm.state().q
             current = arm.forward_kinematics()
-            twist = np.empty(6)
-            twist[:3] = c.gain_position * (target[:3, 3] - current[:3, 3])
-            twist[3:] = c.gain_rotation * rotation_error(current[:3, :3], target[:3, :3])
-            prev = self._previous[side]
+            cp = current[:3, 3].tolist()
+            rot = rotation_error(current[:3, :3], target[:3, :3]).tolist()
+            twist = [kp * (pq[0] - cp[0]), kp * (pq[1] - cp[1]), kp * (pq[2] - cp[2])]
+            twist += [kr * rot[0], kr * rot[1], kr * rot[2]]
+            prev = self._previous_pq[side]
             if c.feedforward and prev is not None:
-                a = c.feedforward_smoothing
-                ff = np.empty(6)
-                ff[:3] = (target[:3, 3] - prev[:3, 3]) / T
-                ff[3:] = rotation_error(prev[:3, :3], target[:3, :3]) / T
-                ff = a * self._feedforward[side] + (1.0 - a) * ff
-                self._feedforward[side] = ff
-                twist += ff
-            self._previous[side] = target
+                w = _rotvec(qmul(pq[3:], qconj(prev[3:])))
+                raw = [(pq[i] - prev[i]) / T for i in range(3)] + [v / T for v in w]
+                old = self._ff[side]
+                ff = [a * old[i] + (1.0 - a) * raw[i] for i in range(6)]
+                self._ff[side] = ff
+                twist = [twist[i] + ff[i] for i in range(6)]
+            self._previous_pq[side] = pq
             self.last_targets[side] = target
-            qdot = self.ik[side].joint_velocities(twist, T, q=q, jacobian=arm.jacobian(None, q))
+            qdot = self.ik[side].joint_velocities(np.array(twist), T, q=q, jacobian=arm.jacobian())
             if c.command == "velocity":
                 arm.set_joint_velocities(qdot)
             else:
@@ -229,5 +270,5 @@ class CartesianTeleop:
     def reset(self) -> None:
         """Forget the filter state and the previous targets."""
         self.filters.reset()
-        self._previous = {s: None for s in self.sides}
-        self._feedforward = {s: np.zeros(6) for s in self.sides}
+        self._previous_pq = {s: None for s in self.sides}
+        self._ff = {s: [0.0] * 6 for s in self.sides}

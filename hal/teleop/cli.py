@@ -6,7 +6,9 @@
 ``python -m hal.teleop sessions --task pour --n 2 --seed 0 --out DIR [--format csv]``
     writes the operator's mocap sessions (calibration and task) to files.
 ``python -m hal.teleop teach --calibration CAL --session TASK --out DEMO.mcap``
-    teaches from recorded session files (MCAP or Vicon CSV) on a fresh simulated Baxter.
+    teaches from recorded session files on a fresh simulated Baxter. The calibration may be
+    MCAP or Vicon CSV (a CSV has no metadata: give ``--shoulder-window T0 T1`` and
+    ``--straight-window T0 T1``); the task session must be MCAP with the scene metadata.
 
 Exit status 0 on success, 2 on a framework error (e.g. a failed calibration: nothing is
 written), with a one-line message on stderr.
@@ -25,11 +27,12 @@ from pathlib import Path
 from hal.exceptions import FrameworkError
 from hal.mocap.mcap_io import write_session_mcap
 from hal.mocap.replay import ReplaySource
-from hal.mocap.session import read_session
+from hal.mocap.session import MocapSession, read_session
 from hal.mocap.vicon_csv import write_vicon_csv
 from hal.sim.human_operator import HumanOperator
 from hal.sim.operator.scene import build_robot
 from hal.sim.operator.task_motions import TASKS
+from hal.teleop.calibration import Calibration, calibrate
 from hal.teleop.simulated import (
     demo_seed,
     outcome,
@@ -83,7 +86,12 @@ def _sessions(args: argparse.Namespace) -> int:
 
 
 def _teach(args: argparse.Namespace) -> int:
-    calibration = read_session(args.calibration)
+    cal_session = read_session(args.calibration)
+    calibration: Calibration | MocapSession = cal_session
+    if args.shoulder_window or args.straight_window:
+        calibration = calibrate(
+            cal_session, shoulder_window=args.shoulder_window, straight_window=args.straight_window
+        )
     session = read_session(args.session)
     if "task" not in session.metadata:
         raise FrameworkError(f"{args.session}: no task metadata (task, bottle, glass, start)")
@@ -128,6 +136,15 @@ def build_parser() -> argparse.ArgumentParser:
     tea.add_argument("--session", required=True)
     tea.add_argument("--out", required=True)
     tea.add_argument("--mode", choices=MODES, default="cartesian")
+    for phase in ("shoulder", "straight"):
+        tea.add_argument(
+            f"--{phase}-window",
+            nargs=2,
+            type=float,
+            metavar=("T0", "T1"),
+            default=None,
+            help=f"{phase} calibration phase in s (default: from the recording's metadata)",
+        )
     tea.set_defaults(func=_teach)
     return parser
 

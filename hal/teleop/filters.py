@@ -60,6 +60,7 @@ class PoseFilter:
         """Forget every sample."""
         self._last: list[float] | None = None
         self._buffer: deque[list[float]] = deque(maxlen=self.window)
+        self._value: list[float] | None = None  # cache of value() until the next sample
         self.rejected = 0  #: consecutive rejected or missing samples
         self.total_rejected = 0  #: rejected or missing samples since the reset
 
@@ -68,31 +69,31 @@ class PoseFilter:
         """The last accepted raw sample (7 floats) or None."""
         return self._last
 
-    def accept(self, pose: Sequence[float] | None) -> bool:
+    def accept(self, pose: Sequence[float] | FloatArray | None) -> bool:
         """Run fault rejection on ``pose`` (7,) or None; push the result. True if accepted."""
         last = self._last
-        valid = pose is not None and not any(v != v for v in pose)  # NaN test
-        if valid:
-            p = [float(v) for v in pose]  # type: ignore[union-attr]
-            if last is None:
-                ok = True
-            else:
-                if p[3] * last[3] + p[4] * last[4] + p[5] * last[5] + p[6] * last[6] < 0.0:
-                    p[3], p[4], p[5], p[6] = -p[3], -p[4], -p[5], -p[6]
-                pj, qj = self.position_jump, self.quaternion_jump
-                ok = (
-                    abs(p[0] - last[0]) <= pj
-                    and abs(p[1] - last[1]) <= pj
-                    and abs(p[2] - last[2]) <= pj
-                    and abs(p[3] - last[3]) <= qj
-                    and abs(p[4] - last[4]) <= qj
-                    and abs(p[5] - last[5]) <= qj
-                    and abs(p[6] - last[6]) <= qj
-                )
-                if not ok and self.reacquire_after is not None:
-                    ok = self.rejected >= self.reacquire_after
-        else:
-            ok = False
+        p: list[float] = []
+        ok = False
+        if pose is not None:
+            p = pose.tolist() if isinstance(pose, np.ndarray) else [float(v) for v in pose]
+            if len(p) == 7 and math.isfinite(sum(p)):  # NaN or inf anywhere: a dropout
+                if last is None:
+                    ok = True
+                else:
+                    if p[3] * last[3] + p[4] * last[4] + p[5] * last[5] + p[6] * last[6] < 0.0:
+                        p[3], p[4], p[5], p[6] = -p[3], -p[4], -p[5], -p[6]
+                    pj, qj = self.position_jump, self.quaternion_jump
+                    ok = (
+                        abs(p[0] - last[0]) <= pj
+                        and abs(p[1] - last[1]) <= pj
+                        and abs(p[2] - last[2]) <= pj
+                        and abs(p[3] - last[3]) <= qj
+                        and abs(p[4] - last[4]) <= qj
+                        and abs(p[5] - last[5]) <= qj
+                        and abs(p[6] - last[6]) <= qj
+                    )
+                    if not ok and self.reacquire_after is not None:
+                        ok = self.rejected >= self.reacquire_after
         if ok:
             self._last = p
             self.rejected = 0
@@ -101,10 +102,13 @@ class PoseFilter:
             self.total_rejected += 1
         if self._last is not None:
             self._buffer.append(self._last)
+        self._value = None
         return ok
 
     def value(self) -> list[float] | None:
         """Moving average of the buffered samples (7 floats, unit quaternion) or None."""
+        if self._value is not None:
+            return self._value
         buf = self._buffer
         n = len(buf)
         if n == 0:
@@ -127,7 +131,8 @@ class PoseFilter:
                 qw += s[6]
         norm = math.sqrt(qx * qx + qy * qy + qz * qz + qw * qw)
         inv = 1.0 / n
-        return [sx * inv, sy * inv, sz * inv, qx / norm, qy / norm, qz / norm, qw / norm]
+        self._value = [sx * inv, sy * inv, sz * inv, qx / norm, qy / norm, qz / norm, qw / norm]
+        return self._value
 
     def update(self, pose: Sequence[float] | None) -> list[float] | None:
         """:meth:`accept` then :meth:`value`: the filtered pose after this sample."""

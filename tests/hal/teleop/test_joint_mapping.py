@@ -19,14 +19,7 @@ BODY = np.array([1.0, 2.0, 1.3, *Rotation.from_euler("z", 0.7).as_quat()])
 
 
 def frame_for(op: HumanOperator, q: dict[str, np.ndarray], index: int = 0) -> MocapFrame:
-    rb = Rotation.from_quat(BODY[3:])
-    poses = {"body": BODY}
-    for side, arm in op.arms.items():
-        elbow, wrist = arm.forward(q[side][None])
-        for name, m in ((f"elbow_{side}", elbow[0]), (f"wrist_{side}", wrist[0])):
-            p = BODY[:3] + rb.apply(m[:3])
-            poses[name] = np.r_[p, (rb * Rotation.from_quat(m[3:])).as_quat()]
-    return MocapFrame(index, index / 100.0, poses)
+    return op.frame_for_angles(q, BODY, index)
 
 
 def test_euler_extractions_match_scipy() -> None:

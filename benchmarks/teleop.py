@@ -1,0 +1,136 @@
+"""Teleoperation benchmark: prints ONE JSON object.
+
+``python benchmarks/teleop.py`` measures, on the simulated operator:
+
+* ``joint_mapping_max_error_rad``: largest error of the recovered human joint angles
+  t1..t5 over 500 random noise-free poses (target 1e-6);
+* ``cartesian_tracking_rms_mm``: worst RMS, over the three tasks (noise-free sessions),
+  of the gripper's distance to the scaled, saturated wrist target (target 5);
+* ``shoulder_calibration_error_mm`` / ``misalignment_error_deg`` /
+  ``arm_length_error_mm``: worst over 10 operators, with tracker noise, dropouts and
+  jumps (targets 10 mm, 1 deg);
+* ``tick_us_median`` / ``tick_us_p95``: one 50 Hz teleoperation tick, both arms: filter
+  two 100 Hz frames, map, one IK step, send the commands (target 200; robot steps excluded);
+* ``record_42_demos_s``: recording the 42 shipped demonstrations (target 30).
+"""
+
+from __future__ import annotations
+
+import json
+import tempfile
+import time
+
+import numpy as np
+from scipy.spatial.transform import Rotation
+
+from hal.mocap import ReplaySource
+from hal.sim import SimBaxter, SimBaxterConfig
+from hal.sim.human_operator import HumanOperator, OperatorConfig
+from hal.sim.operator.faults import TrackerFaults
+from hal.sim.operator.scene import build_robot
+from hal.teleop import CartesianTeleop, JointMappingTeleop, calibrate
+from hal.teleop.cli import main as cli_main
+from hal.teleop.simulated import robot_reference
+from hal.teleop.teach import align
+
+CLEAN = OperatorConfig(faults=TrackerFaults.none())
+BODY = np.array([1.0, 2.0, 1.3, *Rotation.from_euler("z", 0.7).as_quat()])
+
+
+def joint_mapping_error() -> float:
+    op = HumanOperator(robot_reference(), 3, CLEAN)
+    teleop = JointMappingTeleop(
+        SimBaxter(SimBaxterConfig(check_collisions=False)), op.true_calibration()
+    )
+    rng = np.random.default_rng(0)
+    worst = 0.0
+    for _ in range(500):
+        q = {
+            s: np.r_[
+                rng.uniform(-1.2, 1.2, 3),
+                rng.uniform(0.1, 2.0),
+                rng.uniform(-1.2, 1.2),
+                rng.uniform(-0.8, 0.8),
+                0.0,
+            ]
+            for s in ("left", "right")
+        }
+        teleop.reset()
+        teleop.feed(op.frame_for_angles(q, BODY))
+        for side in q:
+            got = teleop.human_angles(side)
+            assert got is not None
+            worst = max(worst, float(np.max(np.abs(np.asarray(got) - q[side][:5]))))
+    return worst
+
+
+def cartesian(seed: int = 1) -> tuple[float, list[float]]:
+    """Worst tracking RMS (mm) over the tasks, and the tick times (us) of the runs."""
+    worst, ticks = 0.0, []
+    for task in ("grasp_bottle", "reach_glass", "pour"):
+        op = HumanOperator(robot_reference(), seed, CLEAN if seed == 1 else OperatorConfig())
+        session, scene, path = op.task_session(task)
+        robot = build_robot(task, scene, path)
+        teleop = CartesianTeleop(robot, op.true_calibration())
+        source = ReplaySource(session)
+        align(robot, teleop, source)
+        errors = []
+        while True:
+            t0 = time.perf_counter()
+            a, b = source.next_frame(), source.next_frame()
+            if b is None or a is None:
+                break
+            teleop.feed(a)
+            teleop.feed(b)
+            teleop.tick()
+            ticks.append((time.perf_counter() - t0) * 1e6)
+            robot.step()
+            robot.step()
+            ee = robot.arm("right").forward_kinematics()[:3, 3]
+            errors.append(np.linalg.norm(ee - teleop.last_targets["right"][:3, 3]))
+        worst = max(worst, float(np.sqrt(np.mean(np.square(errors)))) * 1000.0)
+    return worst, ticks
+
+
+def calibration_errors() -> dict[str, float]:
+    sh, mis, length = 0.0, 0.0, 0.0
+    for seed in range(10):
+        op = HumanOperator(robot_reference(), 100 + seed)
+        cal = calibrate(op.calibration_session())
+        for side, arm in op.arms.items():
+            sh = max(sh, float(np.linalg.norm(cal[side].shoulder - arm.shoulder)))
+            rel = Rotation.from_quat(cal[side].misalignment).inv() * arm.misalignment_rotation
+            mis = max(mis, float(np.degrees(rel.magnitude())))
+            length = max(length, abs(cal[side].arm_length - arm.length))
+    return {
+        "shoulder_calibration_error_mm": round(sh * 1000, 3),
+        "misalignment_error_deg": round(mis, 4),
+        "arm_length_error_mm": round(length * 1000, 3),
+    }
+
+
+def record_all() -> float:
+    with tempfile.TemporaryDirectory() as tmp:
+        t0 = time.perf_counter()
+        cli_main(["record", "--task", "all", "--out", tmp, "--n", "14", "--seed", "0"])
+        return time.perf_counter() - t0
+
+
+def main() -> None:
+    import contextlib
+    import io
+
+    result: dict[str, object] = {"joint_mapping_max_error_rad": joint_mapping_error()}
+    rms, _ = cartesian(seed=1)
+    _, ticks = cartesian(seed=2)  # with tracker faults: the realistic tick
+    result["cartesian_tracking_rms_mm"] = round(rms, 3)
+    result.update(calibration_errors())
+    result["tick_us_median"] = round(float(np.median(ticks)), 1)
+    result["tick_us_p95"] = round(float(np.percentile(ticks, 95)), 1)
+    with contextlib.redirect_stdout(io.StringIO()):
+        result["record_42_demos_s"] = round(record_all(), 2)
+    print(json.dumps(result))
+
+
+if __name__ == "__main__":
+    main()
