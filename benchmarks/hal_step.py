@@ -8,7 +8,10 @@ Prints one JSON object::
 (commands renewed every step, as a 100 Hz controller does), forward kinematics of both
 grippers, grippers and world updated, no collision check. ``collision_check_us_median``:
 one full check of every collision pair (arms, torso, head, pedestal, table) with
-Pinocchio + coal. Targets (2-core machine): <= 30 us and <= 300 us.
+Pinocchio + coal, through a dynamic-AABB-tree broad phase;
+``collision_check_pairwise_us_median``: the same check pair by pair (Pinocchio's plain
+``computeCollisions``), the peer, on the same configurations (answers asserted equal).
+Targets (2-core machine): <= 30 us and <= 300 us.
 """
 
 from __future__ import annotations
@@ -38,7 +41,7 @@ def bench_step(n: int) -> list[float]:
     return times
 
 
-def bench_collision(n: int) -> tuple[list[float], int]:
+def bench_collision(n: int) -> tuple[list[float], list[float], int]:
     robot = SimBaxter()
     assert robot.collisions is not None
     rng = np.random.default_rng(1)
@@ -49,12 +52,17 @@ def bench_collision(n: int) -> tuple[list[float], int]:
             sl = robot.sim_arm(arm.name).sl
             q[sl] = np.clip(q[sl] + rng.normal(0.0, 0.05, 7), arm.lower, arm.upper)
         configs.append(q)
-    times = []
+    broad, pairwise = [], []
     for q in configs:
         t0 = time.perf_counter()
-        robot.collisions.in_collision(q)
-        times.append(time.perf_counter() - t0)
-    return times, robot.collisions.n_pairs
+        a = robot.collisions.in_collision(q)
+        t1 = time.perf_counter()
+        b = robot.collisions.in_collision_pairwise(q)
+        t2 = time.perf_counter()
+        assert a == b
+        broad.append(t1 - t0)
+        pairwise.append(t2 - t1)
+    return broad, pairwise, robot.collisions.n_pairs
 
 
 def main() -> None:
@@ -63,7 +71,7 @@ def main() -> None:
     parser.add_argument("--checks", type=int, default=3000)
     args = parser.parse_args()
     steps = bench_step(args.steps)
-    checks, n_pairs = bench_collision(args.checks)
+    checks, pairwise, n_pairs = bench_collision(args.checks)
     print(
         json.dumps(
             {
@@ -71,6 +79,7 @@ def main() -> None:
                 "step_us_p90": round(float(np.percentile(steps, 90)) * 1e6, 2),
                 "collision_check_us_median": round(float(np.median(checks)) * 1e6, 2),
                 "collision_check_us_p90": round(float(np.percentile(checks, 90)) * 1e6, 2),
+                "collision_check_pairwise_us_median": round(float(np.median(pairwise)) * 1e6, 2),
                 "collision_pairs": n_pairs,
                 "targets": {"step_us_median": 30, "collision_check_us_median": 300},
                 "steps": args.steps,

@@ -122,3 +122,19 @@ def test_glass_offset_out_of_reach_is_an_error() -> None:
 
     with pytest.raises(HalError, match="out of the left arm's reach"):
         SimBaxter(SimBaxterConfig(world=WorldConfig(glass_offset=(2.0, 0.0, 0.0))))
+
+
+def test_broad_phase_gives_the_same_answers_as_the_pairwise_check() -> None:
+    robot = SimBaxter(SimBaxterConfig(glass_in_left=False))
+    checker = robot.collisions
+    assert checker is not None
+    rng = np.random.default_rng(3)
+    left, right = robot.sim_arm("left"), robot.sim_arm("right")
+    answers = []
+    for _ in range(400):
+        q = robot.q.copy()
+        q[left.sl] = rng.uniform(left.lower, left.upper)
+        q[right.sl] = rng.uniform(right.lower, right.upper)
+        answers.append((checker.in_collision(q), checker.in_collision_pairwise(q)))
+    assert all(a == b for a, b in answers)
+    assert 50 < sum(a for a, _ in answers) < 390  # both outcomes are exercised
