@@ -53,3 +53,44 @@ def test_pour_succeeds_over_100_seeds(pour_task: Path) -> None:
     assert outcomes["success"] >= 95, outcomes
     # every other run ended with a named outcome (a failure final), never a crash
     assert all(k == "success" or ":" in k for k in outcomes)
+
+
+SHIPPED = Path(__file__).resolve().parents[2] / "tasks"
+
+
+@pytest.mark.skipif(
+    not list(SHIPPED.glob("demos/pour/*.mcap")),
+    reason="the shipped demonstrations are not in tasks/demos",
+)
+def test_shipped_pour_task_succeeds_from_the_command_line(tmp_path: Path) -> None:
+    import json
+    import subprocess
+
+    from .conftest import cli, cli_env
+
+    log = tmp_path / "run.mcap"
+    proc = subprocess.run(
+        [
+            *cli("run_task"),
+            str(SHIPPED / "pour.yaml"),
+            "--log",
+            str(log),
+            "--json",
+            "--set",
+            f"models_dir={tmp_path / 'models'}",
+        ],
+        capture_output=True,
+        text=True,
+        env=cli_env(),
+        timeout=120,
+    )
+    assert proc.returncode == 0, proc.stderr
+    result = json.loads(proc.stdout.strip().splitlines()[-1])
+    assert result["outcome"] == "done"
+    assert result["states"] == ["grasp_bottle", "reach_glass", "pour"]
+    assert result["poured_ml"] > 100 and result["spilled_ml"] <= 10
+    assert [t["source"] for t in read_log(log).transitions] == [
+        "grasp_bottle",
+        "reach_glass",
+        "pour",
+    ]
