@@ -168,8 +168,10 @@ def read_demonstration(path: str | Path) -> Demonstration:
     try:
         with path.open("rb") as stream:
             reader = make_reader(stream)
-            for _schema, channel, message in reader.iter_messages(log_time_order=True):
-                msg = json.loads(message.data)
+            # written in time order per topic; reading in file order skips the reader's
+            # time-ordering heap (several times faster)
+            for _schema, channel, message in reader.iter_messages(log_time_order=False):
+                msg = json.loads(message.data.decode())
                 if channel.topic == "/demo/ee_pose":
                     t.append(message.log_time * 1e-9)
                     p, o = msg["pose"]["position"], msg["pose"]["orientation"]
@@ -197,6 +199,8 @@ def read_demonstration(path: str | Path) -> Demonstration:
             f"{path}: topics disagree in length (ee_pose {len(t)}, ee_velocity {len(lin)}, "
             f"joint_states {len(q)})"
         )
+    if np.any(np.diff(t) < 0):
+        raise DemonstrationError(f"{path}: /demo/ee_pose is not in time order")
     t0 = t[0]
     return Demonstration(
         t=np.asarray(t) - t0,
