@@ -167,7 +167,7 @@ class CartesianTeleop:
         self._shoulder_r = {s: self.shoulders[s].position.tolist() for s in self.sides}
         self._lo_l = {s: self._lo[s].tolist() for s in self.sides}
         self._hi_l = {s: self._hi[s].tolist() for s in self.sides}
-        self.last_targets: dict[str, FloatArray] = {}
+        self._last_pq: dict[str, list[float]] = {}
 
     # -- input ---------------------------------------------------------------------------
     def feed(self, frame: MocapFrame) -> None:
@@ -230,6 +230,11 @@ class CartesianTeleop:
         R = BODY_TO_BASE.T @ gripper[:3, :3] @ quat_to_matrix(HAND_TO_GRIPPER_QUAT).T
         return p, R
 
+    @property
+    def last_targets(self) -> dict[str, FloatArray]:
+        """(4, 4) gripper target of the last tick per arm (base frame)."""
+        return {side: _matrix(pq) for side, pq in self._last_pq.items()}
+
     # -- control -------------------------------------------------------------------------
     def tick(self) -> dict[str, FloatArray]:
         """One teleoperation period for every arm; returns the commanded qdot per arm."""
@@ -241,12 +246,12 @@ class CartesianTeleop:
             pq = self._target(side)
             if pq is None:
                 continue
-            target = _matrix(pq)
+            target_r = quat_to_matrix(pq[3:])
             arm = self.arms[side]
             q = arm.state().q
             current = arm.forward_kinematics()
             cp = current[:3, 3].tolist()
-            rot = rotation_error(current[:3, :3], target[:3, :3]).tolist()
+            rot = rotation_error(current[:3, :3], target_r).tolist()
             twist = [kp * (pq[0] - cp[0]), kp * (pq[1] - cp[1]), kp * (pq[2] - cp[2])]
             twist += [kr * rot[0], kr * rot[1], kr * rot[2]]
             prev = self._previous_pq[side]
@@ -258,7 +263,7 @@ class CartesianTeleop:
                 self._ff[side] = ff
                 twist = [twist[i] + ff[i] for i in range(6)]
             self._previous_pq[side] = pq
-            self.last_targets[side] = target
+            self._last_pq[side] = pq
             qdot = self.ik[side].joint_velocities(np.array(twist), T, q=q, jacobian=arm.jacobian())
             if c.command == "velocity":
                 arm.set_joint_velocities(qdot)
