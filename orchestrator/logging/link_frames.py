@@ -1,5 +1,8 @@
 """The robot's link transforms, parent-relative, as one ``foxglove.FrameTransforms`` message.
 
+Links fixed to their parent need not be sent at every update: :meth:`LinkFrames.message`
+sends all of them or only the moving ones (the logger sends all once a second).
+
 Foxglove animates a URDF from a transform tree: each link relative to its parent link.
 Computing 57 relative poses one by one costs about 1.5 ms; this module does it batched in
 numpy (one ``einsum`` for the rotations, a vectorised matrix-to-quaternion) and formats the
@@ -56,10 +59,30 @@ class LinkFrames:
         self.parent_names = [
             self.names[i] if i >= 0 else "base" for i in self.parent_index.tolist()
         ]
-        items = [_ONE % (p, c) for p, c in zip(self.parent_names, self.names) if p != c]
-        self._keep = np.array([p != c for p, c in zip(self.parent_names, self.names)])
-        self._fmt = '{"transforms":[' + ",".join(items) + "]}"
         self._pin = self._pinocchio_ids(robot)
+        pairs = list(zip(self.parent_names, self.names))
+        self._all = np.array([p != c for p, c in pairs])
+        self._moving = self._all & self._moving_links()
+        self._fmt_all = self._format(pairs, self._all)
+        self._fmt_moving = self._format(pairs, self._moving)
+
+    @staticmethod
+    def _format(pairs: list[tuple[str, str]], mask: np.ndarray) -> str:
+        items = [_ONE % pc for pc, keep in zip(pairs, mask.tolist()) if keep]
+        return '{"transforms":[' + ",".join(items) + "]}"
+
+    def _moving_links(self) -> np.ndarray:
+        """Links whose transform in their parent can change (a joint between them).
+
+        Without Pinocchio every link counts as moving.
+        """
+        if self._pin is None:
+            return np.ones(len(self.names), dtype=bool)
+        model, _, ids = self._pin
+        joint = [model.frames[i].parentJoint for i in ids]
+        return np.array(
+            [p < 0 or joint[p] != joint[i] for i, p in enumerate(self.parent_index.tolist())]
+        )
 
     @staticmethod
     def _pinocchio_ids(robot: Robot) -> tuple[Any, Any, list[int]] | None:
@@ -74,31 +97,49 @@ class LinkFrames:
             return None
         return (model, data, ids)
 
-    def poses(self) -> FloatArray:
-        """(n, 4, 4) link poses in the base frame, in :attr:`names` order."""
+    def poses(self, which: np.ndarray | None = None) -> FloatArray:
+        """(n, 4, 4) link poses in the base frame, for the link indices ``which``
+        (default: all, in :attr:`names` order)."""
+        idx = np.arange(len(self.names)) if which is None else which
         if self._pin is not None:
             import pinocchio as pin
 
             model, data, ids = self._pin
             pin.updateFramePlacements(model, data)
             oMf = data.oMf
-            return np.array([oMf[i].np for i in ids])
+            return np.array([oMf[ids[i]].np for i in idx.tolist()])
         links = self.robot.link_transforms()
-        return np.array([links[n] for n in self.names])
+        return np.array([links[self.names[i]] for i in idx.tolist()])
 
-    def relative(self) -> tuple[FloatArray, FloatArray]:
-        """((n, 3) translations, (n, 4) quaternions) of each link in its parent."""
-        T = self.poses()
-        P = np.where(self.parent_index[:, None, None] >= 0, T[self.parent_index], np.eye(4))
+    def relative(self, mask: np.ndarray | None = None) -> tuple[FloatArray, FloatArray]:
+        """((m, 3) translations, (m, 4) quaternions) of the links selected by ``mask``
+        (default: all) in their parents."""
+        child = np.flatnonzero(self._all if mask is None else mask)
+        parent = self.parent_index[child]
+        has_parent = parent >= 0
+        need = np.unique(np.concatenate([child, parent[has_parent]]))
+        T_need = self.poses(need)
+        pos = {int(k): n for n, k in enumerate(need.tolist())}
+        T = T_need[[pos[int(c)] for c in child.tolist()]]
+        P = np.tile(np.eye(4), (len(child), 1, 1))
+        if has_parent.any():
+            P[has_parent] = T_need[[pos[int(k)] for k in parent[has_parent].tolist()]]
         Rp, Rc = P[:, :3, :3], T[:, :3, :3]
         R = np.einsum("nji,njk->nik", Rp, Rc)
         p = np.einsum("nji,nj->ni", Rp, T[:, :3, 3] - P[:, :3, 3])
         return p, quats_from_matrices(R)
 
-    def message(self, ns: int) -> bytes:
-        """``foxglove.FrameTransforms`` JSON of every link at time ``ns``."""
-        p, q = self.relative()
+    @property
+    def n_moving(self) -> int:
+        """How many links move relative to their parent."""
+        return int(self._moving.sum())
+
+    def message(self, ns: int, everything: bool = True) -> bytes:
+        """``foxglove.FrameTransforms`` JSON at time ``ns``: every link, or (``everything``
+        False) only the links that can move relative to their parent."""
+        keep = self._all if everything else self._moving
+        p, q = self.relative(keep)
         sec, nsec = stamp(ns)
-        n = int(self._keep.sum())
-        rows = np.hstack([np.tile([sec, nsec], (n, 1)), p[self._keep], q[self._keep]])
-        return (self._fmt % tuple(rows.ravel().tolist())).encode()
+        rows = np.hstack([np.tile([sec, nsec], (len(p), 1)), p, q])
+        fmt = self._fmt_all if everything else self._fmt_moving
+        return (fmt % tuple(rows.ravel().tolist())).encode()

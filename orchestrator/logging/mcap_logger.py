@@ -7,8 +7,9 @@ Topics (JSON encoding, JSON Schemas in :mod:`orchestrator.logging.messages`):
 * ``/robot/joint_states`` (``baxter.JointState``): both arms' positions, velocities and
   commanded velocities;
 * ``/robot/<arm>/ee_pose`` (``foxglove.PoseInFrame``): the gripper frames;
-* ``/tf`` (``foxglove.FrameTransforms``): every link relative to its parent (the URDF
-  animates in Foxglove's 3-D panel), at ``links_hz``;
+* ``/tf`` (``foxglove.FrameTransforms``): the links relative to their parents (the URDF
+  animates in Foxglove's 3-D panel), at ``links_hz``: the moving links every time, all of
+  them once a (robot) second;
 * ``/events`` (``foxglove.Log``): clipped, timed-out, refused commands, gripper events;
 * ``/robot/grippers``, ``/world/objects``, ``/world/liquid`` at ``world_hz``.
 
@@ -103,6 +104,7 @@ class McapLogger:
         self._joint_fmt = msg.joint_state_formatter(names)
         self._world_every = max(1, round(rate / min(world_hz, rate)))
         self._links_msg = LinkFrames(self.robot) if self._links_every else None
+        self._links_all_ns = -(10**18)
         run = {**run_info, "time_offset_ns": self.offset_ns}
         self.writer.add_metadata("run", {k: json.dumps(v) for k, v in run.items()})
         loop.machine.subscribe(self.on_transition)
@@ -238,7 +240,11 @@ class McapLogger:
 
     def _links(self, ns: int) -> None:
         if self._links_msg is not None:
-            self._write("/tf", "foxglove.FrameTransforms", ns, self._links_msg.message(ns))
+            everything = ns - self._links_all_ns >= 1_000_000_000
+            if everything:
+                self._links_all_ns = ns
+            data = self._links_msg.message(ns, everything)
+            self._write("/tf", "foxglove.FrameTransforms", ns, data)
 
     # -- output --------------------------------------------------------------------------
     def flush(self) -> None:
