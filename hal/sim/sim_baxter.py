@@ -9,13 +9,15 @@ from dataclasses import dataclass, field
 import numpy as np
 import pinocchio as pin
 
-from hal.arm import Arm, ControlMode, FloatArray
-from hal.events import Event, EventBus, EventKind
+from hal.arm import Arm, FloatArray
+from hal.diff_ik import solve_ik
+from hal.events import EventBus
 from hal.exceptions import CommandError, HalError
 from hal.gripper import Gripper
 from hal.robot import Robot
 from hal.sim.baxter_model import load_model
 from hal.sim.collision_checker import CollisionChecker
+from hal.sim.motor_controller import MotorController
 from hal.sim.sim_arm import SimArm
 from hal.sim.sim_gripper import SimGripper
 from hal.sim.sim_world import SimWorld, WorldConfig
@@ -53,24 +55,6 @@ class SimBaxterConfig:
     q_right: Sequence[float] = RIGHT_START
     glass_in_left: bool = True
     world: WorldConfig = field(default_factory=WorldConfig)
-
-
-class _ClipTracker:
-    """Emits a clip event when clipping starts and at most once a second while it lasts."""
-
-    def __init__(self) -> None:
-        self.active = False
-        self.last = -np.inf
-
-    def should_emit(self, clipped: bool, now: float) -> bool:
-        if not clipped:
-            self.active = False
-            return False
-        emit = (not self.active) or now - self.last >= 1.0
-        self.active = True
-        if emit:
-            self.last = now
-        return emit
 
 
 class SimBaxter(Robot):
@@ -118,17 +102,6 @@ class SimBaxter(Robot):
             self._move_left_for_glass(np.asarray(c.world.glass_offset, dtype=float))
         self._arm_list = [self._arms["left"], self._arms["right"]]
         self._dt = 1.0 / c.rate_hz
-        self._timeout_s = c.velocity_timeout + 1e-9
-        self._zeros7 = np.zeros(7)
-        self._zeros7.flags.writeable = False
-        self._dq_buf = np.zeros(self.model.nq)
-        self._lower_all = np.full(self.model.nq, -np.inf)
-        self._upper_all = np.full(self.model.nq, np.inf)
-        for arm in self._arm_list:
-            self._lower_all[arm.sl] = arm.lower
-            self._upper_all[arm.sl] = arm.upper
-        self._limit_active = False
-        self._collision_active = False
         self._gripper_fids = {
             side: self.model.getFrameId(f"{side}_gripper") for side in ("left", "right")
         }
@@ -141,19 +114,13 @@ class SimBaxter(Robot):
             ]
             for side in ("left", "right")
         }
-        self._trackers = {
-            (side, kind): _ClipTracker()
-            for side in ("left", "right")
-            for kind in (
-                EventKind.VELOCITY_CLIPPED,
-                EventKind.POSITION_CLIPPED,
-                EventKind.COLLISION_REFUSED,
-            )
-        }
         table = np.eye(4)
         table[:3, 3] = c.world.table_center
         self.collisions: CollisionChecker | None = (
             CollisionChecker(self.model, table, c.world.table_size) if c.check_collisions else None
+        )
+        self.controller = MotorController(
+            self._arm_list, self.model.nq, self.events, c.velocity_timeout, self.collisions
         )
         self._update_kinematics()
         if self.collisions is not None:
@@ -168,8 +135,6 @@ class SimBaxter(Robot):
 
     def _move_left_for_glass(self, offset: FloatArray) -> None:
         """Solve the left arm's joints so that its gripper (and glass) moves by ``offset``."""
-        from hal.diff_ik import solve_ik  # local: diff_ik imports the arm interface only
-
         arm = self._arms["left"]
         target = arm.forward_kinematics(q=arm.q)
         target[:3, 3] += offset
@@ -261,86 +226,12 @@ class SimBaxter(Robot):
         self._update_kinematics()
         self._world.update(0.0, self._gripper_poses)
 
-    # -- the motor controller ----------------------------------------------------------
-    def _timeout(self, arm: SimArm) -> None:
-        arm.timed_out = True
-        self.events.emit(
-            Event(
-                self._time,
-                EventKind.VELOCITY_TIMEOUT,
-                arm.name,
-                f"{arm.name} arm: no velocity command for more than "
-                f"{self.config.velocity_timeout} s; stopping",
-                {"last_command_time": arm.velocity_stamp},
-            )
-        )
-
-    def _clip_event(self, arm: SimArm, kind: EventKind, mask: FloatArray, detail: dict) -> None:
-        joints = [arm.joint_names[i] for i in np.flatnonzero(mask)]
-        what = (
-            "velocity command above the limit"
-            if kind is EventKind.VELOCITY_CLIPPED
-            else ("joint limit reached")
-        )
-        action = "clipped" if kind is EventKind.VELOCITY_CLIPPED else "held at the limit"
-        self.events.emit(
-            Event(
-                self._time,
-                kind,
-                arm.name,
-                f"{arm.name} arm: {what} for {', '.join(joints)}; {action}",
-                {"joints": joints, **detail},
-            )
-        )
-
-    def _arm_velocity(self, arm: SimArm, dt: float) -> FloatArray:
-        """The joint velocity the motor controller applies for ``arm`` this step."""
-        vmax = arm.velocity_limit
-        if arm.mode is ControlMode.VELOCITY:
-            if self._time - arm.velocity_stamp > self._timeout_s:
-                if not arm.timed_out:
-                    self._timeout(arm)
-                return self._zeros7
-            dq = arm.velocity_command
-            clipped = np.minimum(np.maximum(dq, -vmax), vmax)
-            tracker = self._trackers[(arm.name, EventKind.VELOCITY_CLIPPED)]
-            over = clipped != dq
-            if over.any() or tracker.active:
-                if tracker.should_emit(bool(over.any()), self._time):
-                    self._clip_event(
-                        arm,
-                        EventKind.VELOCITY_CLIPPED,
-                        over,
-                        {"requested": dq.tolist(), "applied": clipped.tolist()},
-                    )
-            return clipped
-        vlim = vmax * arm.position_speed if arm.mode is ControlMode.POSITION else vmax
-        err = (arm.target - self.q[arm.sl]) * (1.0 / dt)
-        return np.minimum(np.maximum(err, -vlim), vlim)
-
     def step(self) -> None:
         dt = self._dt
         q_old = self.q
-        dq = self._dq_buf
-        for arm in self._arm_list:
-            dq[arm.sl] = self._arm_velocity(arm, dt)
-        q_next = q_old + dq * dt
-        q_new = np.minimum(np.maximum(q_next, self._lower_all), self._upper_all)
-        if (q_new != q_next).any() or self._limit_active:
-            self._limit_events(q_new, q_next)
-        moved = [arm for arm in self._arm_list if (q_new[arm.sl] != q_old[arm.sl]).any()]
         self._step_count += 1
-        if (
-            self.collisions is not None
-            and moved
-            and self._step_count % self.config.collision_every == 0
-            and self.collisions.in_collision(q_new)
-        ):
-            q_new = self._refuse_colliding(q_old, q_new, moved)
-        elif self._collision_active:
-            self._collision_active = False
-            for arm in self._arm_list:
-                self._trackers[(arm.name, EventKind.COLLISION_REFUSED)].active = False
+        check = self._step_count % self.config.collision_every == 0
+        q_new = self.controller.next_configuration(q_old, dt, self._time, check)
         vel = (q_new - q_old) * (1.0 / dt)
         for arm in self._arm_list:
             arm.dq = vel[arm.sl]
@@ -351,51 +242,3 @@ class SimBaxter(Robot):
             if gripper.is_moving:
                 gripper.step(dt)
         self._world.update(dt, self._gripper_poses)
-
-    def _limit_events(self, q_new: FloatArray, q_next: FloatArray) -> None:
-        active = False
-        for arm in self._arm_list:
-            hit = q_new[arm.sl] != q_next[arm.sl]
-            tracker = self._trackers[(arm.name, EventKind.POSITION_CLIPPED)]
-            if tracker.should_emit(bool(hit.any()), self._time):
-                self._clip_event(arm, EventKind.POSITION_CLIPPED, hit, {})
-            active = active or tracker.active
-        self._limit_active = active
-
-    def _refuse_colliding(
-        self, q_old: FloatArray, q_new: FloatArray, moved: list[SimArm]
-    ) -> FloatArray:
-        assert self.collisions is not None
-        pairs = self.collisions.colliding_pairs(q_new)
-        refused = []
-        if len(moved) == 2:
-            for arm in moved:
-                solo = q_old.copy()
-                solo[arm.sl] = q_new[arm.sl]
-                if self.collisions.in_collision(solo):
-                    refused.append(arm)
-        if not refused:
-            refused = list(moved)
-        out = q_new.copy()
-        self._collision_active = True
-        shown = "; ".join(f"{a} with {b}" for a, b in pairs[:4])
-        if len(pairs) > 4:
-            shown += f"; and {len(pairs) - 4} more"
-        for arm in self._arm_list:
-            tracker = self._trackers[(arm.name, EventKind.COLLISION_REFUSED)]
-            if arm not in refused:
-                tracker.should_emit(False, self._time)
-                continue
-            out[arm.sl] = q_old[arm.sl]
-            if not tracker.should_emit(True, self._time):
-                continue
-            self.events.emit(
-                Event(
-                    self._time,
-                    EventKind.COLLISION_REFUSED,
-                    arm.name,
-                    f"{arm.name} arm: command refused, it would collide ({shown})",
-                    {"pairs": [list(p) for p in pairs]},
-                )
-            )
-        return out

@@ -1,0 +1,208 @@
+"""How the simulated Baxter's motor controller turns commands into joint motion.
+
+Per step and arm: the command becomes a joint velocity (velocity mode: the last command,
+or zero once it is older than the timeout; position modes: toward the target at a limited
+speed), velocities are clipped to the URDF limits, positions to the joint limits, and a
+configuration that collides is refused for the arm that causes it. Each of these is
+reported on the robot's event bus when it starts and at most once a second while it
+lasts, so a log shows every episode without a flood of identical lines.
+"""
+
+from __future__ import annotations
+
+from typing import TYPE_CHECKING
+
+import numpy as np
+
+from hal.arm import ControlMode, FloatArray
+from hal.events import Event, EventBus, EventKind
+
+if TYPE_CHECKING:
+    from hal.sim.collision_checker import CollisionChecker
+    from hal.sim.sim_arm import SimArm
+
+
+class EventThrottle:
+    """Decides when a lasting condition (a clip, a refusal) is reported: when it starts,
+    then at most once every ``period`` s while it lasts."""
+
+    def __init__(self, period: float = 1.0) -> None:
+        self.period = period
+        self.active = False
+        self.last = -np.inf
+
+    def should_emit(self, happening: bool, now: float) -> bool:
+        """Record whether the condition holds at ``now``; True when it should be reported."""
+        if not happening:
+            self.active = False
+            return False
+        emit = (not self.active) or now - self.last >= self.period
+        self.active = True
+        if emit:
+            self.last = now
+        return emit
+
+
+class MotorController:
+    """The command processing of :class:`~hal.sim.sim_baxter.SimBaxter`.
+
+    Args:
+        arms: the robot's arms, in the order of the configuration vector.
+        nq: size of the robot's configuration vector.
+        events: where events go.
+        velocity_timeout: s after which an unrenewed velocity command counts as zero.
+        collisions: the collision checker, or None to move without checking.
+    """
+
+    def __init__(
+        self,
+        arms: list[SimArm],
+        nq: int,
+        events: EventBus,
+        velocity_timeout: float,
+        collisions: CollisionChecker | None,
+    ) -> None:
+        self.arms = arms
+        self.events = events
+        self.velocity_timeout = velocity_timeout
+        self.collisions = collisions
+        self._timeout_s = velocity_timeout + 1e-9
+        self._zeros7 = np.zeros(7)
+        self._zeros7.flags.writeable = False
+        self._dq = np.zeros(nq)
+        self._lower = np.full(nq, -np.inf)
+        self._upper = np.full(nq, np.inf)
+        for arm in arms:
+            self._lower[arm.sl] = arm.lower
+            self._upper[arm.sl] = arm.upper
+        kinds = (
+            EventKind.VELOCITY_CLIPPED,
+            EventKind.POSITION_CLIPPED,
+            EventKind.COLLISION_REFUSED,
+        )
+        self._throttles = {(arm.name, kind): EventThrottle() for arm in arms for kind in kinds}
+        self._limit_active = False
+        self._collision_active = False
+
+    # -- one step ------------------------------------------------------------------------
+    def next_configuration(
+        self, q: FloatArray, dt: float, now: float, check_collisions: bool
+    ) -> FloatArray:
+        """The configuration after ``dt`` s from ``q`` (nq,), all safety rules applied."""
+        dq = self._dq
+        for arm in self.arms:
+            dq[arm.sl] = self._arm_velocity(arm, q, dt, now)
+        q_next = q + dq * dt
+        q_new = np.minimum(np.maximum(q_next, self._lower), self._upper)
+        if self._limit_active or (q_new != q_next).any():
+            self._limit_events(q_new, q_next, now)
+        if self.collisions is None or not check_collisions:
+            return q_new
+        moved = [arm for arm in self.arms if (q_new[arm.sl] != q[arm.sl]).any()]
+        if moved and self.collisions.in_collision(q_new):
+            return self._refuse_colliding(q, q_new, moved, now)
+        if self._collision_active:
+            self._collision_active = False
+            for arm in self.arms:
+                self._throttles[(arm.name, EventKind.COLLISION_REFUSED)].active = False
+        return q_new
+
+    def _arm_velocity(self, arm: SimArm, q: FloatArray, dt: float, now: float) -> FloatArray:
+        """The joint velocity applied for ``arm`` this step, in rad/s."""
+        vmax = arm.velocity_limit
+        if arm.mode is ControlMode.VELOCITY:
+            if now - arm.velocity_stamp > self._timeout_s:
+                if not arm.timed_out:
+                    arm.timed_out = True
+                    self.events.emit(
+                        Event(
+                            now,
+                            EventKind.VELOCITY_TIMEOUT,
+                            arm.name,
+                            f"{arm.name} arm: no velocity command for more than "
+                            f"{self.velocity_timeout} s; stopping",
+                            {"last_command_time": arm.velocity_stamp},
+                        )
+                    )
+                return self._zeros7
+            command = arm.velocity_command
+            clipped = np.minimum(np.maximum(command, -vmax), vmax)
+            over = clipped != command
+            throttle = self._throttles[(arm.name, EventKind.VELOCITY_CLIPPED)]
+            if (throttle.active or over.any()) and throttle.should_emit(bool(over.any()), now):
+                detail = {"requested": command.tolist(), "applied": clipped.tolist()}
+                self._clip_event(arm, EventKind.VELOCITY_CLIPPED, over, now, detail)
+            return clipped
+        vlim = vmax * arm.position_speed if arm.mode is ControlMode.POSITION else vmax
+        err = (arm.target - q[arm.sl]) * (1.0 / dt)
+        return np.minimum(np.maximum(err, -vlim), vlim)
+
+    # -- events --------------------------------------------------------------------------
+    def _clip_event(
+        self, arm: SimArm, kind: EventKind, mask: FloatArray, now: float, detail: dict
+    ) -> None:
+        joints = [arm.joint_names[i] for i in np.flatnonzero(mask)]
+        if kind is EventKind.VELOCITY_CLIPPED:
+            what, action = "velocity command above the limit", "clipped"
+        else:
+            what, action = "joint limit reached", "held at the limit"
+        self.events.emit(
+            Event(
+                now,
+                kind,
+                arm.name,
+                f"{arm.name} arm: {what} for {', '.join(joints)}; {action}",
+                {"joints": joints, **detail},
+            )
+        )
+
+    def _limit_events(self, q_new: FloatArray, q_next: FloatArray, now: float) -> None:
+        active = False
+        for arm in self.arms:
+            hit = q_new[arm.sl] != q_next[arm.sl]
+            throttle = self._throttles[(arm.name, EventKind.POSITION_CLIPPED)]
+            # position targets are clipped (and reported) when commanded; here only
+            # velocity commands can run into a limit
+            happening = bool(hit.any()) and arm.mode is ControlMode.VELOCITY
+            if throttle.should_emit(happening, now):
+                self._clip_event(arm, EventKind.POSITION_CLIPPED, hit, now, {})
+            active = active or throttle.active
+        self._limit_active = active
+
+    def _refuse_colliding(
+        self, q_old: FloatArray, q_new: FloatArray, moved: list[SimArm], now: float
+    ) -> FloatArray:
+        """``q_new`` with the motion of the arm(s) causing the collision undone."""
+        assert self.collisions is not None
+        pairs = self.collisions.colliding_pairs(q_new)
+        refused = []
+        if len(moved) == 2:  # blame an arm whose own motion collides
+            for arm in moved:
+                solo = q_old.copy()
+                solo[arm.sl] = q_new[arm.sl]
+                if self.collisions.in_collision(solo):
+                    refused.append(arm)
+        if not refused:  # only their motion together collides: stop both
+            refused = list(moved)
+        out = q_new.copy()
+        self._collision_active = True
+        shown = "; ".join(f"{a} with {b}" for a, b in pairs[:4])
+        if len(pairs) > 4:
+            shown += f"; and {len(pairs) - 4} more"
+        for arm in self.arms:
+            throttle = self._throttles[(arm.name, EventKind.COLLISION_REFUSED)]
+            if arm not in refused:
+                throttle.should_emit(False, now)
+                continue
+            out[arm.sl] = q_old[arm.sl]
+            if throttle.should_emit(True, now):
+                self.events.emit(
+                    Event(
+                        now,
+                        EventKind.COLLISION_REFUSED,
+                        arm.name,
+                        f"{arm.name} arm: command refused, it would collide ({shown})",
+                        {"pairs": [list(p) for p in pairs]},
+                    )
+                )
+        return out
