@@ -13,7 +13,7 @@ control loop or paced to the wall clock).
 from __future__ import annotations
 
 from abc import ABC, abstractmethod
-from collections.abc import Iterator, Mapping
+from collections.abc import Iterator, Mapping, Sequence
 from dataclasses import dataclass
 
 import numpy as np
@@ -38,13 +38,13 @@ class MocapFrame:
     Attributes:
         index: frame number from the start of the stream (0, 1, ...).
         time: time of the frame in s from the start of the stream.
-        poses: per object, a (7,) array ``[x, y, z, qx, qy, qz, qw]`` (metres, unit
-            quaternion) or None when the object was not visible in this frame.
+        poses: per object, a pose ``[x, y, z, qx, qy, qz, qw]`` (7 floats: metres, unit
+            quaternion; a list or a (7,) array) or None when the object was not visible.
     """
 
     index: int
     time: float
-    poses: Mapping[str, FloatArray | None]
+    poses: Mapping[str, Sequence[float] | FloatArray | None]
 
     def visible(self, name: str) -> bool:
         """Whether object ``name`` was seen in this frame."""

@@ -10,7 +10,7 @@ import numpy as np
 
 from hal.exceptions import MocapError
 from hal.mocap.session import MocapSession, read_session
-from hal.mocap_source import FloatArray, MocapFrame, MocapSource
+from hal.mocap_source import MocapFrame, MocapSource
 
 PACINGS = ("step", "wall")
 
@@ -45,8 +45,12 @@ class ReplaySource(MocapSource):
         self._clock = clock
         self._sleep = sleep
         self._names = self.session.objects
-        self._arrays = [self.session.poses[n] for n in self._names]
-        self._seen = [self.session.visible(n) for n in self._names]
+        # rows as plain lists (None: not seen): the filters on the hot path take floats
+        self._rows: list[list[list[float] | None]] = []
+        for n in self._names:
+            seen = self.session.visible(n)
+            rows = self.session.poses[n].tolist()
+            self._rows.append([r if ok else None for r, ok in zip(rows, seen)])
         self._index = 0
         self._t0: float | None = None
 
@@ -86,9 +90,7 @@ class ReplaySource(MocapSource):
             wait = self._t0 + t - now
             if wait > 0:
                 self._sleep(wait)
-        poses: dict[str, FloatArray | None] = {}
-        for name, arr, seen in zip(self._names, self._arrays, self._seen):
-            poses[name] = arr[k] if seen[k] else None
+        poses = {name: rows[k] for name, rows in zip(self._names, self._rows)}
         self._index = k + 1
         return MocapFrame(k, t, poses)
 

@@ -163,8 +163,12 @@ class CartesianTeleop:
         self._hi = {s: np.array([b[1] for b in self.config.workspace[s]]) for s in self.sides}
         self._previous_pq: dict[str, list[float] | None] = {s: None for s in self.sides}
         self._ff = {s: [0.0] * 6 for s in self.sides}
-        self._shoulder_h = {s: calibration[s].shoulder.tolist() for s in self.sides}
-        self._shoulder_r = {s: self.shoulders[s].position.tolist() for s in self.sides}
+        # p_R = s_R + A (p_H - s_H) k  ==  M p_H + o, with M = k A, o = s_R - M s_H
+        self._affine = {}
+        for s in self.sides:
+            M = BODY_TO_BASE * self._scale[s]
+            o = self.shoulders[s].position - M @ calibration[s].shoulder
+            self._affine[s] = (M.tolist(), o.tolist())
         self._lo_l = {s: self._lo[s].tolist() for s in self.sides}
         self._hi_l = {s: self._hi[s].tolist() for s in self.sides}
         self._last_pq: dict[str, list[float]] = {}
@@ -198,19 +202,15 @@ class CartesianTeleop:
         return self._map(side, w[:3], q)
 
     def _map(self, side: str, p_body: Sequence[float], q_body: Sequence[float]) -> list[float]:
-        sh, s, lo, hi = (
-            self._shoulder_h[side],
-            self._scale[side],
-            self._lo_l[side],
-            self._hi_l[side],
-        )
-        d = [(p_body[i] - sh[i]) * s for i in range(3)]
-        A, o = _A, self._shoulder_r[side]
-        out = [
-            min(max(o[i] + A[i][0] * d[0] + A[i][1] * d[1] + A[i][2] * d[2], lo[i]), hi[i])
-            for i in range(3)
+        (m0, m1, m2), (o0, o1, o2) = self._affine[side]
+        x, y, z = p_body[0], p_body[1], p_body[2]
+        lo, hi = self._lo_l[side], self._hi_l[side]
+        return [
+            min(max(o0 + m0[0] * x + m0[1] * y + m0[2] * z, lo[0]), hi[0]),
+            min(max(o1 + m1[0] * x + m1[1] * y + m1[2] * z, lo[1]), hi[1]),
+            min(max(o2 + m2[0] * x + m2[1] * y + m2[2] * z, lo[2]), hi[2]),
+            *qmul(BODY_TO_BASE_QUAT, qmul(q_body, HAND_TO_GRIPPER_QUAT)),
         ]
-        return out + qmul(BODY_TO_BASE_QUAT, qmul(q_body, HAND_TO_GRIPPER_QUAT))
 
     def map_to_robot(self, side: str, p_body: FloatArray, q_body: Sequence[float]) -> FloatArray:
         """(4, 4) gripper pose for a wrist at ``p_body`` (3,) m and ``q_body`` (4,) in the

@@ -5,6 +5,9 @@
     simulated operator; the same command regenerates them bit for bit.
 ``python -m hal.teleop sessions --task pour --n 2 --seed 0 --out DIR [--format csv]``
     writes the operator's mocap sessions (calibration and task) to files.
+``python -m hal.teleop sessions --task all --n 1 --start 14 --task-names --out tasks/sessions``
+    writes the sessions the teaching task files replay (operator 14 of each task: a
+    demonstration that is not among the 14 shipped ones).
 ``python -m hal.teleop teach --calibration CAL --session TASK --out DEMO.mcap``
     teaches from recorded session files on a fresh simulated Baxter. The calibration may be
     MCAP or Vicon CSV (a CSV has no metadata: give ``--shoulder-window T0 T1`` and
@@ -75,13 +78,19 @@ def _record(args: argparse.Namespace) -> int:
 def _sessions(args: argparse.Namespace) -> int:
     out = Path(args.out)
     for task in _tasks(args.task):
-        for i in range(args.n):
+        for i in range(args.start, args.start + args.n):
             op = HumanOperator(robot_reference(), demo_seed(args.seed, task, i))
-            for session in (op.calibration_session(), op.task_session(task)[0]):
+            for kind, session in (
+                ("calibration", op.calibration_session()),
+                ("task", op.task_session(task)[0]),
+            ):
+                name = session.source
+                if args.task_names:
+                    name = f"{task}-calibration" if kind == "calibration" else task
                 if args.format == "csv":
-                    write_vicon_csv(out / f"{session.source}.csv", session)
+                    write_vicon_csv(out / f"{name}.csv", session)
                 else:
-                    write_session_mcap(out / f"{session.source}.mcap", session)
+                    write_session_mcap(out / f"{name}.mcap", session)
     return 0
 
 
@@ -129,6 +138,12 @@ def build_parser() -> argparse.ArgumentParser:
     ses.add_argument("--out", required=True)
     ses.add_argument("--n", type=int, default=1)
     ses.add_argument("--seed", type=int, default=0)
+    ses.add_argument("--start", type=int, default=0, help="index of the first demonstration")
+    ses.add_argument(
+        "--task-names",
+        action="store_true",
+        help="name the files TASK-calibration and TASK (one demonstration per task)",
+    )
     ses.add_argument("--format", choices=("mcap", "csv"), default="mcap")
     ses.set_defaults(func=_sessions)
     tea = sub.add_parser("teach", help="teach from recorded calibration and task sessions")

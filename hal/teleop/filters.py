@@ -13,8 +13,9 @@ Per object and per sample ``[x, y, z, qx, qy, qz, qw]``:
 Additions (documented, not in the thesis): before the jump test the new quaternion is
 flipped into the hemisphere of the last accepted one (``q`` and ``-q`` are the same
 rotation, a sign flip is not a jump); and after ``reacquire_after`` consecutive rejected
-samples the next valid sample is accepted (otherwise one real fast motion during a dropout
-would freeze the stream for ever). Set ``reacquire_after=None`` for the strict thesis rule.
+valid samples (dropouts in between do not count) the next valid sample is accepted
+(otherwise one real fast motion during a dropout would freeze the stream for ever).
+Set ``reacquire_after=None`` for the strict thesis rule.
 
 This is on the control loop's hot path: plain Python floats, no numpy per sample.
 """
@@ -38,7 +39,8 @@ class PoseFilter:
         position_jump: largest accepted change of a position element per sample, m.
         quaternion_jump: largest accepted change of a quaternion element per sample.
         window: moving-average length k (samples).
-        reacquire_after: accept a valid sample after this many rejected ones (None: never).
+        reacquire_after: accept a valid sample after this many rejected valid ones in a row
+            (None: never).
     """
 
     def __init__(
@@ -62,6 +64,7 @@ class PoseFilter:
         self._buffer: deque[list[float]] = deque(maxlen=self.window)
         self._value: list[float] | None = None  # cache of value() until the next sample
         self.rejected = 0  #: consecutive rejected or missing samples
+        self._jumps = 0  # consecutive rejected valid samples (dropouts do not count)
         self.total_rejected = 0  #: rejected or missing samples since the reset
 
     @property
@@ -93,7 +96,8 @@ class PoseFilter:
                         and abs(p[6] - last[6]) <= qj
                     )
                     if not ok and self.reacquire_after is not None:
-                        ok = self.rejected >= self.reacquire_after
+                        ok = self._jumps >= self.reacquire_after
+                    self._jumps = 0 if ok else self._jumps + 1
         if ok:
             self._last = p
             self.rejected = 0

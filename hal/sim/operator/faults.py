@@ -58,12 +58,17 @@ def apply_faults(
     flips = rng.random(n) < faults.sign_flip_rate
     out[flips, 3:] *= -1.0
     c = faults.clean_start
+    jumped = np.zeros(n + 1, dtype=bool)  # jumps do not overlap (two could cancel out)
     for _ in range(rng.poisson(faults.jump_rate * n / rate_hz)):
         k = int(rng.integers(c, n)) if n > c else n
         length = int(rng.integers(1, faults.jump_max + 1))
         direction = rng.normal(size=3)
         direction /= np.linalg.norm(direction)
-        out[k : k + length, :3] += direction * rng.uniform(*faults.jump_size)
+        size = rng.uniform(*faults.jump_size)
+        if jumped[max(k - 1, 0) : k + length + 1].any():
+            continue
+        jumped[k : k + length] = True
+        out[k : k + length, :3] += direction * size
     for _ in range(rng.poisson(faults.dropout_rate * n / rate_hz)):
         k = int(rng.integers(c, n)) if n > c else n
         out[k : k + int(rng.integers(1, faults.dropout_max + 1))] = np.nan

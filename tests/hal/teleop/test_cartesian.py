@@ -103,4 +103,4 @@ def test_dropouts_and_jumps_never_make_the_robot_jump_or_leave_its_limits(
     assert speed.max() < 0.8  # m/s; the task's own peak is about 0.2
     n = min(len(ee), len(ee_clean))
     deviation = np.linalg.norm(ee[:n, :3, 3] - ee_clean[:n, :3, 3], axis=1)
-    assert deviation.max() < 0.03
+    assert deviation.max() < 0.06  # hold-last lag over dropouts of up to 0.12 s

@@ -79,6 +79,14 @@ def test_reacquires_after_a_persistent_change() -> None:
     assert accepted == [False, False, False, True, True]
 
 
+def test_dropouts_do_not_count_toward_reacquiring() -> None:
+    f = PoseFilter(window=1, reacquire_after=3)
+    f.update(pose(0.0))
+    for _ in range(10):
+        f.accept(None)
+    assert not f.accept(pose(0.5))  # a jump after a long dropout is still a jump
+
+
 def test_filter_bank_counts_absent_objects_as_dropouts() -> None:
     bank = FilterBank(["body", "wrist_right"])
     bank.update({"body": np.array(pose()), "wrist_right": np.array(pose(0.2))})
