@@ -110,8 +110,30 @@ class ControlLoop:
         self.attempts[name] += 1
         self.visited.append(name)
         runner = self.runners.get(spec.skill) if spec.skill is not None else None
-        self.active = StateRunner(name, spec, self.robot, self.resolver, runner, self.iks[spec.arm])
+        self.active = StateRunner(
+            name, spec, self.robot, self.resolver, runner, self.iks[spec.arm], self._teach
+        )
         log.info("entered %s (attempt %d)", name, self.attempts[name])
+
+    def _notify_tick(self) -> None:
+        for observer in self._tick_observers:
+            observer(self)
+
+    def _teach(self, state: StateRunner) -> Ending:
+        from orchestrator.teach_state import run_teaching
+
+        mocap, teach = self.task.robot.mocap, state.spec.teach
+        assert mocap is not None and teach is not None
+        outcome, reason = run_teaching(
+            self.robot,
+            state.spec.arm,
+            teach,
+            mocap,
+            self.loaded.base_dir,
+            self._notify_tick,
+            {"task": self.task.name, "state": state.name},
+        )
+        return Ending(outcome, reason)
 
     # -- the loop ------------------------------------------------------------------------
     @property
@@ -133,8 +155,7 @@ class ControlLoop:
         self.robot.step()
         if ending is None:
             ending = active.check(active.spec.arm in self._collided)
-        for observer in self._tick_observers:
-            observer(self)
+        self._notify_tick()
         if ending is not None:
             self.end_state(ending)
 

@@ -88,7 +88,7 @@ def run_task(
 
     task = loaded.task
     draw = draw_world(task.robot, seed)
-    robot = build_robot_with_draw(task.robot, draw)
+    robot = build_robot_with_draw(task.robot, draw, loaded.base_dir)
     runners = train_runners(loaded)
     loop = ControlLoop(loaded, robot, runners)
     logger = None

@@ -11,6 +11,7 @@ result); either may return an :class:`Ending`.
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
@@ -44,6 +45,7 @@ class StateRunner:
         name: the state's name; spec: its specification.
         robot: the robot; resolver: resolves the goal; runner: the state's skill or None.
         ik: the differential IK of the state's arm.
+        teaching: runs a teaching state (``spec.teach``) in one go and returns its ending.
     """
 
     def __init__(
@@ -54,6 +56,7 @@ class StateRunner:
         resolver: GoalResolver,
         runner: SkillRunner | None,
         ik: DifferentialIK,
+        teaching: Callable[[StateRunner], Ending] | None = None,
     ) -> None:
         self.name = name
         self.spec = spec
@@ -61,6 +64,8 @@ class StateRunner:
         self.resolver = resolver
         self.runner = runner
         self.ik = ik
+        self.teaching = teaching
+        self._success_reason = "goal reached"
         self.arm = robot.arm(spec.arm)
         self.started = robot.time
         self.entry = resolver.gripper_pose(spec.arm)
@@ -114,6 +119,15 @@ class StateRunner:
             if not self._actions_done():
                 return None
             self._begin_motion()
+        if self.phase == "move" and self.spec.teach is not None and self.teaching is not None:
+            self._set_phase("teach")
+            ending = self.teaching(self)
+            self.arm.stop()
+            if ending.outcome != "succeeded":
+                return ending
+            self._success_reason = ending.reason
+            self._set_phase("dwell")
+            return None
         if self.phase == "move":
             return self._move()
         if self.phase == "dwell" and self.robot.time - self.phase_started >= self.spec.dwell:
@@ -211,4 +225,5 @@ class StateRunner:
                     return Ending(
                         "check_failed", f"the {side} gripper does not hold {check.object!r}"
                     )
-        return Ending("succeeded", "goal reached" + (", checks passed" if self.spec.checks else ""))
+        checked = ", checks passed" if self.spec.checks else ""
+        return Ending("succeeded", self._success_reason + checked)

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 from dataclasses import dataclass
+from pathlib import Path
 
 import numpy as np
 
@@ -42,7 +43,9 @@ def draw_world(spec: RobotSpec, seed: int | None) -> WorldDraw:
     return WorldDraw(seed, xy, (float(dg[0]), float(dg[1]), float(dg[2])))
 
 
-def build_robot(spec: RobotSpec, seed: int | None = None) -> SimBaxter:
+def build_robot(
+    spec: RobotSpec, seed: int | None = None, base_dir: Path | None = None
+) -> SimBaxter:
     """A simulated Baxter in the world of ``spec`` drawn with ``seed``.
 
     The glass offset moves the left gripper (which holds the glass) by solving its IK.
@@ -50,11 +53,16 @@ def build_robot(spec: RobotSpec, seed: int | None = None) -> SimBaxter:
     Raises:
         TaskRuntimeError: the drawn left-arm pose cannot be reached.
     """
-    return build_robot_with_draw(spec, draw_world(spec, seed))
+    return build_robot_with_draw(spec, draw_world(spec, seed), base_dir)
 
 
-def build_robot_with_draw(spec: RobotSpec, draw: WorldDraw) -> SimBaxter:
-    """A simulated Baxter in the world ``draw``."""
+def build_robot_with_draw(
+    spec: RobotSpec, draw: WorldDraw, base_dir: Path | None = None
+) -> SimBaxter:
+    """A simulated Baxter in the world ``draw`` (or, for a teaching task whose mocap
+    session says where things were, in that scene; paths relative to ``base_dir``)."""
+    if spec.mocap is not None and spec.mocap.scene_from_session:
+        return _scene_robot(spec, base_dir or Path("."))
     bottle = spec.world.bottle
     world = WorldConfig(
         bottle_xy=draw.bottle_xy, bottle_yaw_deg=bottle.yaw_deg, liquid_ml=spec.world.liquid_ml
@@ -83,3 +91,23 @@ def build_robot_with_draw(spec: RobotSpec, draw: WorldDraw) -> SimBaxter:
             )
         robot.teleport("left", q.tolist())
     return robot
+
+
+def _scene_robot(spec: RobotSpec, base_dir: Path) -> SimBaxter:
+    from hal.exceptions import FrameworkError
+    from hal.mocap.session import read_session
+    from hal.sim.operator.scene import build_robot as scene_robot
+    from hal.teleop.simulated import scene_from_metadata
+
+    assert spec.mocap is not None
+    path = base_dir / spec.mocap.session
+    try:
+        session = read_session(path)
+        if "task" not in session.metadata:
+            raise TaskRuntimeError(f"{path}: no scene metadata (task, bottle, glass, start)")
+        task, scene, gripper_path = scene_from_metadata(session)
+        return scene_robot(task, scene, gripper_path)
+    except FrameworkError as err:
+        if isinstance(err, TaskRuntimeError):
+            raise
+        raise TaskRuntimeError(f"cannot set up the scene of {path}: {err}") from err

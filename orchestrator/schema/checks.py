@@ -62,6 +62,14 @@ def check_graph(loaded: LoadedTask) -> None:
             )
         if state.skill is not None and state.goal is None:
             raise loaded.error(("states", name), "a state with a skill needs a goal")
+        if state.teach is not None and state.skill is not None:
+            raise loaded.error(
+                ("states", name, "teach"), "a state teaches or runs a skill, not both"
+            )
+        if state.teach is not None and task.robot.mocap is None:
+            raise loaded.error(
+                ("states", name, "teach"), "a teaching state needs robot.mocap (the sessions)"
+            )
         for outcome, target in state.on.items():
             if target not in targets:
                 raise loaded.error(
@@ -90,9 +98,15 @@ def check_graph(loaded: LoadedTask) -> None:
 
 
 def check_files(loaded: LoadedTask) -> None:
-    """Every skill's demonstration globs match files."""
+    """Every skill's demonstration globs match files; the mocap sessions exist."""
     for skill in loaded.task.skills:
         demo_files(loaded, skill)
+    mocap = loaded.task.robot.mocap
+    if mocap is not None:
+        for key in ("calibration", "session"):
+            path = loaded.base_dir / getattr(mocap, key)
+            if not path.is_file():
+                raise loaded.error(("robot", "mocap", key), f"mocap session not found: {path}")
 
 
 def check_goals(loaded: LoadedTask) -> None:
@@ -101,7 +115,9 @@ def check_goals(loaded: LoadedTask) -> None:
     from orchestrator.world_setup import build_robot
 
     task = loaded.task
-    robot = build_robot(task.robot, seed=None)
+    if all(state.goal is None for state in task.states.values()):
+        return
+    robot = build_robot(task.robot, seed=None, base_dir=loaded.base_dir)
     resolver = GoalResolver(robot)
     box_min, box_max = np.asarray(task.robot.workspace.min), np.asarray(task.robot.workspace.max)
     predicted = {side: resolver.gripper_pose(side) for side in ("left", "right")}

@@ -79,6 +79,16 @@ class Workspace(Frozen):
     max: Vec3 = (1.20, 0.95, 0.80)
 
 
+class MocapSpec(Frozen):
+    """The mocap replay device of a teaching task: recorded sessions (MCAP or Vicon CSV,
+    relative to the task file). ``scene_from_session``: place the bottle, the glass and the
+    right arm as the task session's metadata says (the scene the operator saw)."""
+
+    calibration: str
+    session: str
+    scene_from_session: bool = True
+
+
 class RobotSpec(Frozen):
     """The robot: the simulated Baxter and its world.
 
@@ -93,6 +103,7 @@ class RobotSpec(Frozen):
     q_right: Joints7 | None = None
     world: WorldSpec = WorldSpec()
     workspace: Workspace = Workspace()
+    mocap: MocapSpec | None = None
 
 
 class SkillSpec(Frozen):
@@ -133,6 +144,16 @@ class GoalSpec(Frozen):
     @classmethod
     def _one_or_many(cls, value: object) -> object:
         return [value] if isinstance(value, dict) else value
+
+
+class TeachSpec(Frozen):
+    """Teach by teleoperation: calibrate from ``robot.mocap.calibration``, then teleoperate
+    the state's arm from ``robot.mocap.session`` while recording; the demonstration is
+    written to ``record`` (relative to the task file)."""
+
+    mode: Literal["cartesian", "joint_mapping"] = "cartesian"
+    record: str
+    align: bool = True
 
 
 class Tolerances(Frozen):
@@ -194,6 +215,7 @@ class StateSpec(Frozen):
 
     description: str = ""
     skill: str | None = None
+    teach: TeachSpec | None = None
     arm: Side = "right"
     goal: GoalSpec | None = None
     tolerances: Tolerances = Tolerances()
