@@ -2,6 +2,9 @@
 
 Exit status: 0 the task ended in a success outcome, 1 in a failure outcome, 2 invalid
 input (one line naming the file and the line, no traceback).
+
+``run-task sweep TASK.yaml --seeds 0:1000 --workers 2`` runs many random worlds in
+parallel instead (:mod:`orchestrator.sweep.cli`).
 """
 
 from __future__ import annotations
@@ -18,7 +21,13 @@ EXIT_SUCCESS, EXIT_FAILURE, EXIT_INVALID = 0, 1, 2
 
 
 def build_parser() -> argparse.ArgumentParser:
-    p = argparse.ArgumentParser(prog="run-task", description=__doc__.splitlines()[0])
+    p = argparse.ArgumentParser(
+        prog="run-task",
+        description=__doc__.splitlines()[0],
+        epilog="run-task sweep TASK.yaml --seeds 0:1000 --workers 2 [--ray local] [--out DIR]: "
+        "the task over many random worlds in parallel, with a summary and a failure plot "
+        "(run-task sweep --help)",
+    )
     p.add_argument("task", nargs="?", help="the task file (YAML)")
     p.add_argument("--log", metavar="PATH", help="MCAP log (default: logs/<task>-<time>.mcap)")
     p.add_argument("--no-log", action="store_true", help="do not write a log")
@@ -73,6 +82,11 @@ def _validate_goals(loaded: object) -> list[str]:
 
 
 def main(argv: list[str] | None = None) -> int:
+    raw = sys.argv[1:] if argv is None else argv
+    if raw and raw[0] == "sweep":
+        from orchestrator.sweep.cli import main as sweep_main
+
+        return sweep_main(raw[1:])
     args = build_parser().parse_args(argv)
     if args.schema:
         from orchestrator.schema.models import TaskFile

@@ -1,0 +1,16 @@
+"""Sweeps: one task over many randomised worlds, in parallel processes or on a Ray cluster.
+
+``run-task sweep TASK.yaml --seeds 0:1000 --workers 2`` (see :mod:`orchestrator.sweep.cli`)
+trains the task's skills once, runs one world per seed (:mod:`.world_record`) in worker
+processes (:mod:`.process_backend`) or Ray tasks (:mod:`.ray_backend`), and writes a
+summary (:mod:`.summary`) and a plot of where in the workspace the failures are
+(:mod:`.failure_plot`).
+
+>>> from orchestrator.sweep import run_sweep, parse_seeds
+"""
+
+from orchestrator.sweep.runner import SweepOptions, SweepResult, run_sweep
+from orchestrator.sweep.seed_range import parse_seeds
+from orchestrator.sweep.world_record import WorldRecord
+
+__all__ = ["SweepOptions", "SweepResult", "WorldRecord", "parse_seeds", "run_sweep"]

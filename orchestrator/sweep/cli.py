@@ -1,0 +1,139 @@
+"""``run-task sweep TASK.yaml --seeds 0:1000 --workers 2``: one task over many worlds.
+
+Exit status: 0 the sweep ran (whatever the worlds' outcomes), 1 every world errored,
+2 invalid input (one line, no traceback), 130 interrupted (Ctrl-C; a partial summary
+marked ``interrupted`` is written).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import logging
+import os
+import sys
+import time
+from datetime import datetime, timezone
+from pathlib import Path
+from typing import NoReturn, TextIO
+
+from orchestrator.exceptions import TaskFileError
+from orchestrator.sweep.errors import SweepError
+
+EXIT_RAN, EXIT_ALL_ERRORED, EXIT_INVALID, EXIT_INTERRUPTED = 0, 1, 2, 130
+PROG = "run-task sweep"
+
+
+class _Parser(argparse.ArgumentParser):
+    """Argument errors as one line (``run-task sweep: error: ...``), exit status 2."""
+
+    def error(self, message: str) -> NoReturn:
+        print(f"{self.prog}: error: {message}", file=sys.stderr)
+        raise SystemExit(EXIT_INVALID)
+
+
+def build_parser() -> argparse.ArgumentParser:
+    p = _Parser(prog=PROG, description=__doc__.splitlines()[0])
+    p.add_argument("task", help="the task file (YAML)")
+    p.add_argument("--seeds", default="100", metavar="A:B",
+                   help="seeds A..B-1, or N for 0:N (default: 100)")
+    p.add_argument("--workers", type=int, default=os.cpu_count() or 1, metavar="N",
+                   help="parallel workers (default: the CPU count, here %(default)s)")
+    p.add_argument("--ray", metavar="ADDRESS",
+                   help="run on Ray: local (start one here), auto (the running cluster) "
+                   "or a cluster address")
+    p.add_argument("--out", type=Path, metavar="DIR",
+                   help="output folder (default: logs/<task>-sweep-<time>)")
+    p.add_argument("--keep-logs", action="store_true",
+                   help="keep every world's MCAP log in DIR/logs/")
+    p.add_argument("--set", dest="overrides", action="append", default=[],
+                   metavar="KEY=VALUE", help="override a task-file field (repeatable)")
+    p.add_argument("--quiet", action="store_true", help="print only errors")
+    p.add_argument("--json", action="store_true", help="print the summary as JSON")
+    return p
+
+
+class SweepProgress:
+    """One status line on a terminal: worlds done, success so far, rate, time left."""
+
+    def __init__(self, task: str, stream: TextIO = sys.stderr) -> None:
+        self.task = task
+        self.stream = stream
+        self.t0 = time.perf_counter()
+
+    def __call__(self, done: int, total: int, n_success: int) -> None:
+        elapsed = time.perf_counter() - self.t0
+        rate = done / elapsed if elapsed > 0 else 0.0
+        left = (total - done) / rate if rate > 0 else 0.0
+        text = (f"sweep {self.task}: {done}/{total} worlds  success "
+                f"{100.0 * n_success / max(done, 1):5.1f} %  {rate:5.2f} worlds/s  "
+                f"ETA {int(left) // 60}:{int(left) % 60:02d}")
+        self.stream.write("\r" + text.ljust(78)[:78])
+        self.stream.flush()
+
+    def done(self) -> None:
+        self.stream.write("\r" + " " * 78 + "\r")
+        self.stream.flush()
+
+
+def default_out(task: str) -> Path:
+    """``logs/<task file stem>-sweep-<UTC time>`` (relative to the working folder)."""
+    stamp = datetime.now(timezone.utc).strftime("%Y%m%dT%H%M%SZ")
+    return Path("logs") / f"{Path(task).stem}-sweep-{stamp}"
+
+
+def main(argv: list[str] | None = None) -> int:
+    """``run-task sweep ...`` (``argv`` without the leading ``sweep``)."""
+    args = build_parser().parse_args(argv)
+    logging.basicConfig(level=logging.WARNING, format="%(levelname)s %(name)s: %(message)s")
+    from orchestrator.sweep.runner import SweepOptions, run_sweep
+    from orchestrator.sweep.seed_range import parse_seeds
+
+    progress = None
+    if sys.stderr.isatty() and not args.quiet and not args.json:
+        progress = SweepProgress(Path(args.task).stem)
+    try:
+        options = SweepOptions(
+            task_path=Path(args.task),
+            seeds=parse_seeds(args.seeds),
+            out_dir=args.out or default_out(args.task),
+            workers=args.workers,
+            ray=args.ray,
+            keep_logs=args.keep_logs,
+            overrides=tuple(args.overrides),
+            argv=("run-task", "sweep", *(argv if argv is not None else sys.argv[1:])),
+        )
+        result = run_sweep(options, progress)
+    except (TaskFileError, SweepError) as err:
+        print(f"{PROG}: {err}", file=sys.stderr)
+        return EXIT_INVALID
+    except KeyboardInterrupt:
+        print(f"{PROG}: interrupted before the worlds ran; no summary", file=sys.stderr)
+        return EXIT_INTERRUPTED
+    finally:
+        if progress is not None:
+            progress.done()
+    s = result.summary
+    if args.json:
+        print(json.dumps(s))
+    elif not args.quiet:
+        spill, run = s["spilled_ml"], s["run"]
+        print(
+            f"{s['task']}: {s['n_worlds']} worlds (seeds {s['seeds']}"
+            f"{', interrupted' if s['interrupted'] else ''}): success "
+            f"{100 * s['success_rate']:.1f} % ({s['n_success']}), errors {s['n_errors']}; "
+            f"spilled > {spill['threshold_ml']:g} ml in "
+            f"{100 * spill['fraction_over_threshold']:.1f} % (mean {spill['mean']} ml, "
+            f"max {spill['max']} ml); {run['wall_s']:.1f} s wall, "
+            f"{run['worlds_per_s']:.2f} worlds/s, {run['workers']} {run['backend']} workers"
+        )
+        print(f"summary: {result.summary_path}")
+    if s["interrupted"]:
+        return EXIT_INTERRUPTED
+    if s["n_worlds"] and s["n_errors"] == s["n_worlds"]:
+        return EXIT_ALL_ERRORED
+    return EXIT_RAN
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,95 @@
+"""Chunks as Ray tasks: a local Ray instance or a cluster (``--ray auto|local|ADDRESS``).
+
+Ray is an optional extra (``pip install 'baxter-pbd[ray]'``). Every node must see the
+task file, its demonstrations and the sweep's output folder at the same paths (a shared
+file system): a task gets the file's path, not its contents.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from typing import Any
+
+from orchestrator.sweep.backend import Backend, OnResult, lost_chunk
+from orchestrator.sweep.errors import SweepError
+from orchestrator.sweep.worker import ChunkJob, ChunkResult, run_chunk_pinned, thread_env
+
+#: ``--ray`` values that are not addresses
+LOCAL, AUTO = "local", "auto"
+
+
+def import_ray() -> Any:
+    """The ``ray`` module.
+
+    Raises:
+        SweepError: Ray is not installed.
+    """
+    try:
+        import ray
+    except ImportError as err:
+        raise SweepError(
+            "--ray: Ray is not installed (pip install 'baxter-pbd[ray]')"
+        ) from err
+    return ray
+
+
+class RayBackend(Backend):
+    """Connects to (or starts) Ray; ``workers`` is the CPU count of a ``local`` instance
+    and, on a cluster, only the size of the chunks (Ray schedules on every CPU).
+
+    Args:
+        address: ``local`` (start an instance in this process), ``auto`` (the running
+            cluster) or a cluster address (``ray://host:10001``, ``host:6379``).
+    """
+
+    name = "ray"
+
+    def __init__(self, workers: int, address: str) -> None:
+        super().__init__(workers)
+        self.address = address
+        self.ray = import_ray()
+
+    def _connect(self) -> bool:
+        """Initialise Ray unless it already is; returns whether this call started it."""
+        ray = self.ray
+        if ray.is_initialized():
+            return False
+        kwargs: dict[str, Any] = {"include_dashboard": False, "log_to_driver": False}
+        try:
+            if self.address == LOCAL:
+                ray.init(num_cpus=self.workers, **kwargs)
+            else:
+                ray.init(address=self.address, **kwargs)
+        except (ConnectionError, RuntimeError, ValueError) as err:
+            raise SweepError(f"--ray {self.address}: cannot connect ({err})") from err
+        return True
+
+    def run(self, jobs: Sequence[ChunkJob], on_result: OnResult) -> bool:
+        ray = self.ray
+        started = self._connect()
+        remote = ray.remote(num_cpus=1, runtime_env={"env_vars": thread_env()})(
+            run_chunk_pinned
+        )
+        pending = {remote.remote(job): job for job in jobs}
+        interrupted = False
+        try:
+            while pending:
+                done, _ = ray.wait(list(pending), num_returns=1)
+                for ref in done:
+                    job = pending.pop(ref)
+                    on_result(self._result(ref, job))
+        except KeyboardInterrupt:
+            interrupted = True
+            for ref in pending:
+                ray.cancel(ref, force=True)
+        finally:
+            if started:
+                ray.shutdown()
+        return interrupted
+
+    def _result(self, ref: Any, job: ChunkJob) -> ChunkResult:
+        try:
+            result: ChunkResult = self.ray.get(ref)
+        except Exception as err:  # a worker died or the task failed: its worlds errored
+            return lost_chunk(job, f"{type(err).__name__}: {err}".splitlines()[0])
+        return result

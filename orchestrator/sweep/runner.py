@@ -1,0 +1,196 @@
+"""A sweep from start to end: load, train once, run the worlds, write the summary.
+
+The parent process loads and checks the task file, trains (or loads) every skill into the
+task's models folder once, then copies the learned models to ``OUT/models/``; the workers
+load from that snapshot through a ``models_dir`` override, so no two processes ever
+train into, or read a half-written file from, the same folder. Then the chunks of seeds
+run on the backend; the records are sorted by seed and summarised.
+
+Output folder: ``summary.json``, ``failures.png``, ``worlds.jsonl`` (one record per
+world, by seed), ``models/`` (the snapshot) and, with ``keep_logs``, ``logs/`` (one MCAP
+log per world).
+"""
+
+from __future__ import annotations
+
+import json
+import logging
+import os
+import shutil
+import time
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass, field
+from datetime import datetime, timezone
+from pathlib import Path
+from typing import Any
+
+from orchestrator.schema.loader import LoadedTask
+from orchestrator.sweep.backend import Backend
+from orchestrator.sweep.errors import SweepError
+from orchestrator.sweep.seed_range import chunk_size, chunks, format_seeds
+from orchestrator.sweep.worker import ChunkJob, ChunkResult
+from orchestrator.sweep.world_record import WorldRecord
+
+log = logging.getLogger(__name__)
+
+SUMMARY, PLOT, RECORDS = "summary.json", "failures.png", "worlds.jsonl"
+
+#: ``progress(done, total, n_success)`` after each chunk
+ProgressFn = Callable[[int, int, int], None]
+
+
+@dataclass(frozen=True)
+class SweepOptions:
+    """What to sweep and how.
+
+    Attributes:
+        task_path: the task file.
+        seeds: the worlds (one per seed).
+        out_dir: the output folder (created).
+        workers: parallel workers (processes, or a local Ray instance's CPUs).
+        ray: None (a process pool), ``local``, ``auto`` or a Ray address.
+        keep_logs: write every world's MCAP log into ``out_dir/logs/``.
+        overrides: ``KEY=VALUE`` task-file overrides (as ``run-task --set``).
+        argv: the command line, for the logs' metadata.
+    """
+
+    task_path: Path
+    seeds: range
+    out_dir: Path
+    workers: int = field(default_factory=lambda: os.cpu_count() or 1)
+    ray: str | None = None
+    keep_logs: bool = False
+    overrides: tuple[str, ...] = ()
+    argv: tuple[str, ...] = ()
+
+
+@dataclass
+class SweepResult:
+    """The summary (as written), the records by seed and where the files are."""
+
+    summary: dict[str, Any]
+    records: list[WorldRecord]
+    out_dir: Path
+
+    @property
+    def summary_path(self) -> Path:
+        return self.out_dir / SUMMARY
+
+
+def snapshot_models(loaded: LoadedTask, dest: Path) -> Path:
+    """Train (or load) the task's skills here, then copy their model files to ``dest``."""
+    from orchestrator.skill_runner import models_dir, train_runners
+
+    train_runners(loaded)
+    src = models_dir(loaded)
+    dest.mkdir(parents=True, exist_ok=True)
+    for name in loaded.task.skills:
+        for suffix in (".json", ".npz"):
+            shutil.copy2(src / f"{name}{suffix}", dest / f"{name}{suffix}")
+    return dest
+
+
+def make_backend(options: SweepOptions, workers: int) -> Backend:
+    """The process pool, or Ray when ``options.ray`` is set."""
+    if options.ray is None:
+        from orchestrator.sweep.process_backend import ProcessBackend
+
+        return ProcessBackend(workers)
+    from orchestrator.sweep.ray_backend import RayBackend
+
+    return RayBackend(workers, options.ray)
+
+
+def run_sweep(options: SweepOptions, progress: ProgressFn | None = None) -> SweepResult:
+    """Run the sweep described by ``options`` and write its files.
+
+    Raises:
+        TaskFileError: the task file is invalid (or a skill cannot be trained).
+        SweepError: bad options (workers, output folder, Ray not installed).
+    """
+    from orchestrator.schema.loader import load_task_file
+    from orchestrator.sweep.failure_plot import nominal_scene, plot_failures
+    from orchestrator.sweep.summary import summarise
+
+    if options.workers < 1:
+        raise SweepError(f"--workers: expected a positive number, got {options.workers}")
+    out = options.out_dir
+    if out.exists() and not out.is_dir():
+        raise SweepError(f"--out: {out} exists and is not a folder")
+    loaded = load_task_file(options.task_path, list(options.overrides))
+    workers = min(options.workers, len(options.seeds))
+    backend = make_backend(options, workers)
+    started = datetime.now(timezone.utc).isoformat(timespec="seconds")
+    t0 = time.perf_counter()
+    out.mkdir(parents=True, exist_ok=True)
+    snapshot = snapshot_models(loaded, out / "models")
+    scene = nominal_scene(loaded)
+    t_setup = time.perf_counter() - t0
+    log_dir = None
+    if options.keep_logs:
+        log_dir = out / "logs"
+        log_dir.mkdir(exist_ok=True)
+    size = chunk_size(len(options.seeds), workers)
+    overrides = (*options.overrides, f"models_dir={snapshot.resolve()}")
+    jobs = [
+        ChunkJob(
+            str(Path(options.task_path).resolve()),
+            overrides,
+            tuple(seeds),
+            None if log_dir is None else str(log_dir.resolve()),
+            options.argv,
+        )
+        for seeds in chunks(options.seeds, size)
+    ]
+    records: list[WorldRecord] = []
+
+    def collect(result: ChunkResult) -> None:
+        records.extend(WorldRecord.from_dict(d) for d in result.records)
+        if progress is not None:
+            progress(len(records), len(options.seeds), sum(r.success for r in records))
+
+    log.info("sweep %s: %d worlds in %d chunks on %d %s workers", loaded.task.name,
+             len(options.seeds), len(jobs), workers, backend.name)
+    t1 = time.perf_counter()
+    interrupted = backend.run(jobs, collect)
+    t_worlds = time.perf_counter() - t1
+    records.sort(key=lambda r: r.seed)
+    summary = summarise(
+        loaded.task.name,
+        format_seeds(options.seeds),
+        len(options.seeds),
+        records,
+        loaded.task.robot.world.liquid_ml,
+        interrupted=interrupted,
+        plot=PLOT,
+    )
+    summary["run"] = {
+        "backend": backend.name if options.ray is None else f"ray ({options.ray})",
+        "workers": workers,
+        "chunk_size": size,
+        "started": started,
+        "setup_s": round(t_setup, 3),
+        "worlds_s": round(t_worlds, 3),
+        "wall_s": round(time.perf_counter() - t0, 3),
+        "worlds_per_s": round(len(records) / t_worlds, 3) if t_worlds > 0 else 0.0,
+    }
+    write_outputs(out, summary, records, scene, plot_failures)
+    return SweepResult(summary, records, out)
+
+
+def write_outputs(
+    out: Path,
+    summary: dict[str, Any],
+    records: Sequence[WorldRecord],
+    scene: Any,
+    plot: Callable[..., Path],
+) -> None:
+    """``worlds.jsonl``, ``failures.png`` and ``summary.json`` (last: its presence means
+    the others are complete)."""
+    with (out / RECORDS).open("w", encoding="utf-8") as f:
+        for r in records:
+            f.write(json.dumps(r.to_dict(), sort_keys=True) + "\n")
+    plot(records, scene, out / PLOT, f"{summary['task']} sweep, seeds {summary['seeds']}")
+    tmp = out / (SUMMARY + ".tmp")
+    tmp.write_text(json.dumps(summary, indent=2) + "\n", encoding="utf-8")
+    tmp.replace(out / SUMMARY)

@@ -1,0 +1,135 @@
+"""What runs inside a sweep worker (a pool process or a Ray task): a chunk of seeds.
+
+A :class:`ChunkJob` is small and picklable (the task file's path and overrides, the
+seeds); the worker loads the task once per process (:func:`loaded_task`, cached) from the
+models the parent trained, so no worker ever trains. BLAS/OpenMP pools are pinned to one
+thread per worker (:func:`pin_threads`): N workers on N cores, no oversubscription.
+"""
+
+from __future__ import annotations
+
+import functools
+import os
+import signal
+from collections.abc import Callable
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+#: environment variables that size the BLAS/OpenMP thread pools
+THREAD_VARS = (
+    "OMP_NUM_THREADS",
+    "OPENBLAS_NUM_THREADS",
+    "MKL_NUM_THREADS",
+    "BLIS_NUM_THREADS",
+    "VECLIB_MAXIMUM_THREADS",
+    "NUMEXPR_NUM_THREADS",
+)
+
+_cancel_event: Any = None  # a multiprocessing.Event set by the parent to stop the sweep
+
+
+@dataclass(frozen=True)
+class ChunkJob:
+    """A chunk of worlds to run.
+
+    Attributes:
+        task_path: the task file (absolute).
+        overrides: ``KEY=VALUE`` overrides, the sweep's and ``models_dir=<snapshot>``.
+        seeds: the worlds' seeds.
+        log_dir: where to write one MCAP log per world (None: no logs).
+        argv: the sweep's command line (the logs' ``run`` metadata).
+    """
+
+    task_path: str
+    overrides: tuple[str, ...]
+    seeds: tuple[int, ...]
+    log_dir: str | None = None
+    argv: tuple[str, ...] = ()
+
+
+@dataclass(frozen=True)
+class ChunkResult:
+    """The records (as dicts) of the worlds of a chunk that ran; ``cancelled``: the
+    sweep stopped before the chunk's last world."""
+
+    records: list[dict[str, Any]]
+    cancelled: bool = False
+
+
+def thread_env() -> dict[str, str]:
+    """``{VAR: "1"}`` for every thread-pool variable."""
+    return dict.fromkeys(THREAD_VARS, "1")
+
+
+def pin_threads() -> None:
+    """One BLAS/OpenMP thread in this process (libraries loaded later read the
+    environment; already loaded ones are limited through threadpoolctl)."""
+    os.environ.update(thread_env())
+    try:
+        from threadpoolctl import threadpool_limits
+    except ImportError:  # scikit-learn brings it; without it the variables must do
+        return
+    threadpool_limits(limits=1)
+
+
+def init_pool_worker(cancel_event: Any) -> None:
+    """Initialiser of a pool process: pinned threads, the parent's stop event, and
+    deaf to the terminal's Ctrl-C (the parent decides when to stop, through the event)."""
+    global _cancel_event
+    _cancel_event = cancel_event
+    pin_threads()
+    if hasattr(os, "setpgrp"):
+        os.setpgrp()  # out of the terminal's foreground group: Ctrl-C reaches the parent
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+
+
+def _cancelled() -> bool:
+    return _cancel_event is not None and bool(_cancel_event.is_set())
+
+
+@functools.lru_cache(maxsize=4)
+def loaded_task(task_path: str, overrides: tuple[str, ...]) -> Any:
+    """The task, loaded once per process (already checked by the parent)."""
+    from orchestrator.schema.loader import load_task_file
+
+    return load_task_file(task_path, list(overrides), check_world=False)
+
+
+def log_name(task: str, seed: int) -> str:
+    """A world's log file name: ``<task>-seed<seed>.mcap``."""
+    return f"{task}-seed{seed}.mcap"
+
+
+def run_chunk(job: ChunkJob, cancelled: Callable[[], bool] | None = None) -> ChunkResult:
+    """Run the worlds of ``job`` in order; stops early when the sweep is cancelled."""
+    from orchestrator.sweep.world_record import WorldCancelled, run_world
+
+    is_cancelled = cancelled or _cancelled
+    loaded = loaded_task(job.task_path, job.overrides)
+    records: list[dict[str, Any]] = []
+    for seed in job.seeds:
+        if is_cancelled():
+            return ChunkResult(records, cancelled=True)
+        path = name = None
+        if job.log_dir is not None:
+            name = log_name(loaded.task.name, seed)
+            path = Path(job.log_dir) / name
+            name = f"logs/{name}"
+        try:
+            record = run_world(loaded, seed, path, name, is_cancelled, list(job.argv) or None)
+        except WorldCancelled:
+            return ChunkResult(records, cancelled=True)
+        records.append(record.to_dict())
+    return ChunkResult(records)
+
+
+def run_chunk_pinned(job: ChunkJob) -> ChunkResult:
+    """:func:`run_chunk` after :func:`pin_threads` (Ray tasks have no initialiser)."""
+    _pin_once()
+    return run_chunk(job, cancelled=lambda: False)
+
+
+@functools.lru_cache(maxsize=1)
+def _pin_once() -> None:
+    pin_threads()
