@@ -3,7 +3,10 @@
 Usage: ``python benchmarks/skill_step.py``; prints JSON with ``step_us_median`` (one
 ``step(dt=0.01)`` of a pose7 skill: GMR query + spring-damper on position and geodesic
 orientation, open loop) for both formulations, and ``train_s`` (median of 5 trainings on 14
-synthetic demonstrations of 200 samples, K = 8).
+synthetic demonstrations of 200 samples, K = 8). The peer, measured in the same run:
+``dmp_step_us_median``, one ``step`` of ``movement_primitives.dmp.CartesianDMP`` (50
+weights per dimension, its defaults otherwise: RK4 at ``int_dt = 0.001``) imitating one of
+the same demonstrations, with ``ratio_step_vs_dmp`` = ours / peer.
 """
 
 from __future__ import annotations
@@ -79,6 +82,25 @@ def compare_orientation(T: np.ndarray, Y: np.ndarray) -> dict[str, dict[str, flo
     return out
 
 
+def dmp_step_us(T: np.ndarray, Y: np.ndarray) -> float:
+    """One ``CartesianDMP.step`` (movement_primitives, scalar-first quaternions) [us]."""
+    from movement_primitives.dmp import CartesianDMP
+
+    y = np.hstack([Y[0, :, :3], Y[0, :, 6:7], Y[0, :, 3:6]])
+    dmp = CartesianDMP(execution_time=float(T[-1]), dt=0.01, n_weights_per_dim=50)
+    dmp.imitate(T, y)
+    dmp.configure(start_y=y[0], goal_y=y[-1])
+    state = [y[0].copy(), np.zeros(6)]
+
+    def tick() -> None:
+        if dmp.t > 0.9 * float(T[-1]):  # the same part of the motion as ours
+            dmp.reset()
+            state[:] = [y[0].copy(), np.zeros(6)]
+        state[:] = dmp.step(state[0], state[1])
+
+    return median_us(tick, repeats=20, inner=500)
+
+
 def main() -> dict[str, float]:
     T, Y = synthetic_pose_demos()
     train = []
@@ -98,6 +120,8 @@ def main() -> dict[str, float]:
 
         key = "step_us_median" if form == "modulated" else "step_us_median_forcing"
         result[key] = median_us(tick, repeats=50, inner=500)
+    result["dmp_step_us_median"] = dmp_step_us(T, Y)
+    result["ratio_step_vs_dmp"] = result["step_us_median"] / result["dmp_step_us_median"]
     result["orientation_comparison"] = compare_orientation(T, Y)  # type: ignore[assignment]
     print(json.dumps(result, indent=1))
     return result

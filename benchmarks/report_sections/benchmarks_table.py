@@ -46,10 +46,26 @@ TARGETS: dict[tuple[str, str], tuple[Compare, Any, str]] = {
 #: (benchmark, value key, peer key, what): the peer measured in the same run
 PEERS = [
     ("gmr_predict", "ours_us_median", "gmr_us_median", "the `gmr` library's query [us]"),
+    ("skill_step", "step_us_median", "dmp_step_us_median",
+     "one `movement_primitives` CartesianDMP step [us]"),
+    ("hal_step", "collision_check_us_median", "collision_check_pairwise_us_median",
+     "the pair-by-pair check (Pinocchio `computeCollisions`) [us]"),
     ("lasa", "mean_rmse_forcing", "mean_rmse_dmp", "movement_primitives DMP mean RMSE"),
     ("lasa", "mean_rmse_forcing_loo", "mean_rmse_dmp", "DMP mean RMSE (forcing left-one-out)"),
     ("lasa", "mean_rmse_modulated", "mean_rmse_dmp", "DMP mean RMSE (modulated)"),
+    ("control_tick", "tick_us_median", "tick_us_median_no_log",
+     "the same tick without MCAP logging [us] (the cost of logging, not an outside peer)"),
+    ("control_tick", "realtime_factor", "realtime_factor_no_log",
+     "the realtime factor without logging"),
 ]
+#: figures where higher is better (the others are times or errors)
+HIGHER_BETTER = {"realtime_factor"}
+#: benchmarks without an outside implementation to time against, and what they are held to
+NO_PEER = {
+    "teleop": "no outside implementation of the teleoperation pipeline (filter, map, IK) to "
+              "time in the same run; its tick is held to the 50 Hz period, 20 000 us, a budget "
+              "and not a measurement",
+}
 
 #: extra arguments in quick mode; None = not run in quick mode
 QUICK_ARGS: dict[str, list[str] | None] = {
@@ -94,6 +110,7 @@ def _show(v: Any) -> str:
 def section(ctx: Context) -> Section:
     rows, cmds, missing, verdicts = [], [], [], []
     peers = []
+    peer_bars: list[tuple[str, float]] = []
     bars: list[tuple[str, float, float, bool, bool]] = []
     results: dict[str, dict[str, Any]] = {}
     for name in discover():
@@ -136,12 +153,17 @@ def section(ctx: Context) -> Section:
             continue
         peers.append([name, key, fmt(d[key]), what, fmt(d[peer]), fmt(d[key] / d[peer]),
                       fmt(d[peer] / d[key])])
+        gain = d[key] / d[peer] if key in HIGHER_BETTER else d[peer] / d[key]
+        peer_bars.append((f"{name}: {key}", float(gain)))
+    no_peer = [f"`{n}`: {why}." for n, why in NO_PEER.items() if n in results]
     n_met = sum(ok for *_, ok in verdicts)
     missed = [f"{n}.{k}" for n, k, ok in verdicts if not ok]
     text = [
         "Each benchmark ran as a subprocess of this report (same interpreter, one after "
-        "another, nothing else of the report running meanwhile); the table lists every "
-        "number it printed. Targets are the issues' acceptance figures.",
+        "another, nothing else of the report running meanwhile; the machine itself may be "
+        "shared, so absolute times vary between runs, while the ratio to a peer timed in the "
+        "same run holds better); the last table lists every number it printed. Targets are "
+        "the issues' acceptance figures.",
         f"**{n_met} of {len(verdicts)} targets met**"
         + (f"; missed: {', '.join(missed)}." if missed else ".")
         + (f" Not run in quick mode: {', '.join(missing)}." if missing else ""),
@@ -149,9 +171,14 @@ def section(ctx: Context) -> Section:
         "Against the peer measured in the same run:",
         table(["benchmark", "figure", "ours", "peer", "peer value", "ours / peer",
                "peer / ours"], peers) if peers else "(no peer measured in this run)",
+        *(["Without a peer: " + " ".join(no_peer)] if no_peer else []),
         table(["benchmark", "figure", "value", "target", "verdict"], rows),
     ]
     figs = []
+    if peer_bars:
+        fig = _peer_figure(peer_bars)
+        text.insert(5, ctx.save(fig, "s4_peers.png"))
+        figs.append("s4_peers.png")
     if bars:
         fig, name = _figure(bars)
         text.append(ctx.save(fig, name))
@@ -173,3 +200,21 @@ def _figure(bars: list[tuple[str, float, float, bool, bool]]) -> tuple[plt.Figur
     ax.invert_yaxis()
     fig.tight_layout()
     return fig, "s4_benchmarks.png"
+
+
+def _peer_figure(bars: list[tuple[str, float]]) -> plt.Figure:
+    """How many times better than its peer each compared figure is (peer / ours for times and
+    errors, ours / peer for the realtime factor; log axis, above 1: better than the peer)."""
+    fig, ax = plt.subplots(figsize=(8, 0.35 * len(bars) + 1.3))
+    vals = [v for _, v in bars]
+    ax.barh(range(len(bars)), vals, color=["tab:green" if v > 1 else "tab:orange" for v in vals])
+    ax.axvline(1.0, color="k", lw=0.8)
+    for i, v in enumerate(vals):
+        ax.text(v, i, f" {fmt(v)}", va="center", fontsize=7)
+    ax.set_yticks(range(len(bars)), [b[0] for b in bars], fontsize=7)
+    ax.set_xscale("log")
+    ax.set_xlabel("times better than the peer measured in the same run (log)")
+    ax.set_title("against the peer: above 1 better, below 1 worse", fontsize=9)
+    ax.invert_yaxis()
+    fig.tight_layout()
+    return fig

@@ -87,6 +87,20 @@ def run_section(fn: SectionFn, ctx: Context, title: str) -> Section:
     return sec
 
 
+def shrink_pngs(fig_dir: Path) -> int:
+    """Re-save every PNG in ``fig_dir`` with a 256-colour palette (about a third of the
+    size, no visible change for line plots); returns the total size [bytes]."""
+    from PIL import Image
+
+    total = 0
+    for path in sorted(fig_dir.glob("*.png")):
+        with Image.open(path) as im:
+            small = im.convert("RGB").quantize(colors=256, method=Image.Quantize.MEDIANCUT)
+        small.save(path, "PNG", optimize=True)
+        total += path.stat().st_size
+    return total
+
+
 def scrub(text: str) -> str:
     """Remove machine-specific absolute paths (the repository root, the temp dir)."""
     import tempfile

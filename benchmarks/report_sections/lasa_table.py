@@ -98,7 +98,10 @@ def section(ctx: Context) -> Section:
         "Convergence: every forcing rollout (7 demonstration starts and 10 novel starts per "
         "shape) ends within 1 % of the shape's extent of its goal: "
         + word(bool(d["converged_within_1pct"]), "**yes**", "**no**")
-        + f" (worst {fmt(max(float(r[7]) for r in rows[:-1]))} %).",
+        + f" (worst {fmt(max(float(r[7]) for r in rows[:-1]))} %). GMRDMP rollouts stop when "
+        "the primitive reports done (phase over, within 0.1 % of the extent of the goal and "
+        "nearly still; at most 5 tau), so a final distance at 0.1 % is that stopping rule, "
+        "not a floor of the method; the DMP runs its fixed duration.",
         table(["shape", "forcing", "forcing LOO", "modulated", "DMP", "DMP self",
                "forcing/DMP", "forcing worst final dist [% extent]",
                "DMP novel final dist [% extent]"], rows),

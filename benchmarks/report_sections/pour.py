@@ -231,15 +231,21 @@ def _sweep(runs: list[Run], draws: list[Any]) -> tuple[str, plt.Figure]:
     rate = sum(ok) / n
     fig, axes = plt.subplots(1, 2, figsize=(11, 4))
     xy = np.array([d.bottle_xy for d in draws])
-    sc = axes[0].scatter(xy[:, 0], xy[:, 1], c=spill, cmap="viridis", s=40,
+    limit = SPILL_MAX_FRACTION * 200.0
+    sc = axes[0].scatter(xy[:, 0], xy[:, 1], c=spill, cmap="viridis", s=40, vmin=0.0,
+                         vmax=max(limit, float(spill.max())),
                          edgecolors=["k" if k else "r" for k in ok])
-    fig.colorbar(sc, ax=axes[0], label="spilled [ml]")
+    fig.colorbar(sc, ax=axes[0], label=f"spilled [ml] (scale up to the {fmt(limit)} ml allowed)")
     axes[0].set_xlabel("bottle x [m]")
     axes[0].set_ylabel("bottle y [m]")
     axes[0].set_title("seeded worlds: bottle position, spill (red edge: failed)", fontsize=9)
-    axes[1].hist(poured, bins=15, color="tab:blue")
+    lo, hi = float(poured.min()), float(poured.max())
+    mid, half = (lo + hi) / 2, max((hi - lo) / 2 * 1.1, 1.0)  # at least 2 ml wide
+    axes[1].hist(poured, bins=15, range=(mid - half, mid + half), color="tab:blue")
+    axes[1].ticklabel_format(axis="x", useOffset=False)
     axes[1].set_xlabel("poured into the glass [ml]")
-    axes[1].set_title(f"poured over {n} seeds", fontsize=9)
+    axes[1].set_ylabel("runs")
+    axes[1].set_title(f"poured over {n} seeds (range {fmt(hi - lo)} ml)", fontsize=9)
     fig.tight_layout()
     text = (
         f"Over {n} seeded worlds (seeds {runs[0].label}..{runs[-1].label}: bottle within "

@@ -1,28 +1,110 @@
-"""Section 6: results of a sweep (``run-task sweep``, issue 6 item 4), if a summary is given.
+"""Section 6: results of a sweep (``run-task sweep``, issue 6 item 4), read from its summary.
 
-This is a hook: ``--sweep-summary SWEEP.json`` points at the summary the sweep writes; its
-format is not fixed yet, so it is rendered generically: top-level numbers and strings as a
-table, each mapping of numbers (outcomes, time per state, spill statistics) as its own
-table, and a PNG named by any string value ending in ``.png`` (relative to the JSON file)
-copied next to the report. Without a summary the section says the sweep was not run.
+The sweep is not re-run here (1,000 worlds take longer than the whole report): the section
+reads the summary the sweep wrote, ``--sweep-summary SWEEP.json`` or, by default,
+``docs/sweep/summary.json`` when it exists, and says which file it read, when and on which
+commit that sweep ran (from the summary's own fields; else the file's last git commit), and
+whether that commit is the one this report runs on, so that its numbers are never taken
+for this run's. The format is not fixed yet, so it is rendered generically: a headline of
+the success-rate and spill figures, top-level numbers and strings as a table, each mapping
+of numbers (outcomes, time per state, spill statistics) as its own table, and a PNG named
+by any string value ending in ``.png`` (relative to the JSON file) copied next to the
+report. Without a summary the section says the sweep was not run.
 """
 
 from __future__ import annotations
 
 import json
 import shutil
+import subprocess
+from datetime import datetime, timezone
 from pathlib import Path
 from typing import Any
 
-from benchmarks.report_sections.common import Context, Section, fmt, scrub, table
+from benchmarks.report_sections.common import REPO, Context, Section, fmt, scrub, table
 
 TITLE = "6. Sweep at scale (run-task sweep)"
+#: where ``run-task sweep`` saves the summary the report reads by default
+DEFAULT_SUMMARY = REPO / "docs" / "sweep" / "summary.json"
+TIME_KEYS = ("finished", "started", "date", "created", "timestamp", "generated", "time_utc",
+             "run_at", "when")
+COMMIT_KEYS = ("commit", "git_commit", "git_sha", "sha", "revision")
 
 
 def _cell(v: Any) -> str:
     if isinstance(v, bool) or not isinstance(v, (int, float)):
         return scrub(str(v))
     return fmt(float(v))
+
+
+def _flat(summary: dict[str, Any]) -> dict[str, Any]:
+    """Top-level entries and those one mapping down (``run.started``)."""
+    out: dict[str, Any] = {}
+    for k, v in summary.items():
+        if isinstance(v, dict):
+            out.update({f"{k}.{a}": b for a, b in v.items() if not isinstance(b, (dict, list))})
+        elif not isinstance(v, list):
+            out[k] = v
+    return out
+
+
+def _find(flat: dict[str, Any], names: tuple[str, ...]) -> tuple[str, Any] | None:
+    for name in names:
+        for k, v in flat.items():
+            if k.rsplit(".", 1)[-1].lower() == name and isinstance(v, str) and v:
+                return k, v
+    return None
+
+
+def _git(*args: str) -> str:
+    out = subprocess.run(["git", *args], cwd=REPO, capture_output=True, text=True, check=False)
+    return out.stdout.strip() if out.returncode == 0 else ""
+
+
+def provenance(summary: dict[str, Any], path: Path) -> str:
+    """Which file, when and on which commit the sweep ran, against this report's commit."""
+    flat = _flat(summary)
+    when = _find(flat, TIME_KEYS)
+    if when is not None:
+        ran = f"the sweep ran {when[1]} (its `{when[0]}` field)"
+        try:
+            t = datetime.fromisoformat(when[1].replace("Z", "+00:00"))
+            if t.tzinfo is None:
+                t = t.replace(tzinfo=timezone.utc)
+            days = (datetime.now(timezone.utc) - t).total_seconds() / 86400
+            ran += f", {fmt(days, 2)} days before this report"
+        except ValueError:
+            pass
+    else:
+        committed = _git("log", "-1", "--format=%cI", "--", str(path))
+        ran = ("the summary gives no time; the file was last committed " + committed
+               if committed else "the summary gives no time and the file is not committed: "
+               "when the sweep ran is unknown")
+    head = _git("rev-parse", "HEAD")
+    commit = _find(flat, COMMIT_KEYS)
+    if commit is None:
+        same = "the summary does not name its commit, so it may describe older code"
+    else:
+        sha = commit[1].split()[0]
+        if head and (head.startswith(sha) or sha.startswith(head[:12])):
+            same = f"on commit `{sha[:12]}`, the one this report runs on"
+        else:
+            same = (f"on commit `{sha[:12]}`, **not** this report's `{head[:12] or 'unknown'}`: "
+                    "its numbers describe that commit's code")
+    return (f"Read from `{scrub(str(path))}`, the sweep's own run (not re-run by this report); "
+            f"{ran}; {same}.")
+
+
+def headline(summary: dict[str, Any]) -> str:
+    """The success-rate and spill figures of the summary, quoted by their keys."""
+    flat = _flat(summary)
+    picks = [(k, v) for k, v in flat.items()
+             if isinstance(v, (int, float)) and not isinstance(v, bool)
+             and ("success" in k.lower() or "spill" in k.lower() or k.lower().endswith("n_runs")
+                  or k.lower() in {"n", "runs", "worlds", "n_worlds", "n_seeds"})]
+    if not picks:
+        return "The summary holds no success-rate or spill figure."
+    return "Headline: " + ", ".join(f"`{k}` = **{_cell(v)}**" for k, v in picks) + "."
 
 
 def render(summary: dict[str, Any], ctx: Context, base: Path) -> tuple[str, list[str]]:
@@ -43,18 +125,21 @@ def render(summary: dict[str, Any], ctx: Context, base: Path) -> tuple[str, list
                 ctx.fig_dir.mkdir(parents=True, exist_ok=True)
                 shutil.copy(src, ctx.fig_dir / name)
                 figs.append(name)
-                parts.append(f"![{name}](figures/{name})")
+                parts.append(f"![{name}](figures/{name}) (drawn by the sweep, copied here)")
     return "\n\n".join(parts), figs
 
 
 def section(ctx: Context) -> Section:
     path = ctx.sweep_summary
     if path is None or not Path(path).is_file():
-        why = "no `--sweep-summary` was given" if path is None else "the summary file is missing"
+        why = (f"no `--sweep-summary` was given and `{scrub(str(DEFAULT_SUMMARY))}` does not "
+               "exist" if path is None else f"`{scrub(str(path))}` does not exist")
         return Section(TITLE, f"**Not run in this report** ({why}). Run the sweep "
-                       "(`run-task sweep tasks/pour.yaml --seeds 0:1000 --workers 2`) and pass "
-                       "its summary JSON with `--sweep-summary`.", status="not run")
-    summary = json.loads(Path(path).read_text(encoding="utf-8"))
-    body, figs = render(summary, ctx, Path(path).parent)
-    return Section(TITLE, f"From the sweep summary `{Path(path).name}` (read, not re-run, by "
-                   "this report):\n\n" + body, figs)
+                       "(`run-task sweep tasks/pour.yaml --seeds 0:1000 --workers 2`); its "
+                       f"summary at `{scrub(str(DEFAULT_SUMMARY))}` is read by default, another "
+                       "one with `--sweep-summary`.", status="not run")
+    path = Path(path).resolve()
+    summary = json.loads(path.read_text(encoding="utf-8"))
+    body, figs = render(summary, ctx, path.parent)
+    return Section(TITLE, provenance(summary, path) + "\n\n" + headline(summary) + "\n\n"
+                   + body, figs, status="read")

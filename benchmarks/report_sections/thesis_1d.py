@@ -193,34 +193,41 @@ def section(ctx: Context) -> Section:
                  "overshoot", "settle [s]"], rows)
     )
 
-    # gains (Fig. 5.10-5.11)
+    # gains (Fig. 5.10-5.11), at the learned goal and at a new one
     gains = [(100.0, 20.0), (20.0, 10.0)]
-    gr = [rollout(train(T, Y, seed, kp=kp, kd=kd), 0.0, GOAL, run_phase=3.0) for kp, kd in gains]
-    fig, ax = plt.subplots(1, 1, figsize=(6, 3.8))
-    _plot_rollouts(ax, Y, T, gr, [f"Kp/Kd = {kp:g}/{kd:g}" for kp, kd in gains],
-                   "gains, modulated, parabolic gamma (Fig. 5.10-5.11)")
+    gain_goals = [GOAL, 16.0]
+    gprims = [train(T, Y, seed, kp=kp, kd=kd) for kp, kd in gains]
+    grs = {g: [rollout(p, 0.0, g, run_phase=3.0) for p in gprims] for g in gain_goals}
+    fig, axes = plt.subplots(1, 2, figsize=(11, 3.8))
+    for ax, g in zip(axes, gain_goals):
+        _plot_rollouts(ax, Y, T, grs[g], [f"Kp/Kd = {kp:g}/{kd:g}" for kp, kd in gains],
+                       f"gains, goal {g:g}, modulated, parabolic gamma (Fig. 5.10-5.11)")
     fig.tight_layout()
     parts.append("### Gain tuning\n\n" + ctx.save(fig, "s1_gains.png"))
     figs.append("s1_gains.png")
-    g_rows = [[f"{kp:g}/{kd:g}", fmt(r.err_at(1.0)), reach_word(r), fmt(r.overshoot),
+    g_rows = [[fmt(g), f"{kp:g}/{kd:g}", fmt(r.err_at(1.0)), reach_word(r), fmt(r.overshoot),
                fmt(r.overshoot_final), fmt(r.settle_s), fmt(r.settle_s / r.tau)]
-              for (kp, kd), r in zip(gains, gr)]
-    hi, lo = gr
+              for g in gain_goals for (kp, kd), r in zip(gains, grs[g])]
+    gain_text = []
+    for g in gain_goals:
+        hi, lo = grs[g]
+        gain_text.append(
+            f"To goal {g:g}, with Kp/Kd = 100/20 the rollout {reach_word(hi)} the goal by s = 1 "
+            f"(error {fmt(hi.err_at(1.0))}; "
+            + word(hi.overshoot <= hi.tol, "without overshoot",
+                   f"it passes the goal by {fmt(hi.overshoot)} mid-motion, final approach "
+                   + word(hi.overshoot_final <= hi.tol, "without overshoot",
+                          f"overshooting by {fmt(hi.overshoot_final)}"))
+            + "); with 20/10 it "
+            f"{reach_word(lo)} it (error {fmt(lo.err_at(1.0))}) and settles after "
+            f"{fmt(lo.settle_s / lo.tau)} tau instead of {fmt(hi.settle_s / hi.tau)} tau"
+            + word(lo.err_at(1.0) > lo.tol >= hi.err_at(1.0),
+                   " - the thesis's \"does not converge in time\".", ".")
+        )
     parts.append(
-        f"With Kp/Kd = 100/20 the rollout {reach_word(hi)} the goal by s = 1 (error "
-        f"{fmt(hi.err_at(1.0))}; "
-        + word(hi.overshoot <= hi.tol, "without overshoot",
-               f"it passes the goal by {fmt(hi.overshoot)} mid-motion")
-        + ", final approach "
-        + word(hi.overshoot_final <= hi.tol, "without overshoot",
-               f"overshooting by {fmt(hi.overshoot_final)}")
-        + "); with 20/10 it "
-        f"{reach_word(lo)} it (error {fmt(lo.err_at(1.0))}) and settles after "
-        f"{fmt(lo.settle_s / lo.tau)} tau instead of {fmt(hi.settle_s / hi.tau)} tau"
-        + word(lo.err_at(1.0) > lo.tol >= hi.err_at(1.0),
-               " - the thesis's \"does not converge in time\".", ".")
-        + "\n\n" + table(["Kp/Kd", "|err| at s=1", "at s=1", "overshoot",
-                          "overshoot after s=1", "settle [s]", "settle [tau]"], g_rows)
+        " ".join(gain_text) + "\n\n"
+        + table(["goal", "Kp/Kd", "|err| at s=1", "at s=1", "overshoot",
+                 "overshoot after s=1", "settle [s]", "settle [tau]"], g_rows)
     )
 
     # gamma schedules (Fig. 5.12-5.15)
@@ -304,16 +311,27 @@ def _online(ctx: Context, T: np.ndarray, Y: np.ndarray, seed: int, figs: list[st
     fig.tight_layout()
     link = ctx.save(fig, "s1_online_goal.png")
     figs.append("s1_online_goal.png")
-    rows = [[f, f"8 -> {r.goal:g}", fmt(r.err_at(1.0)), reach_word(r), fmt(r.err_end),
-             fmt(r.overshoot), fmt(r.settle_s)] for f in FORMS for r in res[f]]
-    mod = res["modulated"]
-    text = (
-        f"The goal moves from 8 to 12 and to 4 at s = {change_at:g}. With the thesis's "
-        f"modulated formulation the rollout {reach_word(mod[0])} 12 (error "
-        f"{fmt(mod[0].err_at(1.0))}) and {reach_word(mod[1])} 4 (error "
-        f"{fmt(mod[1].err_at(1.0))}) by s = 1, overshooting by {fmt(mod[0].overshoot)} and "
-        f"{fmt(mod[1].overshoot)}."
-    )
-    return "### Online goal change\n\n" + link + "\n\n" + text + "\n\n" + table(
-        ["formulation", "goal", "|err| at s=1", "at s=1", "|err| at 2 tau", "overshoot",
-         "settle [s]"], rows)
+    def excursion(r: Rollout) -> float:
+        """Largest distance from the new goal after first reaching it (within ``tol / 10``
+        or crossing it) after the change; 0 if it is never reached."""
+        d = r.x[r.k_from:] - r.goal
+        reached = (np.abs(d) <= 0.1 * r.tol) | (np.sign(d) != np.sign(d[0]))
+        if not reached.any():
+            return 0.0
+        return float(np.max(np.abs(d[int(np.argmax(reached)):])))
+
+    rows = [[f, f"8 -> {r.goal:g}", fmt(r.x[r.k_from]), fmt(r.err_at(1.0)), reach_word(r),
+             fmt(r.err_end), fmt(excursion(r)), fmt(r.settle_s)]
+            for f in FORMS for r in res[f]]
+    text = " ".join(
+        f"With the {f} formulation (at {fmt(res[f][0].x[res[f][0].k_from])} when the goal "
+        f"moves) the rollout {reach_word(res[f][0])} 12 (error {fmt(res[f][0].err_at(1.0))}) "
+        f"and {reach_word(res[f][1])} 4 (error {fmt(res[f][1].err_at(1.0))}) by s = 1, "
+        "straying from them, once within 0.1 % (a tenth of the tolerance), by at most "
+        f"{fmt(excursion(res[f][0]))} and "
+        f"{fmt(excursion(res[f][1]))}; at 2 tau the errors are {fmt(res[f][0].err_end)} and "
+        f"{fmt(res[f][1].err_end)}." for f in FORMS)
+    return ("### Online goal change\n\n" + link + f"\n\nThe goal moves from 8 to 12 and to 4 "
+            f"at s = {change_at:g} (red dashed line). " + text + "\n\n" + table(
+                ["formulation", "goal", "x at the change", "|err| at s=1", "at s=1",
+                 "|err| at 2 tau", "largest deviation once within 0.1 %", "settle [s]"], rows))
