@@ -8,6 +8,7 @@ that computation (the wording of a claim is chosen from the data by :func:`word`
 from __future__ import annotations
 
 import json
+import os
 import subprocess
 import sys
 import time
@@ -139,12 +140,16 @@ def table(header: Sequence[str], rows: Sequence[Sequence[object]]) -> str:
 def run_json(cmd: Sequence[str], timeout: float = 900.0) -> tuple[dict[str, Any], float]:
     """Run ``python <cmd...>`` from the repository root; parse its (last) JSON object.
 
-    Returns the object and the wall time [s]. Raises RuntimeError on failure.
+    The checkout's root goes first on ``PYTHONPATH``, so the benchmark measures this
+    checkout's code even when another copy of the packages is installed. Returns the object
+    and the wall time [s]. Raises RuntimeError on failure.
     """
+    env = dict(os.environ)  # this checkout's packages first, whatever is installed
+    env["PYTHONPATH"] = os.pathsep.join(filter(None, [str(REPO), env.get("PYTHONPATH")]))
     t0 = time.perf_counter()
     proc = subprocess.run(
         [sys.executable, *cmd], cwd=REPO, capture_output=True, text=True, timeout=timeout,
-        check=False,
+        check=False, env=env,
     )
     elapsed = time.perf_counter() - t0
     if proc.returncode != 0:
