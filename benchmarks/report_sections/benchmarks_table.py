@@ -73,7 +73,7 @@ QUICK_ARGS: dict[str, list[str] | None] = {
     "skill_step": [],
     "hal_step": ["--steps", "2000", "--checks", "300"],
     "teleop": None,
-    "control_tick": None,
+    "control_tick": ["--runs", "1"],
 }
 SKIP = {"report"}
 

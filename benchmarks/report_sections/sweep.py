@@ -29,6 +29,8 @@ DEFAULT_SUMMARY = REPO / "docs" / "sweep" / "summary.json"
 TIME_KEYS = ("finished", "started", "date", "created", "timestamp", "generated", "time_utc",
              "run_at", "when")
 COMMIT_KEYS = ("commit", "git_commit", "git_sha", "sha", "revision")
+#: the code a sweep's numbers depend on (a change there can make a summary stale)
+CODE_DIRS = ("hal", "skills", "orchestrator", "tasks")
 
 
 def _cell(v: Any) -> str:
@@ -71,8 +73,9 @@ def provenance(summary: dict[str, Any], path: Path) -> str:
             t = datetime.fromisoformat(when[1].replace("Z", "+00:00"))
             if t.tzinfo is None:
                 t = t.replace(tzinfo=timezone.utc)
-            days = (datetime.now(timezone.utc) - t).total_seconds() / 86400
-            ran += f", {fmt(days, 2)} days before this report"
+            hours = (datetime.now(timezone.utc) - t).total_seconds() / 3600
+            ran += (f", {fmt(hours, 2)} hours before this report" if hours < 48 else
+                    f", {fmt(hours / 24, 2)} days before this report")
         except ValueError:
             pass
     else:
@@ -83,7 +86,17 @@ def provenance(summary: dict[str, Any], path: Path) -> str:
     head = _git("rev-parse", "HEAD")
     commit = _find(flat, COMMIT_KEYS)
     if commit is None:
-        same = "the summary does not name its commit, so it may describe older code"
+        same = "the summary does not name its commit"
+        last = _git("log", "-1", "--format=%H", "--", str(path))
+        if last:
+            changed = _git("diff", "--name-only", last, "--", *CODE_DIRS).splitlines()
+            same += (f"; it was committed in `{last[:12]}`, and "
+                     + (f"**{len(changed)} code files** ({', '.join(CODE_DIRS)}) differ "
+                        "between that commit and this report's checkout, so its numbers may "
+                        "describe older code" if changed else
+                        "the code it ran on has not changed since"))
+        else:
+            same += " and is not committed, so which code it describes is unknown"
     else:
         sha = commit[1].split()[0]
         if head and (head.startswith(sha) or sha.startswith(head[:12])):
@@ -104,7 +117,11 @@ def headline(summary: dict[str, Any]) -> str:
                   or k.lower() in {"n", "runs", "worlds", "n_worlds", "n_seeds"})]
     if not picks:
         return "The summary holds no success-rate or spill figure."
-    return "Headline: " + ", ".join(f"`{k}` = **{_cell(v)}**" for k, v in picks) + "."
+    def show(k: str, v: float) -> str:
+        pct = f" ({fmt(100 * v)} %)" if k.endswith(("rate", "fraction_over_threshold")) else ""
+        return f"`{k}` = **{_cell(v)}**{pct}"
+
+    return "Headline: " + ", ".join(show(k, v) for k, v in picks) + "."
 
 
 def render(summary: dict[str, Any], ctx: Context, base: Path) -> tuple[str, list[str]]:
