@@ -65,7 +65,7 @@ def plot_failures(records: Sequence[WorldRecord], scene: Scene, path: Path, titl
     causes = sorted({r.cause for r in recs if r.cause != SUCCESS})
     palette = plt.get_cmap("tab10")
     colour = {c: palette(i % 10) for i, c in enumerate(causes)}
-    fig, (top, offs) = plt.subplots(1, 2, figsize=(12, 5.5), width_ratios=[1.3, 1])
+    fig, (top, offs) = plt.subplots(1, 2, figsize=(12, 6), width_ratios=[1.3, 1])
 
     tx, ty = scene.table_xy
     sx, sy = scene.table_size
@@ -75,17 +75,17 @@ def plot_failures(records: Sequence[WorldRecord], scene: Scene, path: Path, titl
     bx, by = scene.bottle_xy
     rx, ry = scene.bottle_range
     top.add_patch(Rectangle((by - ry, bx - rx), 2 * ry, 2 * rx, fill=False, ls="--",
-                            edgecolor="0.4", label="bottle range"))
+                            edgecolor="0.3", zorder=4, label="bottle range"))
     gx, gy = scene.glass_xy
     grx, gry = scene.glass_range[:2]
     top.add_patch(Rectangle((gy - gry, gx - grx), 2 * gry, 2 * grx, fill=False, ls=":",
-                            edgecolor="0.4", label="glass range"))
+                            edgecolor="0.3", zorder=4, label="glass range"))
 
     def scatter(group: list[WorldRecord], c: object, label: str, size: float, z: int) -> None:
         if not group:
             return
         top.scatter([r.bottle_xy[1] for r in group], [r.bottle_xy[0] for r in group],
-                    s=size, color=c, marker="o", zorder=z, label=f"{label} (bottle)")
+                    s=size, color=c, marker="o", zorder=z, label=f"{label} ({len(group)})")
         glass = [r for r in group if r.glass_xy is not None]
         top.scatter([r.glass_xy[1] for r in glass], [r.glass_xy[0] for r in glass],  # type: ignore[index]
                     s=size, color=c, marker="^", zorder=z)
@@ -105,6 +105,8 @@ def plot_failures(records: Sequence[WorldRecord], scene: Scene, path: Path, titl
     top.set_ylabel("x [m] (forward)")
     top.set_title("top view: bottles (o) and glasses (^)")
     top.legend(loc="lower left", fontsize=7)
+    offs.add_patch(Rectangle((-gry * 100, -grx * 100), 2 * gry * 100, 2 * grx * 100,
+                             fill=False, ls=":", edgecolor="0.3", zorder=4))
     offs.set_xlim(gry * 100 * 1.1 + 0.5, -gry * 100 * 1.1 - 0.5)
     offs.set_ylim(-grx * 100 * 1.1 - 0.5, grx * 100 * 1.1 + 0.5)
     offs.set_aspect("equal")
