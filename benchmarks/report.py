@@ -10,8 +10,9 @@ earlier one), except section 6, which reads the summary a sweep wrote
 (``docs/sweep/summary.json`` by default) and says so, with when and on which commit that
 sweep ran; the prose around a claim picks its wording from the data. The report records
 the date, the machine, the git commit and each section's run time. ``--quick`` is the
-reduced version for tests and CI (1 LASA shape, 4 seeds, short benchmarks; ~30 s); the full
-run takes about 3 minutes on 2 cores. Sections live in ``benchmarks/report_sections/``.
+reduced version for tests and CI (1 LASA shape, 2 pour starts, bottles and seeds, short
+benchmarks; ~25 s); the full run takes about 3 minutes on 2 cores. Sections live in
+``benchmarks/report_sections/``.
 """
 
 from __future__ import annotations

@@ -120,11 +120,14 @@ def section(ctx: Context) -> Section:
         f"reproduced from their own starts to their goals: geodesic "
         f"{fmt(demo_rmse['geodesic'])} rad, quaternion-component {fmt(demo_rmse['quaternion'])} "
         f"rad; with the forcing formulation {fmt(demo_rmse['geodesic, forcing'])} and "
-        f"{fmt(demo_rmse['quaternion, forcing'])} rad. The variant matters less here than the "
-        "formulation: "
+        f"{fmt(demo_rmse['quaternion, forcing'])} rad: on these demonstrations the "
         + word(abs(demo_rmse["geodesic"] - demo_rmse["quaternion"])
-               < abs(demo_rmse["geodesic"] - demo_rmse["geodesic, forcing"]), "yes", "no")
-        + ".",
+               < abs(demo_rmse["geodesic"] - demo_rmse["geodesic, forcing"]),
+               "formulation matters more than the orientation variant",
+               "orientation variant matters more than the formulation")
+        + f" (variants {fmt(abs(demo_rmse['geodesic'] - demo_rmse['quaternion']))} rad apart, "
+        f"formulations {fmt(abs(demo_rmse['geodesic'] - demo_rmse['geodesic, forcing']))} "
+        "rad).",
         f"Across qw = 0 (start and goal {fmt(np.degrees(geo_cross))} degrees apart): the "
         f"geodesic variant travels {fmt(np.degrees(g_cross.travelled))} degrees and "
         + word(g_cross.err[-1] <= TOL, "reaches", "does not reach")

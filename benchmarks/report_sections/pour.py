@@ -5,7 +5,8 @@ what ``run-task`` calls) with the skills trained from the shipped demonstrations
 temporary models folder (``--set models_dir=...``), its MCAP log read back with
 :func:`orchestrator.logging.log_reader.read_log` (what ``task-log`` uses) and drawn with
 :func:`orchestrator.logging.plots.plot_run` (``task-log plot``). Then: four right-arm starts
-on one bottle, four bottle positions, and the success rate and spill over N seeded worlds.
+on one bottle, four bottle positions (two of each with ``--quick``), and the success rate
+and spill over N seeded worlds.
 """
 
 from __future__ import annotations
@@ -51,6 +52,15 @@ class Run:
         names = np.array([m.data.get("state", "") for m in status])
         n = min(len(names), len(p))
         return p[:n][names[:n] == state]
+
+    def start_distance(self, state: str) -> float:
+        """Measured gripper position to the state's goal position on entering it [m]."""
+        assert self.log is not None
+        goal = next((t["goal"] for t in self.log.transitions if t["source"] == state), None)
+        p = self.path(state)
+        if goal is None or not len(p):
+            return float("nan")
+        return float(np.linalg.norm(p[0] - np.asarray(goal[:3])))
 
     def final_distance(self, state: str) -> float:
         """Measured gripper position to the state's goal position on leaving it [m]."""
@@ -109,9 +119,10 @@ def section(ctx: Context) -> Section:
         ctx.fig_dir.mkdir(parents=True, exist_ok=True)
         assert nominal.log is not None
         plot_run(nominal.log, ctx.fig_dir / "s5_pour_run.png")
-        starts = _starts(runner, RIGHT_START)
-        bottles = _bottles(runner)
-        n_seeds = 4 if ctx.quick else 40
+        n_cases = 2 if ctx.quick else 4
+        starts = _starts(runner, RIGHT_START, n_cases)
+        bottles = _bottles(runner, n_cases)
+        n_seeds = 2 if ctx.quick else 40
         seeds = range(ctx.seed, ctx.seed + n_seeds)
         sweep = [runner.run([], seed=s, log=False, label=str(s)) for s in seeds]
         loaded_spec = _spec()
@@ -133,7 +144,7 @@ def _spec() -> Any:
     return load_task_file(TASK, check_world=False).task.robot
 
 
-def _starts(runner: PourRunner, q0: tuple[float, ...]) -> list[Run]:
+def _starts(runner: PourRunner, q0: tuple[float, ...], n: int) -> list[Run]:
     from orchestrator.exceptions import OrchestratorError
 
     runs: list[Run] = []
@@ -143,18 +154,18 @@ def _starts(runner: PourRunner, q0: tuple[float, ...]) -> list[Run]:
             runs.append(runner.run([f"robot.q_right={q}"], label=f"q_right + {list(dq)}"))
         except OrchestratorError:  # outside the joint limits or in collision: next offset
             continue
-        if len(runs) == 4:
+        if len(runs) == n:
             break
     return runs
 
 
-def _bottles(runner: PourRunner) -> list[Run]:
+def _bottles(runner: PourRunner, n: int) -> list[Run]:
     spec = _spec()
     x, y = spec.world.bottle.xy
     dx, dy = (0.8 * r for r in spec.world.bottle.range)
     return [runner.run([f"robot.world.bottle.xy=[{x + sx * dx:.3f}, {y + sy * dy:.3f}]"],
                        label=f"bottle ({x + sx * dx:.2f}, {y + sy * dy:.2f})")
-            for sx, sy in ((-1, -1), (1, -1), (-1, 1), (1, 1))]
+            for sx, sy in ((-1, -1), (1, 1), (1, -1), (-1, 1))[:n]]
 
 
 def _nominal_text(run: Run) -> str:
@@ -177,8 +188,8 @@ def _nominal_text(run: Run) -> str:
 
 def _paths_figure(starts: list[Run], bottles: list[Run]) -> plt.Figure:
     fig = plt.figure(figsize=(12, 5))
-    for col, (runs, title) in enumerate(((starts, "four starts, one bottle"),
-                                         (bottles, "four bottle positions"))):
+    for col, (runs, title) in enumerate(((starts, f"{len(starts)} starts, one bottle"),
+                                         (bottles, f"{len(bottles)} bottle positions"))):
         ax = fig.add_subplot(1, 2, col + 1, projection="3d")
         for i, run in enumerate(runs):
             p = run.path("grasp_bottle")
@@ -203,18 +214,30 @@ def _convergence_text(starts: list[Run], bottles: list[Run]) -> str:
     for kind, runs in (("start", starts), ("bottle", bottles)):
         for run in runs:
             r = run.result
-            rows.append([kind, run.label, r.outcome, fmt(1000 * run.final_distance("grasp_bottle")),
+            rows.append([kind, run.label, r.outcome,
+                         fmt(1000 * run.start_distance("grasp_bottle")),
+                         fmt(1000 * run.final_distance("grasp_bottle")),
                          fmt(r.time), fmt(r.spilled_ml)])
+    runs = [*starts, *bottles]
     ok_s = sum(run.result.success for run in starts)
     ok_b = sum(run.result.success for run in bottles)
-    worst = max(run.final_distance("grasp_bottle") for run in [*starts, *bottles])
+    first = [run.start_distance("grasp_bottle") for run in runs]
+    last = [run.final_distance("grasp_bottle") for run in runs]
+    spread = max(last) - min(last)
     return (
-        f"Four right-arm starts on one bottle (thesis Fig. 6.15) and four bottle positions at "
+        f"{len(starts)} right-arm starts on one bottle (thesis Fig. 6.15) and {len(bottles)} "
+        "bottle positions at "
         f"80 % of the file's range (Fig. 6.16): {ok_s} of {len(starts)} and {ok_b} of "
-        f"{len(bottles)} jobs succeed; every grasp ends within {fmt(1000 * worst)} mm of its "
-        "goal (measured gripper position on leaving grasp_bottle).\n\n"
-        + table(["case", "variation", "outcome", "grasp distance on exit [mm]",
-                 "job time [s]", "spilled [ml]"], rows)
+        f"{len(bottles)} jobs succeed. The grasps start {fmt(1000 * min(first))} to "
+        f"{fmt(1000 * max(first))} mm from their goal and end within "
+        f"{fmt(1000 * max(last))} mm of it (measured gripper position on leaving "
+        "grasp_bottle)"
+        + word(spread < 1e-6, f", the same residual in all {len(runs)} (spread "
+               f"{fmt(1e6 * spread)} um, whatever the start distance).",
+               f" (spread {fmt(1000 * spread)} mm).")
+        + "\n\n"
+        + table(["case", "variation", "outcome", "grasp distance at start [mm]",
+                 "grasp distance on exit [mm]", "job time [s]", "spilled [ml]"], rows)
     )
 
 
@@ -247,9 +270,13 @@ def _sweep(runs: list[Run], draws: list[Any]) -> tuple[str, plt.Figure]:
     axes[1].set_ylabel("runs")
     axes[1].set_title(f"poured over {n} seeds (range {fmt(hi - lo)} ml)", fontsize=9)
     fig.tight_layout()
+    world = _spec().world
+    bx, by = (100 * r for r in world.bottle.range)
+    gx, gy, gz = (100 * r for r in world.glass.range)
     text = (
-        f"Over {n} seeded worlds (seeds {runs[0].label}..{runs[-1].label}: bottle within "
-        "+-10 cm, glass within +-5 cm, drawn by the task file's ranges): success rate "
+        f"Over {n} seeded worlds (seeds {runs[0].label}..{runs[-1].label}, drawn from the task "
+        f"file's ranges: bottle within +-{fmt(bx)} cm in x and +-{fmt(by)} cm in y, glass "
+        f"within +-{fmt(gx)}, +-{fmt(gy)}, +-{fmt(gz)} cm): success rate "
         f"**{fmt(100 * rate)} %** ({sum(ok)} of {n}; success = the job's success outcome and at "
         f"most {fmt(100 * SPILL_MAX_FRACTION)} % spilled), "
         + word(rate >= 0.95, "meeting", "missing")

@@ -214,8 +214,10 @@ def section(ctx: Context) -> Section:
         gain_text.append(
             f"To goal {g:g}, with Kp/Kd = 100/20 the rollout {reach_word(hi)} the goal by s = 1 "
             f"(error {fmt(hi.err_at(1.0))}; "
-            + word(hi.overshoot <= hi.tol, "without overshoot",
-                   f"it passes the goal by {fmt(hi.overshoot)} mid-motion, final approach "
+            + (("without overshoot" if hi.overshoot == 0 else
+                f"overshooting by {fmt(hi.overshoot)}, within the tolerance")
+               if hi.overshoot <= hi.tol else
+               f"it passes the goal by {fmt(hi.overshoot)} mid-motion, final approach "
                    + word(hi.overshoot_final <= hi.tol, "without overshoot",
                           f"overshooting by {fmt(hi.overshoot_final)}"))
             + "); with 20/10 it "
