@@ -7,6 +7,7 @@ file system): a task gets the file's path, not its contents.
 
 from __future__ import annotations
 
+import logging
 from collections.abc import Sequence
 from typing import Any
 
@@ -54,7 +55,11 @@ class RayBackend(Backend):
         ray = self.ray
         if ray.is_initialized():
             return False
-        kwargs: dict[str, Any] = {"include_dashboard": False, "log_to_driver": False}
+        kwargs: dict[str, Any] = {
+            "include_dashboard": False,
+            "log_to_driver": False,
+            "logging_level": logging.WARNING,
+        }
         try:
             if self.address == LOCAL:
                 ray.init(num_cpus=self.workers, **kwargs)

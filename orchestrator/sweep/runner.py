@@ -112,6 +112,7 @@ def run_sweep(options: SweepOptions, progress: ProgressFn | None = None) -> Swee
     from orchestrator.sweep.failure_plot import nominal_scene, plot_failures
     from orchestrator.sweep.summary import summarise
 
+    t0 = time.perf_counter()
     if options.workers < 1:
         raise SweepError(f"--workers: expected a positive number, got {options.workers}")
     out = options.out_dir
@@ -121,7 +122,6 @@ def run_sweep(options: SweepOptions, progress: ProgressFn | None = None) -> Swee
     workers = min(options.workers, len(options.seeds))
     backend = make_backend(options, workers)
     started = datetime.now(timezone.utc).isoformat(timespec="seconds")
-    t0 = time.perf_counter()
     out.mkdir(parents=True, exist_ok=True)
     snapshot = snapshot_models(loaded, out / "models")
     scene = nominal_scene(loaded)
