@@ -198,13 +198,13 @@ def test_ctrl_c_stops_cleanly_with_a_partial_summary(pour_task: Path, tmp_path: 
     out = tmp_path / "int"
     proc = subprocess.Popen(
         [*cli("run_task"), "sweep", str(pour_task), "--seeds", "0:400", "--workers", "2",
-         "--out", str(out), "--quiet"],
+         "--out", str(out), "--quiet", "--keep-logs"],
         stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=cli_env(),
     )
-    deadline = time.monotonic() + 60
-    while not (out / "models").is_dir() and time.monotonic() < deadline:
+    # a log is opened when a world starts: with 2 workers, 4 logs mean >= 2 worlds ended
+    deadline = time.monotonic() + 120
+    while len(list(out.glob("logs/*.mcap"))) < 4 and time.monotonic() < deadline:
         time.sleep(0.1)
-    time.sleep(5.0)  # the workers start and run a few worlds
     t0 = time.monotonic()
     proc.send_signal(signal.SIGINT)
     _, err = proc.communicate(timeout=60)
@@ -216,6 +216,8 @@ def test_ctrl_c_stops_cleanly_with_a_partial_summary(pour_task: Path, tmp_path: 
     seeds = [json.loads(line)["seed"] for line in (out / "worlds.jsonl").read_text().splitlines()]
     assert seeds == sorted(seeds) and len(seeds) == s["n_worlds"]
     assert "Traceback" not in err
+    for log in out.glob("logs/*.mcap"):  # the abandoned worlds' logs were finished too
+        assert read_log(log).complete
 
 
 # -- Ray ----------------------------------------------------------------------------------
