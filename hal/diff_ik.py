@@ -11,14 +11,26 @@ carries a joint past its position limit within one period.
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
 from numpy.typing import NDArray
+from scipy.linalg import get_lapack_funcs
 
 from hal.arm import Arm
 
 FloatArray = NDArray[np.float64]
+
+_EYE6 = np.eye(6)
+_potrf = get_lapack_funcs("potrf", (_EYE6,))
+_solve: Callable[[FloatArray, FloatArray], FloatArray]
+try:  # numpy.linalg.solve's own kernel without its wrapper (5 us less, the same bits)
+    from numpy.linalg import _umath_linalg
+
+    _solve = _umath_linalg.solve1
+except (ImportError, AttributeError):  # pragma: no cover - other numpy layouts
+    _solve = np.linalg.solve  # type: ignore[assignment]
 
 
 def rotation_error(R_current: FloatArray, R_target: FloatArray) -> FloatArray:
@@ -70,6 +82,7 @@ class DifferentialIK:
         if w.shape != (7,) or np.any(w <= 0):
             raise ValueError(f"weights: expected 7 positive numbers, got {w}")
         self._w = w
+        self._w_inv = 1.0 / w
 
     def joint_velocities(
         self,
@@ -82,34 +95,43 @@ class DifferentialIK:
 
         The result respects the velocity limits (scaled uniformly, keeping the direction)
         and stops each joint at its position limit within one period ``dt``.
+
+        Hot path (about 10 us): the 6x6 system is solved by numpy's LAPACK kernel called
+        directly (the same numbers as ``np.linalg.solve``), and the smallest singular value
+        is only computed when a Cholesky factorisation of ``J W^-1 J^T - threshold^2 I``
+        fails, i.e. when it is below the threshold (otherwise the damping is 0 and its exact
+        value does not matter).
         """
         arm = self.arm
         q = arm.state().q if q is None else q
         J = arm.jacobian(self.frame, q) if jacobian is None else jacobian
         lower, upper = arm.lower, arm.upper
-        w = self._w.copy()
         # joint-limit awareness: penalise joints close to a limit (weighted least norm)
         room_low = q - lower
         room_up = upper - q
         near = np.minimum(room_low, room_up)
-        penalty = np.clip((self.limit_margin - near) / self.limit_margin, 0.0, 1.0)
-        w = w * (1.0 + 50.0 * penalty**2)
-        w_inv = 1.0 / w
+        margin = self.limit_margin
+        if near.min() < margin:
+            penalty = np.minimum(np.maximum((margin - near) / margin, 0.0), 1.0)
+            w_inv = 1.0 / (self._w * (1.0 + 50.0 * penalty**2))
+        else:  # no joint near a limit: W as configured
+            w_inv = self._w_inv
         JW = J * w_inv  # J W^-1
         A = JW @ J.T
-        # damping from the smallest singular value of J W^-1/2
-        sigma_min = math.sqrt(max(float(np.linalg.eigvalsh(A)[0]), 0.0))
+        # damping from the smallest singular value of J W^-1/2 (eigenvalues of A = sigma^2)
+        thr = self.singular_threshold
         lam2 = 0.0
-        if sigma_min < self.singular_threshold:
-            lam2 = (1.0 - (sigma_min / self.singular_threshold) ** 2) * self.max_damping**2
-        A[np.diag_indices(6)] += lam2 + 1e-10
-        qdot = JW.T @ np.linalg.solve(A, twist)
+        if _potrf(A - (thr * thr) * _EYE6, overwrite_a=True)[1] != 0:  # sigma_min < threshold
+            sigma_min = math.sqrt(max(float(np.linalg.eigvalsh(A)[0]), 0.0))
+            if sigma_min < thr:
+                lam2 = (1.0 - (sigma_min / thr) ** 2) * self.max_damping**2
+        A.flat[::7] += lam2 + 1e-10
+        qdot = JW.T @ _solve(A, twist)
         # hard limits: speed, then position within one period
-        vmax = arm.velocity_limit
-        ratio = float(np.max(np.abs(qdot) / vmax))
+        ratio = float((np.abs(qdot) / arm.velocity_limit).max())
         if ratio > 1.0:
             qdot = qdot / ratio
-        return np.clip(qdot, -room_low / dt, room_up / dt)
+        return np.minimum(np.maximum(qdot, -room_low / dt), room_up / dt)
 
     def twist_toward(
         self,

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import math
 from collections.abc import Mapping
 from typing import TYPE_CHECKING
 
@@ -15,6 +16,8 @@ from hal.exceptions import CommandError, HalError
 
 if TYPE_CHECKING:
     from hal.sim.sim_baxter import SimBaxter
+
+_LWA = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
 
 
 class SimArm(Arm):
@@ -32,6 +35,10 @@ class SimArm(Arm):
         joint_ids = [model.getJointId(j) for j in self.joint_names]
         self.idx_q = np.array([model.joints[j].idx_q for j in joint_ids])
         self.idx_v = np.array([model.joints[j].idx_v for j in joint_ids])
+        v0 = int(self.idx_v[0])
+        contiguous_v = np.array_equal(self.idx_v, np.arange(v0, v0 + 7))
+        #: the arm's columns of the robot's Jacobians (a slice when contiguous: no gather)
+        self._cols: slice | FloatArray = slice(v0, v0 + 7) if contiguous_v else self.idx_v
         if not np.array_equal(self.idx_q, np.arange(self.idx_q[0], self.idx_q[0] + 7)):
             raise HalError(f"{side} arm joints are not contiguous in the model")
         #: the arm's slice of the robot's configuration vector
@@ -120,10 +127,19 @@ class SimArm(Arm):
         self._mode = ControlMode.RAW_POSITION if raw else ControlMode.POSITION
 
     def set_joint_velocities(self, dq: ArrayLike | Mapping[str, float]) -> None:
-        try:
-            command = self.as_joint_vector(dq, "joint velocities", np.zeros(7))
-        except CommandError as err:
-            raise self._reject(err) from None
+        if (
+            type(dq) is np.ndarray
+            and dq.shape == (7,)
+            and dq.dtype == np.float64
+            and math.isfinite(sum(dq.tolist()))
+        ):  # the control loop's case, checked in 1 us (a sum is finite iff every term is,
+            # unless finite terms overflow: then the full check below decides)
+            command = dq.copy()
+        else:
+            try:
+                command = self.as_joint_vector(dq, "joint velocities", np.zeros(7))
+            except CommandError as err:
+                raise self._reject(err) from None
         self.velocity_command = command
         self.velocity_stamp = self._robot.time
         self.timed_out = False
@@ -161,15 +177,18 @@ class SimArm(Arm):
         return np.array(pin.updateFramePlacement(robot.model, data, frame_id).homogeneous)
 
     def jacobian(self, frame: str | None = None, q: ArrayLike | None = None) -> FloatArray:
-        frame_id = self._frame_ids[self.check_frame(frame)]
+        if frame is None:
+            frame_id = self.default_frame_id
+        else:
+            frame_id = self._frame_ids[self.check_frame(frame)]
         full = self._full_q(q)
         robot = self._robot
-        data = robot.scratch_data
         J = pin.computeFrameJacobian(
             robot.model,
-            data,
+            robot.scratch_data,
             robot.q if full is None else full,
             frame_id,
-            pin.ReferenceFrame.LOCAL_WORLD_ALIGNED,
+            _LWA,
         )
-        return np.array(J[:, self.idx_v])
+        # column-major, like a gather of columns: the IK's products then give the same bits
+        return J[:, self._cols].copy(order="F")
