@@ -97,3 +97,22 @@ def test_position_only_three_d_skill_works(demos_pose) -> None:
     prim.configure(start=Y[0, 0, :3], goal=Y[0, -1, :3] + 0.1)
     _, out = prim.open_loop(dt=0.01)
     assert np.linalg.norm(out[-1] - (Y[0, -1, :3] + 0.1)) < 1e-3
+
+
+def test_the_float_step_of_a_pose_skill_gives_the_array_steps_numbers_bit_for_bit(
+    demos_pose,
+) -> None:
+    T, Y = demos_pose
+    fast = GMRDMP(formulation="modulated", orientation="geodesic").imitate(T, Y)
+    slow = GMRDMP(formulation="modulated", orientation="geodesic").imitate(T, Y)
+    goal = Y[1, -1].copy()
+    for prim in (fast, slow):
+        prim.configure(start=Y[0, 0], goal=Y[0, -1])
+    for k in range(400):
+        if k == 60:  # the goal moves during the motion
+            fast.set_goal(goal)
+            slow.set_goal(goal)
+        a = fast.step(dt=0.01)  # the hot path
+        b = slow._step_arrays(0.01)  # the generic numpy path
+        assert np.array_equal(a.pose, b.pose) and np.array_equal(a.twist, b.twist)
+        assert (a.phase, a.done) == (b.phase, b.done)
