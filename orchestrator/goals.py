@@ -14,6 +14,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from hal.robot import Robot
+from orchestrator.pose import pose7_tuple
 from orchestrator.schema.models import GoalSpec, Rotation
 
 FloatArray = NDArray[np.float64]
@@ -43,12 +44,30 @@ class GoalResolver:
     def __init__(self, robot: Robot) -> None:
         self.robot = robot
         self._fast = getattr(robot, "gripper_pose", None)
+        self._pose7: dict[str, tuple[FloatArray, tuple[float, ...]]] = {}
 
     def gripper_pose(self, side: str) -> FloatArray:
         """(4, 4) pose of the ``side`` gripper frame."""
         if self._fast is not None:
             return np.array(self._fast(side))
         return self.robot.arm(side).forward_kinematics()
+
+    def gripper_pose7(self, side: str) -> tuple[float, ...]:
+        """pose7 of the ``side`` gripper frame as 7 floats, computed once per robot step.
+
+        With a robot whose ``gripper_pose`` returns a new read-only array after each
+        change (the simulator), the conversion is cached on that array's identity, so the
+        state, its checks and the logger share one conversion per tick.
+        """
+        if self._fast is None:
+            return pose7_tuple(self.robot.arm(side).forward_kinematics())
+        T = self._fast(side)
+        cached = self._pose7.get(side)
+        if cached is not None and cached[0] is T and not T.flags.writeable:
+            return cached[1]
+        pose = pose7_tuple(T)
+        self._pose7[side] = (T, pose)
+        return pose
 
     def source_pose(self, source: str, entry: FloatArray) -> FloatArray:
         """(4, 4) pose of a goal source (``entry``: the arm's pose at state entry)."""

@@ -16,9 +16,22 @@ FloatArray = NDArray[np.float64]
 
 def matrix_to_quat(R: FloatArray) -> tuple[float, float, float, float]:
     """Unit quaternion ``(x, y, z, w)`` of the (3, 3) rotation ``R`` (Shepperd's method)."""
-    m00, m01, m02 = float(R[0, 0]), float(R[0, 1]), float(R[0, 2])
-    m10, m11, m12 = float(R[1, 0]), float(R[1, 1]), float(R[1, 2])
-    m20, m21, m22 = float(R[2, 0]), float(R[2, 1]), float(R[2, 2])
+    (m00, m01, m02), (m10, m11, m12), (m20, m21, m22) = (row[:3] for row in R[:3].tolist())
+    return _quat(m00, m01, m02, m10, m11, m12, m20, m21, m22)
+
+
+def _quat(
+    m00: float,
+    m01: float,
+    m02: float,
+    m10: float,
+    m11: float,
+    m12: float,
+    m20: float,
+    m21: float,
+    m22: float,
+) -> tuple[float, float, float, float]:
+    """Shepperd's method on the nine elements of a rotation matrix (row-major)."""
     tr = m00 + m11 + m22
     if tr > 0.0:
         s = 2.0 * math.sqrt(tr + 1.0)
@@ -51,8 +64,13 @@ def quat_to_matrix(x: float, y: float, z: float, w: float) -> FloatArray:
 
 def to_pose7(T: FloatArray) -> FloatArray:
     """(7,) pose7 of the (4, 4) pose ``T`` (metres, unit quaternion xyzw)."""
-    q = matrix_to_quat(T)
-    return np.array([T[0, 3], T[1, 3], T[2, 3], q[0], q[1], q[2], q[3]])
+    return np.array(pose7_tuple(T))
+
+
+def pose7_tuple(T: FloatArray) -> tuple[float, ...]:
+    """:func:`to_pose7` as a tuple of 7 floats (the hot path's form: no array)."""
+    (m00, m01, m02, x), (m10, m11, m12, y), (m20, m21, m22, z) = T[:3].tolist()
+    return (x, y, z, *_quat(m00, m01, m02, m10, m11, m12, m20, m21, m22))
 
 
 def from_pose7(p: FloatArray) -> FloatArray:
@@ -61,6 +79,27 @@ def from_pose7(p: FloatArray) -> FloatArray:
     T[:3, :3] = quat_to_matrix(float(p[3]), float(p[4]), float(p[5]), float(p[6]))
     T[:3, 3] = p[:3]
     return T
+
+
+def quat_error(
+    target: tuple[float, float, float, float], current: tuple[float, float, float, float]
+) -> tuple[float, float, float]:
+    """Rotation vector [rad] (base axes) from unit quaternion ``current`` to ``target``:
+    the rotation vector of ``target * current^-1``, angle in [0, pi] (the same rotation as
+    :func:`hal.diff_ik.rotation_error` of their matrices, without building them)."""
+    gx, gy, gz, gw = target
+    qx, qy, qz, qw = current
+    x = -gw * qx + gx * qw - gy * qz + gz * qy
+    y = -gw * qy + gx * qz + gy * qw - gz * qx
+    z = -gw * qz - gx * qy + gy * qx + gz * qw
+    w = gw * qw + gx * qx + gy * qy + gz * qz
+    if w < 0.0:
+        x, y, z, w = -x, -y, -z, -w
+    s = math.sqrt(x * x + y * y + z * z)
+    if s < 1e-12:
+        return (2.0 * x, 2.0 * y, 2.0 * z)
+    k = 2.0 * math.atan2(s, w) / s
+    return (x * k, y * k, z * k)
 
 
 def rotation_angle(Ra: FloatArray, Rb: FloatArray) -> float:

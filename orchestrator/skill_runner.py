@@ -7,6 +7,7 @@ depends on this small protocol only: switching skill libraries changes this modu
 from __future__ import annotations
 
 import logging
+import math
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -37,6 +38,10 @@ class Reference:
 
     def finite(self) -> bool:
         """Whether every number is finite (a NaN from a skill means a safe stop)."""
+        # a sum of floats is finite when every term is (cheap); only if it is not (a NaN,
+        # an inf, or finite terms that overflow) are the elements checked one by one
+        if math.isfinite(sum(self.pose.tolist()) + sum(self.twist.tolist())):
+            return True
         return bool(np.isfinite(self.pose).all() and np.isfinite(self.twist).all())
 
 

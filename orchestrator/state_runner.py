@@ -19,7 +19,7 @@ import numpy as np
 from hal.diff_ik import DifferentialIK, pose_error
 from hal.robot import Robot
 from orchestrator.goals import FloatArray, GoalResolver
-from orchestrator.pose import from_pose7, rotation_angle, to_pose7
+from orchestrator.pose import quat_error, rotation_angle, to_pose7
 from orchestrator.schema.models import GripperAction, PouredCheck, SpilledCheck, StateSpec
 from orchestrator.skill_runner import Reference, SkillRunner
 
@@ -72,6 +72,9 @@ class StateRunner:
         self.goal = (
             self.entry.copy() if spec.goal is None else resolver.resolve(spec.goal, self.entry)
         )
+        self._dt = robot.dt
+        self._max_track = spec.monitors.max_tracking_error_m
+        self._follow = spec.goal is not None and spec.goal.follow
         self.phase = "enter"
         self.phase_started = self.started
         self.reference: Reference | None = None
@@ -79,11 +82,22 @@ class StateRunner:
         self.ticks = 0
         self._pending: list[GripperAction] = []
         self._tol_rot = math.radians(spec.tolerances.orientation_deg)
-        self._last_pos = self.entry[:3, 3].copy()
+        self._last_pos: tuple[float, ...] = tuple(self.entry[:3, 3].tolist())
         self.speed = 0.0
         self.distance = float(np.linalg.norm(self.goal[:3, 3] - self.entry[:3, 3]))
         self.arm.stop()
         self._start_actions(spec.on_enter)
+
+    @property
+    def goal(self) -> FloatArray:
+        """(4, 4) the state's goal pose (re-resolved while a ``follow`` goal moves)."""
+        return self._goal
+
+    @goal.setter
+    def goal(self, pose: FloatArray) -> None:
+        self._goal = pose
+        self.goal7 = to_pose7(pose)  # for the skill and the log
+        self._goal_p = tuple(self.goal7[:3].tolist())
 
     # -- phases --------------------------------------------------------------------------
     def _start_actions(self, actions: list[GripperAction]) -> None:
@@ -103,7 +117,7 @@ class StateRunner:
         self._set_phase("move")
         if self.runner is not None:
             self.runner.start(
-                to_pose7(self.resolver.gripper_pose(self.spec.arm)), to_pose7(self.goal)
+                to_pose7(self.resolver.gripper_pose(self.spec.arm)), self.goal7.copy()
             )
 
     # -- each tick ---------------------------------------------------------------------
@@ -140,41 +154,59 @@ class StateRunner:
 
     def _move(self) -> Ending | None:
         spec = self.spec
-        current = self.resolver.gripper_pose(spec.arm)
-        if spec.goal is not None and spec.goal.follow and self.ticks % FOLLOW_EVERY == 0:
-            goal = self.resolver.resolve(spec.goal, self.entry)
+        side = spec.arm
+        if self._follow and self.ticks % FOLLOW_EVERY == 0:
+            goal = self.resolver.resolve(spec.goal, self.entry)  # type: ignore[arg-type]
             if np.abs(goal - self.goal).max() > 1e-4:
                 self.goal = goal
                 if self.runner is not None:
-                    self.runner.set_goal(to_pose7(goal))
-        dt = self.robot.dt
-        if self.runner is not None:
-            ref = self.runner.step(dt)
+                    self.runner.set_goal(self.goal7.copy())
+        dt = self._dt
+        runner = self.runner
+        if runner is not None:
+            ref = runner.step(dt)
             self.reference = ref
             if not ref.finite():
                 self.arm.stop()
-                return Ending("skill_error", f"skill {self.runner.name!r} returned NaN or inf")
-            target = from_pose7(ref.pose)
-            track = float(np.linalg.norm(target[:3, 3] - current[:3, 3]))
-            if track > spec.monitors.max_tracking_error_m:
+                return Ending("skill_error", f"skill {runner.name!r} returned NaN or inf")
+            # feedback from the reference to the measured pose, on plain floats
+            px, py, pz, qx, qy, qz, qw = ref.pose.tolist()
+            n = math.sqrt(qx * qx + qy * qy + qz * qz + qw * qw)  # as quat_to_matrix does
+            q_ref = (qx / n, qy / n, qz / n, qw / n)
+            cx, cy, cz, *q_cur = self.resolver.gripper_pose7(side)
+            dx, dy, dz = px - cx, py - cy, pz - cz
+            track = math.sqrt(dx * dx + dy * dy + dz * dz)
+            if track > self._max_track:
                 self.arm.stop()
                 return Ending(
                     "tracking_error",
                     f"gripper {track:.3f} m from the skill's reference "
                     f"(limit {spec.monitors.max_tracking_error_m} m)",
                 )
-            err = pose_error(current, target)
-            twist = ref.twist + np.concatenate([GAIN_POSITION * err[:3], GAIN_ROTATION * err[3:]])
+            rx, ry, rz = quat_error(q_ref, q_cur)  # type: ignore[arg-type]
+            vx, vy, vz, wx, wy, wz = ref.twist.tolist()
+            twist = np.array(
+                [
+                    vx + GAIN_POSITION * dx,
+                    vy + GAIN_POSITION * dy,
+                    vz + GAIN_POSITION * dz,
+                    wx + GAIN_ROTATION * rx,
+                    wy + GAIN_ROTATION * ry,
+                    wz + GAIN_ROTATION * rz,
+                ]
+            )
             done_phase = ref.phase >= 1.0
         else:
-            err = pose_error(current, self.goal)
+            err = pose_error(self.resolver.gripper_pose(side), self.goal)
             twist = np.concatenate([GAIN_POSITION * err[:3], GAIN_ROTATION * err[3:]])
             done_phase = True
-        q = self.arm.state().q
-        self.command = self.ik.joint_velocities(twist, dt, q=q)
-        self.arm.set_joint_velocities(self.command)
-        if done_phase and self._at_goal(current):
-            self.arm.stop()
+        arm = self.arm
+        ik = self.ik
+        J = arm.jacobian(ik.frame)  # at the current configuration, like the IK's own
+        self.command = ik.joint_velocities(twist, dt, q=arm.state().q, jacobian=J)
+        arm.set_joint_velocities(self.command)
+        if done_phase and self._at_goal(self.resolver.gripper_pose(side)):
+            arm.stop()
             self.command = np.zeros(7)
             self._set_phase("dwell")
         return None
@@ -189,11 +221,12 @@ class StateRunner:
 
     def check(self, collided: bool) -> Ending | None:
         """Monitors after the robot stepped; ``collided``: the arm's motion was refused."""
-        current = self.resolver.gripper_pose(self.spec.arm)
-        p = current[:3, 3]
-        self.speed = float(np.linalg.norm(p - self._last_pos)) / self.robot.dt
-        self._last_pos = p.copy()
-        self.distance = float(np.linalg.norm(self.goal[:3, 3] - p))
+        x, y, z = self.resolver.gripper_pose7(self.spec.arm)[:3]
+        lx, ly, lz = self._last_pos
+        self.speed = math.sqrt((x - lx) ** 2 + (y - ly) ** 2 + (z - lz) ** 2) / self._dt
+        self._last_pos = (x, y, z)
+        gx, gy, gz = self._goal_p
+        self.distance = math.sqrt((gx - x) ** 2 + (gy - y) ** 2 + (gz - z) ** 2)
         if collided:
             self.arm.stop()
             return Ending("collision", f"the {self.spec.arm} arm's motion was refused (collision)")
