@@ -25,6 +25,9 @@ _ONE = (
     '"rotation":{"x":%%.7f,"y":%%.7f,"z":%%.7f,"w":%%.7f}}'
 )
 
+#: stands for the timestamp in the templates (the same in every transform of a message)
+_STAMP_MARK = "\x00"
+
 
 def quats_from_matrices(R: FloatArray) -> FloatArray:
     """(n, 4) unit quaternions ``[x, y, z, w]`` of (n, 3, 3) rotations."""
@@ -65,11 +68,53 @@ class LinkFrames:
         self._moving = self._all & self._moving_links()
         self._fmt_all = self._format(pairs, self._all)
         self._fmt_moving = self._format(pairs, self._moving)
+        self._fast = self._joint_plan(pairs)
 
     @staticmethod
     def _format(pairs: list[tuple[str, str]], mask: np.ndarray) -> str:
         items = [_ONE % pc for pc, keep in zip(pairs, mask.tolist()) if keep]
         return '{"transforms":[' + ",".join(items) + "]}"
+
+    def _joint_plan(self, pairs: list[tuple[str, str]]) -> tuple[Any, ...] | None:
+        """What :meth:`message` needs to build ``/tf`` from Pinocchio's joint placements.
+
+        A link on the same joint as its parent link is fixed to it: its transform is a
+        constant, formatted once into the message templates. A moving link sits one joint
+        below its parent link, so its transform is ``F_p^-1 liMi[j] F_c`` (``F``: the links'
+        constant placements on their joints, ``liMi[j]``: the joint's placement in its
+        parent joint, which the robot's forward kinematics keeps up to date). None (use
+        the link poses) without Pinocchio or when a moving link is not one joint below its
+        parent.
+        """
+        if self._pin is None:
+            return None
+        model, data, ids = self._pin
+        frames = [model.frames[i] for i in ids]
+        F = np.array([f.placement.homogeneous for f in frames])
+        joint = [f.parentJoint for f in frames]
+        moving = np.flatnonzero(self._moving).tolist()
+        parent = self.parent_index.tolist()
+        if any(parent[c] < 0 or model.parents[joint[c]] != joint[parent[c]] for c in moving):
+            return None
+        fixed = np.flatnonzero(self._all & ~self._moving)
+        rel = np.linalg.inv(F[self.parent_index[fixed]]) @ F[fixed]
+        fixed_rows = np.hstack([rel[:, :3, 3], quats_from_matrices(rel[:, :3, :3])]).tolist()
+        baked = dict(zip(fixed.tolist(), fixed_rows))
+        items_all, items_moving = [], []
+        for i, ((p, c), keep) in enumerate(zip(pairs, self._all.tolist())):
+            if not keep:
+                continue
+            one = _ONE % (p.replace("%", "%%"), c.replace("%", "%%"))
+            one = one.replace('{"sec":%d,"nsec":%d}', _STAMP_MARK)
+            if i in baked:
+                one = (one % tuple(baked[i])).replace("%", "%%")
+            else:
+                items_moving.append(one)
+            items_all.append(one)
+        fmt_all = '{"transforms":[' + ",".join(items_all) + "]}"
+        fmt_moving = '{"transforms":[' + ",".join(items_moving) + "]}"
+        parents_inv = np.linalg.inv(F[[parent[c] for c in moving]])
+        return (data, [joint[c] for c in moving], parents_inv, F[moving], fmt_all, fmt_moving)
 
     def _moving_links(self) -> np.ndarray:
         """Links whose transform in their parent can change (a joint between them).
@@ -137,6 +182,14 @@ class LinkFrames:
     def message(self, ns: int, everything: bool = True) -> bytes:
         """``foxglove.FrameTransforms`` JSON at time ``ns``: every link, or (``everything``
         False) only the links that can move relative to their parent."""
+        if self._fast is not None:
+            data, joints, parents_inv, placements, fmt_all, fmt_moving = self._fast
+            liMi = data.liMi
+            rel = parents_inv @ np.array([liMi[j].homogeneous for j in joints]) @ placements
+            rows = np.hstack([rel[:, :3, 3], quats_from_matrices(rel[:, :3, :3])])
+            text = (fmt_all if everything else fmt_moving) % tuple(rows.ravel().tolist())
+            sec, nsec = stamp(ns)
+            return text.replace(_STAMP_MARK, f'{{"sec":{sec},"nsec":{nsec}}}').encode()
         keep = self._all if everything else self._moving
         p, q = self.relative(keep)
         sec, nsec = stamp(ns)

@@ -29,14 +29,13 @@ import time as wall
 from pathlib import Path
 from typing import IO, Any
 
-import numpy as np
-
 from hal.events import Event, EventKind
 from orchestrator.control_loop import ControlLoop, RunResult
 from orchestrator.logging import messages as msg
 from orchestrator.logging.link_frames import LinkFrames
+from orchestrator.logging.mcap_writer import McapWriter
 from orchestrator.machine import TransitionRecord
-from orchestrator.pose import to_pose7
+from orchestrator.pose import pose7_tuple
 
 _LEVELS = {
     EventKind.COLLISION_REFUSED: 4,
@@ -65,6 +64,8 @@ class McapLogger:
         links_hz: rate of ``/tf`` (0: never); world_hz: objects, liquid and grippers.
         flush_s: longest wall time between two chunk ends.
         chunk_kib: chunk size that also ends a chunk.
+        compression: of the chunks, ``""`` (none, the fastest: see
+            ``benchmarks/control_tick.py --compression``), ``"lz4"`` or ``"zstd"``.
     """
 
     def __init__(
@@ -77,9 +78,8 @@ class McapLogger:
         world_hz: float = 20.0,
         flush_s: float = 1.0,
         chunk_kib: int = 1024,
+        compression: str = "",
     ) -> None:
-        from mcap.writer import CompressionType, Writer
-
         self.path = Path(path)
         self.path.parent.mkdir(parents=True, exist_ok=True)
         self.loop = loop
@@ -89,10 +89,9 @@ class McapLogger:
         self._links_every = max(1, round(rate / min(links_hz, rate))) if links_hz > 0 else 0
         self.flush_s = flush_s
         self._stream: IO[bytes] = self.path.open("wb")
-        self.writer = Writer(
-            self._stream, chunk_size=chunk_kib * 1024, compression=CompressionType.NONE
-        )
+        self.writer = McapWriter(self._stream, chunk_kib * 1024, compression)
         self.writer.start(profile="", library="baxter-pbd orchestrator")
+        self._add = self.writer.add_message
         self._schemas: dict[str, int] = {}
         self._channels: dict[str, int] = {}
         self.offset_ns = wall.time_ns()
@@ -100,8 +99,13 @@ class McapLogger:
         self._ticks = 0
         self._last_flush = wall.perf_counter()
         self._arms = list(self.robot.arms)
-        names = [n for side in self._arms for n in self.robot.arm(side).joint_names]
+        self._arm_views = [self.robot.arm(side) for side in self._arms]
+        names = [n for arm in self._arm_views for n in arm.joint_names]
         self._joint_fmt = msg.joint_state_formatter(names)
+        self._pose_fmts = [
+            (side, f"/robot/{side}/ee_pose", msg.pose_formatter("base")) for side in self._arms
+        ]
+        self._zero_cmd = [0.0] * 7
         self._world_every = max(1, round(rate / min(world_hz, rate)))
         self._links_msg = LinkFrames(self.robot) if self._links_every else None
         self._links_all_ns = -(10**18)
@@ -135,7 +139,10 @@ class McapLogger:
         return self.offset_ns + round(self.robot.time * 1e9)
 
     def _write(self, topic: str, schema: str, ns: int, data: bytes) -> None:
-        self.writer.add_message(self.channel(topic, schema), ns, data, ns)
+        cid = self._channels.get(topic)
+        if cid is None:
+            cid = self.channel(topic, schema)
+        self._add(cid, ns, data, ns)
 
     def on_transition(self, record: TransitionRecord) -> None:
         """Log a state change and end the chunk (so it survives a crash)."""
@@ -169,44 +176,45 @@ class McapLogger:
             self.flush()
 
     def _telemetry(self, loop: ControlLoop, ns: int) -> None:
-        robot = self.robot
         active = loop.active
-        values: list[float] = []
+        sec, nsec = divmod(ns, 1_000_000_000)
+        states = [arm.state() for arm in self._arm_views]
+        values: list[float] = [sec, nsec]  # type: ignore[list-item]
+        for state in states:
+            values += state.q.tolist()
+        for state in states:
+            values += state.dq.tolist()
+        active_arm = active.spec.arm if active is not None else None
         for side in self._arms:
-            state = robot.arm(side).state()
-            values.extend(state.q.tolist())
-        for side in self._arms:
-            values.extend(robot.arm(side).state().dq.tolist())
-        for side in self._arms:
-            cmd = active.command if active is not None and active.spec.arm == side else _ZERO7
-            values.extend(cmd.tolist())
-        self._write(
+            values += active.command.tolist() if side == active_arm else self._zero_cmd  # type: ignore[union-attr]
+        write = self._write
+        write(
             "/robot/joint_states",
             "baxter.JointState",
             ns,
-            (self._joint_fmt % (*msg.stamp(ns), *values)).encode(),
+            (self._joint_fmt % tuple(values)).encode(),
         )
-        for side in self._arms:
-            pose = to_pose7(loop.resolver.gripper_pose(side)).tolist()
-            self._write(
-                f"/robot/{side}/ee_pose",
+        gripper_pose7 = loop.resolver.gripper_pose7
+        for side, topic, fmt in self._pose_fmts:
+            write(
+                topic,
                 "foxglove.PoseInFrame",
                 ns,
-                msg.pose_message(ns, "base", pose),
+                (fmt % (sec, nsec, *gripper_pose7(side))).encode(),
             )
         if active is not None:
             ref = active.reference
-            self._write(
+            write(
                 "/task/status",
                 "task.Status",
                 ns,
                 msg.status_message(
-                    robot.time,
+                    self.robot.time,
                     active.name,
                     active.phase,
                     active.spec.arm,
                     active.distance,
-                    to_pose7(active.goal).tolist(),
+                    active.goal7.tolist(),
                     None if ref is None else ref.pose.tolist(),
                 ),
             )
@@ -218,8 +226,9 @@ class McapLogger:
         ns = self._ns()
         values: list[object] = [t]
         for name in ("bottle", "glass"):
-            values.extend(to_pose7(world.pose(name)).tolist())
-            values.append(json.dumps(world.attached_to(name)))
+            values.extend(pose7_tuple(world.pose(name)))
+            held = world.attached_to(name)
+            values.append(_HELD.get(held) or json.dumps(held))
         self._write("/world/objects", "world.Objects", ns, (_OBJECTS_FMT % tuple(values)).encode())
         liquid = world.liquid()
         self._write(
@@ -269,4 +278,4 @@ class McapLogger:
         self.closed = True
 
 
-_ZERO7 = np.zeros(7)
+_HELD = {None: "null", "left": '"left"', "right": '"right"'}

@@ -80,6 +80,14 @@ def pose_message(ns: int, frame_id: str, pose7: Sequence[float]) -> bytes:
     return (_POSE_FMT % (*stamp(ns), frame_id, *pose7)).encode()
 
 
+def pose_formatter(frame_id: str) -> str:
+    """Format string of a ``foxglove.PoseInFrame`` in ``frame_id``: ``% (sec, nsec, *pose7)``
+    gives the same text as :func:`pose_message`."""
+    return _POSE_FMT.replace(
+        '"frame_id":"%s"', '"frame_id":' + json.dumps(frame_id).replace("%", "%%")
+    )
+
+
 _TF = (
     '{"timestamp":{"sec":%d,"nsec":%d},"parent_frame_id":"%s","child_frame_id":"%s",'
     '"translation":{"x":%.6f,"y":%.6f,"z":%.6f},'

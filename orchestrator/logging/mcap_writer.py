@@ -1,0 +1,302 @@
+"""A chunked MCAP writer whose ``add_message`` costs about a microsecond.
+
+The ``mcap`` library's :class:`mcap.writer.Writer` builds a ``Message`` object, updates
+its statistics and encodes the record field by field for every message: about 3.5 us, and
+the control loop logs several messages per tick. This writer appends each message record
+with one ``struct.pack`` to the open chunk and keeps the chunk's message index as flat
+lists; the statistics and indexes are derived when a chunk ends. Everything that is not a
+message (header, schemas, channels, chunks, indexes, attachments, metadata, the summary,
+the footer) is encoded by the ``mcap`` library's own record classes, so the file is
+exactly what its writer would produce: a chunked, indexed MCAP file with a summary
+section (schemas, channels, statistics, chunk/attachment/metadata indexes, summary
+offsets) and CRCs.
+
+Schemas and channels are written into the open chunk when registered (as the library's
+writer does), so a stream reader finds them before the first message that needs them,
+also in a file cut after any chunk.
+"""
+
+from __future__ import annotations
+
+import struct
+import zlib
+from collections.abc import Callable
+from typing import IO, Any
+
+from mcap.data_stream import RecordBuilder
+from mcap.opcode import Opcode
+from mcap.records import (
+    Attachment,
+    AttachmentIndex,
+    Channel,
+    Chunk,
+    ChunkIndex,
+    DataEnd,
+    Footer,
+    Header,
+    Metadata,
+    MetadataIndex,
+    Schema,
+    Statistics,
+    SummaryOffset,
+)
+
+MAGIC = b"\x89MCAP0\r\n"
+#: opcode, record length, channel id, sequence, log time, publish time (then the data)
+_MESSAGE = struct.Struct("<BQHIQQ")
+_MESSAGE_OVERHEAD = _MESSAGE.size - 9
+
+
+def _compressor(name: str) -> Callable[[bytes], bytes] | None:
+    if name == "":
+        return None
+    if name == "lz4":
+        import lz4.frame  # type: ignore[import-not-found]
+
+        return lz4.frame.compress  # type: ignore[no-any-return]
+    if name == "zstd":
+        import zstandard  # type: ignore[import-not-found]
+
+        return zstandard.ZstdCompressor().compress  # type: ignore[no-any-return]
+    raise ValueError(f"unknown compression {name!r}; valid: '', 'lz4', 'zstd'")
+
+
+class McapWriter:
+    """Writes an MCAP file to a binary stream.
+
+    Args:
+        stream: the output (not closed by :meth:`finish`).
+        chunk_size: bytes of records after which the open chunk ends.
+        compression: ``""`` (none), ``"lz4"`` or ``"zstd"`` for the chunks.
+    """
+
+    def __init__(
+        self, stream: IO[bytes], chunk_size: int = 1024 * 1024, compression: str = ""
+    ) -> None:
+        self._stream = stream
+        self._chunk_size = chunk_size
+        self._compression = compression
+        self._compress = _compressor(compression)
+        self._records = bytearray()  # the open chunk's records
+        self._index: dict[int, list[int]] = {}  # channel -> [log_time, offset, ...]
+        self._offset = 0  # bytes written to the stream
+        self._schemas: list[Schema] = []
+        self._channels: list[Channel] = []
+        self._chunk_indexes: list[ChunkIndex] = []
+        self._attachment_indexes: list[AttachmentIndex] = []
+        self._metadata_indexes: list[MetadataIndex] = []
+        self._counts: dict[int, int] = {}
+        self._n_messages = 0
+        self._start_time = 0
+        self._end_time = 0
+
+    # -- records outside the hot path ----------------------------------------------------
+    def _write(self, data: bytes) -> None:
+        self._stream.write(data)
+        self._offset += len(data)
+
+    @staticmethod
+    def _encode(*records: Any) -> bytes:
+        builder = RecordBuilder()
+        for record in records:
+            record.write(builder)
+        return builder.end()  # type: ignore[no-any-return]
+
+    def start(self, profile: str = "", library: str = "") -> None:
+        """Write the magic and the header."""
+        self._write(MAGIC + self._encode(Header(profile=profile, library=library)))
+
+    def register_schema(self, name: str, encoding: str, data: bytes) -> int:
+        """A new schema's id (written into the open chunk)."""
+        schema = Schema(id=len(self._schemas) + 1, name=name, encoding=encoding, data=data)
+        self._schemas.append(schema)
+        self._records += self._encode(schema)
+        return schema.id  # type: ignore[no-any-return]
+
+    def register_channel(
+        self,
+        topic: str,
+        message_encoding: str,
+        schema_id: int,
+        metadata: dict[str, str] | None = None,
+    ) -> int:
+        """A new channel's id (written into the open chunk)."""
+        channel = Channel(
+            id=len(self._channels) + 1,
+            topic=topic,
+            message_encoding=message_encoding,
+            schema_id=schema_id,
+            metadata=metadata or {},
+        )
+        self._channels.append(channel)
+        self._records += self._encode(channel)
+        return channel.id  # type: ignore[no-any-return]
+
+    def add_attachment(
+        self, create_time: int, log_time: int, name: str, media_type: str, data: bytes
+    ) -> None:
+        """Write an attachment (after the open chunk, which ends first)."""
+        self._end_chunk()
+        record = self._encode(
+            Attachment(
+                create_time=create_time,
+                log_time=log_time,
+                name=name,
+                media_type=media_type,
+                data=data,
+            )
+        )
+        self._attachment_indexes.append(
+            AttachmentIndex(
+                offset=self._offset,
+                length=len(record),
+                create_time=create_time,
+                log_time=log_time,
+                data_size=len(data),
+                name=name,
+                media_type=media_type,
+            )
+        )
+        self._write(record)
+
+    def add_metadata(self, name: str, data: dict[str, str]) -> None:
+        """Write a metadata record (after the open chunk, which ends first)."""
+        self._end_chunk()
+        record = self._encode(Metadata(name=name, metadata=data))
+        self._metadata_indexes.append(
+            MetadataIndex(offset=self._offset, length=len(record), name=name)
+        )
+        self._write(record)
+
+    # -- messages ------------------------------------------------------------------------
+    def add_message(self, channel_id: int, log_time: int, data: bytes, publish_time: int) -> None:
+        """Append a message (ns times) to the open chunk; ends it past ``chunk_size``."""
+        records = self._records
+        index = self._index.get(channel_id)
+        if index is None:
+            index = self._index[channel_id] = []
+        index.append(log_time)
+        index.append(len(records))
+        records += _MESSAGE.pack(
+            5, _MESSAGE_OVERHEAD + len(data), channel_id, 0, log_time, publish_time
+        )
+        records += data
+        if len(records) > self._chunk_size:
+            self._end_chunk()
+
+    def _end_chunk(self) -> None:
+        """Write the open chunk and its message indexes (nothing when it has no message)."""
+        index = self._index
+        if not index:
+            return
+        records = bytes(self._records)
+        times = [t for entries in index.values() for t in entries[0::2]]
+        start, end = min(times), max(times)
+        if self._n_messages == 0:
+            self._start_time, self._end_time = start, end
+        else:
+            self._start_time = min(self._start_time, start)
+            self._end_time = max(self._end_time, end)
+        self._n_messages += len(times)
+        data = records if self._compress is None else self._compress(records)
+        chunk = self._encode(
+            Chunk(
+                message_start_time=start,
+                message_end_time=end,
+                uncompressed_size=len(records),
+                uncompressed_crc=zlib.crc32(records),
+                compression=self._compression,
+                data=data,
+            )
+        )
+        chunk_offset = self._offset
+        self._write(chunk)
+        index_offset = self._offset
+        offsets = {}
+        parts = []
+        at = index_offset
+        for channel_id, entries in index.items():
+            n = len(entries)
+            self._counts[channel_id] = self._counts.get(channel_id, 0) + n // 2
+            offsets[channel_id] = at
+            part = struct.pack(
+                f"<BQHI{n}Q", Opcode.MESSAGE_INDEX, 6 + 8 * n, channel_id, 8 * n, *entries
+            )
+            parts.append(part)
+            at += len(part)
+        self._write(b"".join(parts))
+        self._chunk_indexes.append(
+            ChunkIndex(
+                message_start_time=start,
+                message_end_time=end,
+                chunk_start_offset=chunk_offset,
+                chunk_length=len(chunk),
+                message_index_offsets=offsets,
+                message_index_length=at - index_offset,
+                compression=self._compression,
+                compressed_size=len(data),
+                uncompressed_size=len(records),
+            )
+        )
+        self._records = bytearray()
+        self._index = {}
+
+    def flush(self) -> None:
+        """End the open chunk and flush the stream (a reader then sees every message)."""
+        self._end_chunk()
+        self._stream.flush()
+
+    # -- the end -------------------------------------------------------------------------
+    def finish(self) -> None:
+        """End the data section, write the summary, the footer and the closing magic."""
+        self._end_chunk()
+        self._write(self._encode(DataEnd(data_section_crc=0)))
+        summary_start = self._offset
+        groups: list[tuple[int, list[Any]]] = [
+            (Opcode.SCHEMA, list(self._schemas)),
+            (Opcode.CHANNEL, list(self._channels)),
+            (
+                Opcode.STATISTICS,
+                [
+                    Statistics(
+                        message_count=self._n_messages,
+                        schema_count=len(self._schemas),
+                        channel_count=len(self._channels),
+                        attachment_count=len(self._attachment_indexes),
+                        metadata_count=len(self._metadata_indexes),
+                        chunk_count=len(self._chunk_indexes),
+                        message_start_time=self._start_time,
+                        message_end_time=self._end_time,
+                        channel_message_counts=dict(self._counts),
+                    )
+                ],
+            ),
+            (Opcode.CHUNK_INDEX, self._chunk_indexes),
+            (Opcode.ATTACHMENT_INDEX, self._attachment_indexes),
+            (Opcode.METADATA_INDEX, self._metadata_indexes),
+        ]
+        summary = bytearray()
+        offsets = []
+        for opcode, records in groups:
+            group = self._encode(*records)
+            offsets.append(
+                SummaryOffset(
+                    group_opcode=opcode,
+                    group_start=summary_start + len(summary),
+                    group_length=len(group),
+                )
+            )
+            summary += group
+        summary_offset_start = summary_start + len(summary)
+        summary += self._encode(*offsets)
+        crc = zlib.crc32(summary)
+        crc = zlib.crc32(
+            struct.pack("<BQQQ", Opcode.FOOTER, 20, summary_start, summary_offset_start), crc
+        )
+        footer = Footer(
+            summary_start=summary_start,
+            summary_offset_start=summary_offset_start,
+            summary_crc=crc,
+        )
+        self._write(bytes(summary) + self._encode(footer) + MAGIC)
+        self._stream.flush()

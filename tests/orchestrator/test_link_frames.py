@@ -1,0 +1,60 @@
+"""/tf: the transforms built from the joint placements equal those from the link poses."""
+
+from __future__ import annotations
+
+import json
+
+import numpy as np
+import pytest
+
+from hal.sim import SimBaxter
+from orchestrator.logging.link_frames import LinkFrames
+
+
+@pytest.fixture(scope="module")
+def frames() -> LinkFrames:
+    robot = SimBaxter()
+    right = robot.arm("right")
+    robot.gripper("right").close()
+    for _ in range(40):
+        right.set_joint_velocities(np.full(7, 0.2))
+        robot.step()
+    return LinkFrames(robot)
+
+
+def _transforms(frames: LinkFrames, everything: bool, fast: bool) -> list[dict]:
+    plan = frames._fast
+    if not fast:
+        frames._fast = None
+    try:
+        return json.loads(frames.message(1_700_000_123_456_789_012, everything))["transforms"]
+    finally:
+        frames._fast = plan
+
+
+@pytest.mark.parametrize("everything", [True, False])
+def test_joint_placement_transforms_equal_the_link_pose_ones(
+    frames: LinkFrames, everything: bool
+) -> None:
+    assert frames._fast is not None  # the simulator takes the fast path
+    fast = _transforms(frames, everything, fast=True)
+    slow = _transforms(frames, everything, fast=False)
+    assert len(fast) == len(slow) == (56 if everything else frames.n_moving)
+    for a, b in zip(fast, slow):
+        assert (a["parent_frame_id"], a["child_frame_id"], a["timestamp"]) == (
+            b["parent_frame_id"],
+            b["child_frame_id"],
+            b["timestamp"],
+        )
+        for key in ("translation", "rotation"):
+            assert a[key] == pytest.approx(b[key], abs=2e-7)
+
+
+def test_every_link_is_sent_in_a_full_message_and_the_moving_ones_in_between(
+    frames: LinkFrames,
+) -> None:
+    full = {t["child_frame_id"] for t in _transforms(frames, True, fast=True)}
+    moving = {t["child_frame_id"] for t in _transforms(frames, False, fast=True)}
+    assert full == set(frames.names) - {"base"}
+    assert moving < full and {"right_wrist", "r_gripper_l_finger", "head"} <= moving
+    assert "right_gripper" not in moving  # fixed to right_gripper_base_link
