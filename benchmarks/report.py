@@ -62,7 +62,16 @@ def machine() -> str:
             f"Python {platform.python_version()}")
 
 
-def render(ctx: Context, sections: list[Section], started: datetime, total_s: float) -> str:
+def load_average() -> float:
+    """The 1-minute load average (NaN where the platform has none)."""
+    try:
+        return os.getloadavg()[0]
+    except (AttributeError, OSError):
+        return float("nan")
+
+
+def render(ctx: Context, sections: list[Section], started: datetime, total_s: float,
+           loads: tuple[float, float] = (float("nan"), float("nan"))) -> str:
     mode = "quick (reduced)" if ctx.quick else "full"
     head = [
         "# Results",
@@ -79,6 +88,10 @@ def render(ctx: Context, sections: list[Section], started: datetime, total_s: fl
         f"* commit: {git_commit()}",
         f"* mode: {mode}, seed {ctx.seed}",
         f"* total run time: {total_s:.1f} s",
+        f"* load average (1 min) at start / end: {loads[0]:.1f} / {loads[1]:.1f} on "
+        f"{os.cpu_count()} cores" + (" (other work shared the machine: timings are slower "
+                                     "than on an idle one)"
+                                     if max(loads) > (os.cpu_count() or 1) else ""),
         "",
         "| section | status | time [s] |",
         "|---|---|---|",
@@ -109,6 +122,7 @@ def main(argv: list[str] | None = None) -> int:
     ctx.fig_dir.mkdir(parents=True)
     only = {int(x) for x in args.only.split(",") if x.strip()}
     started = datetime.now(timezone.utc)
+    load0 = load_average()
     t0 = time.perf_counter()
     sections = []
     for number, (title, fn) in enumerate(SECTIONS, start=1):
@@ -119,7 +133,8 @@ def main(argv: list[str] | None = None) -> int:
         print(f"[report]   {sec.status} in {sec.elapsed_s:.1f} s", file=sys.stderr, flush=True)
         sections.append(sec)
     size = shrink_pngs(ctx.fig_dir)
-    out.write_text(render(ctx, sections, started, time.perf_counter() - t0), encoding="utf-8")
+    out.write_text(render(ctx, sections, started, time.perf_counter() - t0,
+                          (load0, load_average())), encoding="utf-8")
     n_figs = len(list(ctx.fig_dir.glob("*.png")))
     print(f"[report] wrote {scrub(str(out))} and {n_figs} figures ({size / 1e3:.0f} kB)",
           file=sys.stderr)
