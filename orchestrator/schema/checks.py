@@ -111,13 +111,17 @@ def check_files(loaded: LoadedTask) -> None:
 
 def check_goals(loaded: LoadedTask) -> None:
     """Resolve every goal in the nominal world; each must lie in the workspace box."""
+    from orchestrator.exceptions import TaskRuntimeError
     from orchestrator.goals import GoalResolver
     from orchestrator.world_setup import build_robot
 
     task = loaded.task
     if all(state.goal is None for state in task.states.values()):
         return
-    robot = build_robot(task.robot, seed=None, base_dir=loaded.base_dir)
+    try:
+        robot = build_robot(task.robot, seed=None, base_dir=loaded.base_dir)
+    except TaskRuntimeError as err:  # initial joints outside the limits, glass out of reach
+        raise loaded.error(("robot",), str(err)) from err
     resolver = GoalResolver(robot)
     box_min, box_max = np.asarray(task.robot.workspace.min), np.asarray(task.robot.workspace.max)
     predicted = {side: resolver.gripper_pose(side) for side in ("left", "right")}
@@ -131,8 +135,8 @@ def check_goals(loaded: LoadedTask) -> None:
         if np.any(p < box_min) or np.any(p > box_max):
             raise loaded.error(
                 ("states", name, "goal"),
-                f"goal position {np.round(p, 3).tolist()} m is outside the workspace "
-                f"(min {list(box_min)}, max {list(box_max)})",
+                f"goal position {[round(float(v), 3) for v in p]} m is outside the workspace "
+                f"(min {box_min.tolist()}, max {box_max.tolist()})",
             )
         predicted[state.arm] = goal
 

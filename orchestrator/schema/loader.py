@@ -134,6 +134,10 @@ def apply_overrides(located: Located, path: Path, overrides: list[str]) -> None:
                     raise TaskFileError(
                         path, 0, ".".join(parts[: i + 1]), f"--set {key}: no such field"
                     ) from None
+        if isinstance(node, list) and not parts[-1].isdigit():
+            raise TaskFileError(
+                path, 0, key, f"--set {key}: expected a list index, got {parts[-1]!r}"
+            )
         last: str | int = int(parts[-1]) if isinstance(node, list) else parts[-1]
         try:
             node[last] = parsed

@@ -45,9 +45,13 @@ RETRY = "retry"
 
 
 class Frozen(BaseModel):
-    """Base of every task-file model: immutable, unknown keys rejected."""
+    """Base of every task-file model: immutable, unknown keys rejected, numbers finite
+    (YAML's ``.nan`` and ``.inf`` are refused: a NaN goal or an infinite timeout would
+    only fail, or never end, at run time)."""
 
-    model_config = ConfigDict(frozen=True, extra="forbid", populate_by_name=True)
+    model_config = ConfigDict(
+        frozen=True, extra="forbid", populate_by_name=True, allow_inf_nan=False
+    )
 
 
 class BottleSpec(Frozen):

@@ -5,7 +5,8 @@
 * Duplicate keys in a mapping are an error (PyYAML silently keeps the last one).
 * Aliases are bounded: at most :data:`MAX_ALIASES` alias uses per document, and at most
   :data:`MAX_NODES` nodes after expanding them, so an "alias bomb" (billion laughs) fails
-  fast instead of eating the memory.
+  fast instead of eating the memory; nesting is bounded (:data:`MAX_DEPTH` levels, and
+  after expanding aliases) so that it fails with the line instead of a RecursionError.
 * Booleans follow YAML 1.2 (only ``true``/``false``): YAML 1.1 reads bare ``on``, ``off``,
   ``yes``, ``no``, ``y``, ``n`` as booleans, which would turn an ``on:`` key or a ``no``
   value into ``True``/``False``. Mapping keys are always strings.
@@ -27,13 +28,15 @@ from orchestrator.exceptions import TaskFileError
 MAX_ALIASES = 100
 MAX_NODES = 100_000
 MAX_BYTES = 2_000_000
+MAX_DEPTH = 100
 PathKey = tuple[str | int, ...]
 
 
 class _Loader(yaml.SafeLoader):
-    """SafeLoader with YAML 1.2 booleans and bounded aliases."""
+    """SafeLoader with YAML 1.2 booleans, bounded aliases and bounded nesting."""
 
     alias_count = 0
+    depth = 0
 
     def compose_node(self, parent: Any, index: Any) -> Any:
         if self.check_event(yaml.AliasEvent):
@@ -43,7 +46,18 @@ class _Loader(yaml.SafeLoader):
                 raise yaml.MarkedYAMLError(
                     None, None, f"more than {MAX_ALIASES} aliases (alias bomb?)", mark
                 )
-        return super().compose_node(parent, index)
+        # the composer recurses once per level: refuse deep nesting before Python's stack
+        # limit turns it into a RecursionError
+        self.depth += 1
+        try:
+            if self.depth > MAX_DEPTH:
+                mark = self.peek_event().start_mark
+                raise yaml.MarkedYAMLError(
+                    None, None, f"nested more than {MAX_DEPTH} levels deep", mark
+                )
+            return super().compose_node(parent, index)
+        finally:
+            self.depth -= 1
 
 
 # YAML 1.2 booleans: drop the resolvers' yes/no/on/off forms.
@@ -89,6 +103,8 @@ class _Builder:
         self.nodes += 1
         if self.nodes > MAX_NODES:
             raise self.fail(node, f"document expands to more than {MAX_NODES} nodes (alias bomb?)")
+        if len(where) > MAX_DEPTH:  # aliases nested in aliases, each within MAX_DEPTH
+            raise self.fail(node, f"nested more than {MAX_DEPTH} levels deep (after aliases)")
         self.lines.setdefault(where, node.start_mark.line + 1)
         if node.tag not in _SAFE_TAGS:
             raise self.fail(
@@ -143,7 +159,13 @@ def read_yaml(path: str | Path) -> Located:
         text = raw.decode("utf-8")
     except UnicodeDecodeError as err:
         raise TaskFileError(path, 0, "", f"not UTF-8 text ({err.reason})") from err
-    loader = _Loader(text)
+    try:
+        loader = _Loader(text)  # the reader checks for unprintable characters here
+    except yaml.reader.ReaderError as err:
+        line = text.count("\n", 0, max(err.position, 0)) + 1
+        raise TaskFileError(
+            path, line, "", f"character {err.character:#06x} is not allowed in YAML"
+        ) from err
     try:
         node = loader.get_single_node()
     except yaml.MarkedYAMLError as err:
