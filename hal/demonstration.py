@@ -148,7 +148,8 @@ def read_demonstration(path: str | Path) -> Demonstration:
     """Read a demonstration written by :func:`write_demonstration`.
 
     Raises:
-        DemonstrationError: the file is missing, not MCAP, truncated, or lacks a topic.
+        DemonstrationError: the file is missing, not MCAP, truncated, lacks a topic, or
+            holds rows of the wrong length, non-numbers, NaN or inf.
     """
     from mcap.reader import make_reader
 
@@ -201,16 +202,33 @@ def read_demonstration(path: str | Path) -> Demonstration:
         )
     if np.any(np.diff(t) < 0):
         raise DemonstrationError(f"{path}: /demo/ee_pose is not in time order")
+    if not all(isinstance(n, str) for n in names):
+        raise DemonstrationError(f"{path}: /demo/joint_states: joint names must be strings")
+    arrays = {}
+    for field_name, values in (
+        ("position", pos),
+        ("orientation", ori),
+        ("linear_velocity", lin),
+        ("angular_velocity", ang),
+        ("q", q),
+        ("dq", dq),
+    ):
+        try:  # ragged rows or non-numbers in a message
+            arr = np.asarray(values, dtype=float)
+        except (TypeError, ValueError) as err:
+            raise DemonstrationError(
+                f"{path}: field {field_name!r}: expected rows of numbers ({err})"
+            ) from err
+        if arr.size and not np.isfinite(arr).all():
+            k = int(np.flatnonzero(~np.isfinite(arr).reshape(len(arr), -1).all(axis=1))[0])
+            raise DemonstrationError(
+                f"{path}: field {field_name!r}: NaN or inf at sample {k} (t = {t[k] - t[0]:.3f} s)"
+            )
+        arrays[field_name] = arr
     t0 = t[0]
-    return Demonstration(
-        t=np.asarray(t) - t0,
-        position=np.asarray(pos, dtype=float),
-        orientation=np.asarray(ori, dtype=float),
-        linear_velocity=np.asarray(lin, dtype=float),
-        angular_velocity=np.asarray(ang, dtype=float),
-        joint_names=names,
-        q=np.asarray(q, dtype=float),
-        dq=np.asarray(dq, dtype=float),
-        metadata=metadata,
-        frame_id=frame_id,
-    )
+    try:
+        return Demonstration(
+            t=np.asarray(t) - t0, joint_names=names, metadata=metadata, frame_id=frame_id, **arrays
+        )
+    except DemonstrationError as err:
+        raise DemonstrationError(f"{path}: {err}") from err

@@ -18,7 +18,7 @@ from pathlib import Path
 import numpy as np
 
 from hal.exceptions import MocapError
-from hal.mocap.session import MocapSession
+from hal.mocap.session import MAX_FRAMES, MocapSession
 
 TOPIC_PREFIX = "/mocap/"
 _SCHEMA = {
@@ -71,7 +71,8 @@ def read_session_mcap(path: str | Path) -> MocapSession:
 
     Raises:
         MocapError: missing or truncated file, no ``/mocap/*`` topic, a message without a
-            pose, positions in millimetres, non-unit quaternions (names file and object).
+            pose, a bad frame number, unreadable metadata or frame rate, positions in
+            millimetres, non-unit quaternions (names file and object).
     """
     from mcap.reader import make_reader
 
@@ -89,7 +90,7 @@ def read_session_mcap(path: str | Path) -> MocapSession:
                     continue
                 current = channel.topic[len(TOPIC_PREFIX) :]
                 msg = json.loads(message.data)
-                frame = int(msg["frame"])
+                frame = _frame_number(path, current, msg["frame"])
                 pose = msg.get("pose")
                 if msg.get("visible", pose is not None) and pose is not None:
                     if len(pose) != 7:
@@ -114,7 +115,17 @@ def read_session_mcap(path: str | Path) -> MocapSession:
         raise MocapError(f"{path}: no {TOPIC_PREFIX}<object> topics")
     if "rate_hz" not in meta:
         raise MocapError(f"{path}: no 'mocap_session' metadata record (truncated file?)")
-    rate = float(json.loads(meta.pop("rate_hz")))
+    metadata = {}
+    for key, value in meta.items():
+        try:
+            metadata[key] = json.loads(value)
+        except ValueError as err:
+            raise MocapError(
+                f"{path}: metadata {key!r}: expected a JSON value, got {value[:40]!r}"
+            ) from err
+    rate = metadata.pop("rate_hz")
+    if isinstance(rate, bool) or not isinstance(rate, (int, float)):
+        raise MocapError(f"{path}: metadata 'rate_hz': expected the frame rate in Hz, got {rate!r}")
     n = max(max(r) for r in rows.values()) + 1
     poses = {}
     for name, frames in rows.items():
@@ -123,5 +134,16 @@ def read_session_mcap(path: str | Path) -> MocapSession:
             if pose is not None:
                 arr[k] = pose
         poses[name] = arr
-    metadata = {k: json.loads(v) for k, v in meta.items()}
-    return MocapSession(str(path), rate, poses, metadata)
+    return MocapSession(str(path), float(rate), poses, metadata)
+
+
+def _frame_number(path: Path, name: str, value: object) -> int:
+    """A message's ``frame``: an integer in ``[0, MAX_FRAMES)``."""
+    if isinstance(value, float) and value.is_integer():
+        value = int(value)
+    if isinstance(value, bool) or not isinstance(value, int) or not 0 <= value < MAX_FRAMES:
+        raise MocapError(
+            f"{path}: object {name!r}: expected a frame number from 0 to {MAX_FRAMES - 1}, "
+            f"got {value!r}"
+        )
+    return value

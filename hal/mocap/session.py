@@ -8,6 +8,7 @@ robot moves, with a message naming the file and the object.
 
 from __future__ import annotations
 
+import math
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -24,6 +25,8 @@ BoolArray = NDArray[np.bool_]
 MAX_POSITION_M = 20.0
 #: Largest tolerated deviation of a recorded quaternion's norm from 1.
 QUATERNION_NORM_TOLERANCE = 1e-3
+#: frames of one session at most (a day at 100 Hz): a larger frame number is corrupt
+MAX_FRAMES = 8_640_000
 
 
 @dataclass
@@ -34,7 +37,8 @@ class MocapSession:
         source: file name or session name (used in every error message).
         rate_hz: frame rate in Hz.
         poses: per object, a (T, 7) array ``[x, y, z, qx, qy, qz, qw]`` in metres with
-            unit quaternions; rows of a frame where the object was not seen are NaN.
+            unit quaternions; rows of a frame where the object was not seen are NaN (a row
+            with any NaN counts as not seen and is made all NaN).
         metadata: JSON-able description (operator, seed, calibration phases, ...).
     """
 
@@ -44,8 +48,11 @@ class MocapSession:
     metadata: dict[str, object] = field(default_factory=dict)
 
     def __post_init__(self) -> None:
-        if not self.rate_hz > 0:
-            raise MocapError(f"{self.source}: frame rate must be positive, got {self.rate_hz}")
+        rate = self.rate_hz
+        if isinstance(rate, bool) or not isinstance(rate, (int, float, np.floating)):
+            raise MocapError(f"{self.source}: frame rate must be a number in Hz, got {rate!r}")
+        if not (math.isfinite(rate) and rate > 0):
+            raise MocapError(f"{self.source}: frame rate must be positive and finite, got {rate}")
         if not self.poses:
             raise MocapError(f"{self.source}: no tracked objects")
         lengths = {
@@ -59,21 +66,34 @@ class MocapSession:
                     f"{self.source}: object {name!r}: expected poses of shape ({n}, 7), "
                     f"got {arr.shape} (truncated recording?)"
                 )
-            self.poses[name] = arr
-            self._validate(name, arr)
+            self.poses[name] = self._validate(name, arr)
 
-    def _validate(self, name: str, arr: FloatArray) -> None:
-        seen = ~np.isnan(arr).any(axis=1)
+    def _validate(self, name: str, arr: FloatArray) -> FloatArray:
+        """``arr`` checked (metres, unit quaternions, finite), rows with a NaN all NaN."""
+        missing = np.isnan(arr)
+        seen = ~missing.any(axis=1)
         if not seen.any():
             raise MocapError(f"{self.source}: object {name!r} is never visible")
+        partial = ~seen & ~missing.all(axis=1)
+        if partial.any():  # a NaN anywhere in a row: the object was not seen in that frame
+            arr = arr.copy()
+            arr[partial] = np.nan
         good = arr[seen]
+        infinite = np.flatnonzero(~np.isfinite(good).all(axis=1))
+        if infinite.size:
+            frame = int(np.flatnonzero(seen)[infinite[0]])
+            raise MocapError(
+                f"{self.source}: object {name!r}: infinite value at frame {frame}: "
+                f"{good[infinite[0]].tolist()}"
+            )
         far = np.abs(good[:, :3]).max()
         if far > MAX_POSITION_M:
             raise MocapError(
                 f"{self.source}: object {name!r}: position {far:.1f} from the origin; "
                 f"positions must be in metres (millimetres given?)"
             )
-        norms = np.linalg.norm(good[:, 3:], axis=1)
+        with np.errstate(over="ignore"):  # a huge element: norm inf, refused below
+            norms = np.linalg.norm(good[:, 3:], axis=1)
         bad = np.flatnonzero(np.abs(norms - 1.0) > QUATERNION_NORM_TOLERANCE)
         if bad.size:
             frame = int(np.flatnonzero(seen)[bad[0]])
@@ -81,6 +101,7 @@ class MocapSession:
                 f"{self.source}: object {name!r}: quaternion of norm {norms[bad[0]]:.4f} at "
                 f"frame {frame}; expected unit quaternions [qx, qy, qz, qw]"
             )
+        return arr
 
     # -- queries -----------------------------------------------------------------------
     @property

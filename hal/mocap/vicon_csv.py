@@ -26,7 +26,7 @@ import numpy as np
 from scipy.spatial.transform import Rotation
 
 from hal.exceptions import MocapError
-from hal.mocap.session import MocapSession
+from hal.mocap.session import MAX_FRAMES, MocapSession
 
 _LENGTH = {"mm": 1e-3, "m": 1.0}
 _ANGLE = {"rad": 1.0, "deg": math.pi / 180.0}
@@ -41,14 +41,20 @@ def read_vicon_csv(path: str | Path) -> MocapSession:
     """Read a Tracker CSV export into a :class:`MocapSession` (metres, quaternions).
 
     Raises:
-        MocapError: a missing file, a wrong header, a short (truncated) row, an unknown
-            unit, an unreadable number; the message names the file, line and object.
+        MocapError: a missing file, not UTF-8 text, a wrong header, a short (truncated)
+            row, frame numbers that do not increase, an unknown unit, an unreadable or
+            infinite number; the message names the file, line and object.
     """
     path = Path(path)
     if not path.is_file():
         raise MocapError(f"{path}: mocap file not found")
-    with path.open(newline="") as stream:
-        lines = list(csv.reader(stream))
+    try:
+        with path.open(newline="", encoding="utf-8-sig") as stream:
+            lines = list(csv.reader(stream))
+    except UnicodeDecodeError as err:
+        raise MocapError(f"{path}: not UTF-8 text ({err.reason} at byte {err.start})") from err
+    except csv.Error as err:  # e.g. a cell over the csv module's 128 kB field limit
+        raise MocapError(f"{path}: not a readable CSV file ({err})") from err
     if len(lines) < 5 or not lines[0] or lines[0][0].strip() != "Objects":
         raise MocapError(f"{path}: not a Vicon Tracker CSV export (expected 'Objects' on line 1)")
     try:
@@ -86,9 +92,15 @@ def read_vicon_csv(path: str | Path) -> MocapSession:
                 f"columns (truncated file?)"
             )
         try:
-            frames.append(int(row[0]))
+            frame = int(row[0])
         except ValueError as err:
             raise MocapError(f"{path}: line {lineno}: bad frame number {row[0]!r}") from err
+        if frames and not frames[-1] < frame <= frames[0] + MAX_FRAMES:
+            raise MocapError(
+                f"{path}: line {lineno}: frame number {frame} after {frames[-1]}; expected "
+                f"increasing frame numbers (at most {MAX_FRAMES} frames)"
+            )
+        frames.append(frame)
     first = frames[0] if frames else 1
     n = (frames[-1] - first + 1) if frames else 0
     poses = {name: np.full((n, 7), np.nan) for name, *_ in objects}
@@ -104,6 +116,12 @@ def read_vicon_csv(path: str | Path) -> MocapSession:
                 raise MocapError(
                     f"{path}: line {lineno}: object {name!r}: unreadable number in {cells}"
                 ) from err
+            if np.isnan(vals).any():  # written as "nan" instead of empty cells: not seen
+                continue
+            if not np.isfinite(vals).all():
+                raise MocapError(
+                    f"{path}: line {lineno}: object {name!r}: infinite value in {cells}"
+                )
             poses[name][k, :3] = vals[3:] * length
             poses[name][k, 3:] = Rotation.from_rotvec(vals[:3] * ang).as_quat()
     return MocapSession(str(path), rate, poses, {"format": "vicon_tracker_csv"})
