@@ -139,7 +139,6 @@ def run_world(
     from orchestrator.world_setup import draw_world
 
     draw = draw_world(loaded.task.robot, seed)
-    where = {"bottle_xy": draw.bottle_xy, "glass_offset": draw.glass_offset}
     observer = _Observer(cancelled)
     try:
         result, _ = run_task(
@@ -153,8 +152,13 @@ def run_world(
         raise
     except Exception as err:
         message = f"{type(err).__name__}: {err}".splitlines()[0]
-        return WorldRecord(seed, ERROR, False, ERROR, message, glass_xy=observer.glass_xy,
-                           log=log_name, **where)  # type: ignore[arg-type]
+        return WorldRecord(
+            seed, ERROR, False, ERROR, message,
+            bottle_xy=draw.bottle_xy,
+            glass_offset=draw.glass_offset,
+            glass_xy=observer.glass_xy,
+            log=log_name,
+        )
     last = observer.last
     if last is not None and last.trigger == INTERRUPTED:
         raise WorldCancelled(result.reason)
@@ -173,7 +177,8 @@ def run_world(
         spilled_ml=round(result.spilled_ml, 4),
         in_bottle_ml=round(result.in_bottle_ml, 4),
         state_time_s={k: round(v, 4) for k, v in observer.state_time.items()},
+        bottle_xy=draw.bottle_xy,
+        glass_offset=draw.glass_offset,
         glass_xy=observer.glass_xy,
         log=log_name,
-        **where,  # type: ignore[arg-type]
     )
