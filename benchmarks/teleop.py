@@ -12,7 +12,11 @@
 * ``tick_us_median`` / ``tick_us_p95``: one 50 Hz teleoperation tick, both arms: filter
   two 100 Hz frames, map, one IK step, send the commands (target 200; robot steps
   excluded); the fastest of five passes over the three tasks (the machine may be shared);
-* ``record_42_demos_s``: recording the 42 shipped demonstrations (target 30).
+* ``record_42_demos_s``: recording the 42 shipped demonstrations (target 30);
+* ``joint_mapping_tick_us_median``: the peer of ``tick_us_median``, measured the same way
+  on the same sessions: one tick of the thesis's other method, joint-mapping teleoperation
+  (filter two frames, shoulder/elbow/wrist angles remapped, joint position commands), with
+  ``ratio_tick_vs_joint_mapping`` = Cartesian / joint mapping.
 """
 
 from __future__ import annotations
@@ -93,6 +97,29 @@ def cartesian(seed: int = 1) -> tuple[float, list[float]]:
     return worst, ticks
 
 
+def joint_mapping_ticks(seed: int = 2) -> list[float]:
+    """Tick times (us) of joint-mapping teleoperation on the sessions ``cartesian`` times."""
+    ticks = []
+    for task in ("grasp_bottle", "reach_glass", "pour"):
+        op = HumanOperator(robot_reference(), seed, CLEAN if seed == 1 else OperatorConfig())
+        session, scene, path = op.task_session(task)
+        robot = build_robot(task, scene, path)
+        teleop = JointMappingTeleop(robot, op.true_calibration())
+        source = ReplaySource(session)
+        while True:
+            a, b = source.next_frame(), source.next_frame()
+            if b is None or a is None:
+                break
+            t0 = time.perf_counter()
+            teleop.feed(a)
+            teleop.feed(b)
+            teleop.tick()
+            ticks.append((time.perf_counter() - t0) * 1e6)
+            robot.step()
+            robot.step()
+    return ticks
+
+
 def calibration_errors() -> dict[str, float]:
     sh, mis, length = 0.0, 0.0, 0.0
     for seed in range(10):
@@ -131,6 +158,11 @@ def main() -> None:
     result.update(calibration_errors())
     result["tick_us_median"] = round(float(np.median(ticks)), 1)
     result["tick_us_p95"] = round(float(np.percentile(ticks, 95)), 1)
+    jm = min((joint_mapping_ticks(seed=2) for _ in range(5)), key=lambda p: float(np.median(p)))
+    result["joint_mapping_tick_us_median"] = round(float(np.median(jm)), 1)
+    result["ratio_tick_vs_joint_mapping"] = round(
+        float(np.median(ticks)) / float(np.median(jm)), 3
+    )
     with contextlib.redirect_stdout(io.StringIO()):
         result["record_42_demos_s"] = round(record_all(), 2)
     print(json.dumps(result))

@@ -53,6 +53,8 @@ PEERS = [
     ("lasa", "mean_rmse_forcing", "mean_rmse_dmp", "movement_primitives DMP mean RMSE"),
     ("lasa", "mean_rmse_forcing_loo", "mean_rmse_dmp", "DMP mean RMSE (forcing left-one-out)"),
     ("lasa", "mean_rmse_modulated", "mean_rmse_dmp", "DMP mean RMSE (modulated)"),
+    ("teleop", "tick_us_median", "joint_mapping_tick_us_median",
+     "one tick of the thesis's joint-mapping teleoperation, same sessions [us]"),
     ("control_tick", "tick_us_median", "tick_us_median_no_log",
      "the same tick without MCAP logging [us] (the cost of logging, not an outside peer)"),
     ("control_tick", "realtime_factor", "realtime_factor_no_log",
@@ -60,12 +62,8 @@ PEERS = [
 ]
 #: figures where higher is better (the others are times or errors)
 HIGHER_BETTER = {"realtime_factor"}
-#: benchmarks without an outside implementation to time against, and what they are held to
-NO_PEER = {
-    "teleop": "no outside implementation of the teleoperation pipeline (filter, map, IK) to "
-              "time in the same run; its tick is held to the 50 Hz period, 20 000 us, a budget "
-              "and not a measurement",
-}
+#: benchmarks without a peer, and what they are held to instead (none at present)
+NO_PEER: dict[str, str] = {}
 
 #: extra arguments in quick mode; None = not run in quick mode
 QUICK_ARGS: dict[str, list[str] | None] = {
