@@ -83,6 +83,8 @@ class MotorController:
         self._throttles = {(arm.name, kind): EventThrottle() for arm in arms for kind in kinds}
         self._limit_active = False
         self._collision_active = False
+        self._neg_vmax = {arm.name: -arm.velocity_limit for arm in arms}
+        self._ranges = [(arm.sl.start, arm.sl.stop) for arm in arms]
 
     # -- one step ------------------------------------------------------------------------
     def next_configuration(
@@ -94,11 +96,13 @@ class MotorController:
             dq[arm.sl] = self._arm_velocity(arm, q, dt, now)
         q_next = q + dq * dt
         q_new = np.minimum(np.maximum(q_next, self._lower), self._upper)
-        if self._limit_active or (q_new != q_next).any():
+        new = q_new.tolist()
+        if self._limit_active or new != q_next.tolist():
             self._limit_events(q_new, q_next, now)
         if self.collisions is None or not check_collisions:
             return q_new
-        moved = [arm for arm in self.arms if (q_new[arm.sl] != q[arm.sl]).any()]
+        old = q.tolist()
+        moved = [arm for arm, (a, b) in zip(self.arms, self._ranges) if new[a:b] != old[a:b]]
         if moved and self.collisions.in_collision(q_new):
             return self._refuse_colliding(q, q_new, moved, now)
         if self._collision_active:
@@ -126,15 +130,20 @@ class MotorController:
                     )
                 return self._zeros7
             command = arm.velocity_command
-            clipped = np.minimum(np.maximum(command, -vmax), vmax)
-            over = clipped != command
+            clipped = np.minimum(np.maximum(command, self._neg_vmax[arm.name]), vmax)
             throttle = self._throttles[(arm.name, EventKind.VELOCITY_CLIPPED)]
-            if (throttle.active or over.any()) and throttle.should_emit(bool(over.any()), now):
-                detail = {"requested": command.tolist(), "applied": clipped.tolist()}
-                self._clip_event(arm, EventKind.VELOCITY_CLIPPED, over, now, detail)
+            # lists compare in a fraction of an array comparison's time
+            if throttle.active or clipped.tolist() != command.tolist():
+                over = clipped != command
+                if throttle.should_emit(bool(over.any()), now):
+                    detail = {"requested": command.tolist(), "applied": clipped.tolist()}
+                    self._clip_event(arm, EventKind.VELOCITY_CLIPPED, over, now, detail)
             return clipped
+        current = q[arm.sl]
+        if arm.target.tolist() == current.tolist():  # holding still: nothing to compute
+            return self._zeros7
         vlim = vmax * arm.position_speed if arm.mode is ControlMode.POSITION else vmax
-        err = (arm.target - q[arm.sl]) * (1.0 / dt)
+        err = (arm.target - current) * (1.0 / dt)
         return np.minimum(np.maximum(err, -vlim), vlim)
 
     # -- events --------------------------------------------------------------------------

@@ -114,6 +114,14 @@ class SimBaxter(Robot):
             ]
             for side in ("left", "right")
         }
+        upper = self.model.upperPositionLimit
+        self._fingers = [
+            (self._grippers[side], [(i, float(upper[i])) for i in self._finger_idx[side]])
+            for side in ("left", "right")
+        ]
+        self._gripper_fid_items = list(self._gripper_fids.items())
+        self._collision_every = c.collision_every
+        self._gripper_list = list(self._grippers.values())
         table = np.eye(4)
         table[:3, 3] = c.world.table_center
         self.collisions: CollisionChecker | None = (
@@ -175,15 +183,18 @@ class SimBaxter(Robot):
 
     # -- kinematics --------------------------------------------------------------------
     def _update_kinematics(self) -> None:
-        for side in ("left", "right"):
-            width = self._grippers[side].width / self._grippers[side].max_width
-            for i in self._finger_idx[side]:
-                self.q[i] = width * self.model.upperPositionLimit[i]
-        pin.forwardKinematics(self.model, self.data, self.q)
-        for side, fid in self._gripper_fids.items():
-            pose = pin.updateFramePlacement(self.model, self.data, fid).homogeneous
+        q = self.q
+        for gripper, fingers in self._fingers:
+            width = gripper.width / gripper.max_width
+            for i, upper in fingers:
+                q[i] = width * upper
+        model, data = self.model, self.data
+        pin.forwardKinematics(model, data, q)
+        poses = self._gripper_poses
+        for side, fid in self._gripper_fid_items:
+            pose = pin.updateFramePlacement(model, data, fid).homogeneous
             pose.flags.writeable = False
-            self._gripper_poses[side] = pose
+            poses[side] = pose
 
     def frame_placement(self, frame_id: int) -> FloatArray:
         """(4, 4) pose of a model frame at the current configuration."""
@@ -230,7 +241,7 @@ class SimBaxter(Robot):
         dt = self._dt
         q_old = self.q
         self._step_count += 1
-        check = self._step_count % self.config.collision_every == 0
+        check = self._step_count % self._collision_every == 0
         q_new = self.controller.next_configuration(q_old, dt, self._time, check)
         vel = (q_new - q_old) * (1.0 / dt)
         for arm in self._arm_list:
@@ -238,7 +249,7 @@ class SimBaxter(Robot):
         self.q = q_new
         self._time = self._step_count * dt
         self._update_kinematics()
-        for gripper in self._grippers.values():
+        for gripper in self._gripper_list:
             if gripper.is_moving:
                 gripper.step(dt)
         self._world.update(dt, self._gripper_poses)
