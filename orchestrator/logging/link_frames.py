@@ -100,21 +100,33 @@ class LinkFrames:
         rel = np.linalg.inv(F[self.parent_index[fixed]]) @ F[fixed]
         fixed_rows = np.hstack([rel[:, :3, 3], quats_from_matrices(rel[:, :3, :3])]).tolist()
         baked = dict(zip(fixed.tolist(), fixed_rows))
-        items_all, items_moving = [], []
+        items_all: list[str | int] = []  # a fixed link's text, or a moving link's number
+        item_fmts: list[str] = []  # a moving link's format (7 numbers)
         for i, ((p, c), keep) in enumerate(zip(pairs, self._all.tolist())):
             if not keep:
                 continue
             one = _ONE % (p.replace("%", "%%"), c.replace("%", "%%"))
             one = one.replace('{"sec":%d,"nsec":%d}', _STAMP_MARK)
             if i in baked:
-                one = (one % tuple(baked[i])).replace("%", "%%")
+                items_all.append(one % tuple(baked[i]))
             else:
-                items_moving.append(one)
-            items_all.append(one)
-        fmt_all = '{"transforms":[' + ",".join(items_all) + "]}"
-        fmt_moving = '{"transforms":[' + ",".join(items_moving) + "]}"
+                items_all.append(len(item_fmts))
+                item_fmts.append(one)
+        self._texts = [""] * len(item_fmts)
+        self._last_q: list[float] | None = None
+        q = getattr(self.robot, "q", None)
+        # the joints' values, when the robot exposes the configuration its data was computed
+        # for: a link whose joint has not moved keeps its text
+        idx_q = (
+            np.array([model.joints[joint[c]].idx_q for c in moving])
+            if isinstance(q, np.ndarray)
+            and q.shape == (model.nq,)
+            and all(model.joints[joint[c]].nq == 1 for c in moving)
+            else None
+        )
         parents_inv = np.linalg.inv(F[[parent[c] for c in moving]])
-        return (data, [joint[c] for c in moving], parents_inv, F[moving], fmt_all, fmt_moving)
+        joints = [joint[c] for c in moving]
+        return (data, joints, parents_inv, F[moving], items_all, item_fmts, idx_q)
 
     def _moving_links(self) -> np.ndarray:
         """Links whose transform in their parent can change (a joint between them).
@@ -174,6 +186,34 @@ class LinkFrames:
         p = np.einsum("nji,nj->ni", Rp, T[:, :3, 3] - P[:, :3, 3])
         return p, quats_from_matrices(R)
 
+    def _joint_message(self, ns: int, everything: bool) -> bytes:
+        """:meth:`message` from the joint placements (see :meth:`_joint_plan`); only the
+        links whose joint value changed since the last message are computed again."""
+        data, joints, parents_inv, placements, items_all, item_fmts, idx_q = self._fast  # type: ignore[misc]
+        values = None if idx_q is None else self.robot.q[idx_q].tolist()  # type: ignore[attr-defined]
+        last = self._last_q
+        if values is None or last is None:
+            changed = list(range(len(joints)))
+        else:  # a zero may be -0.0, whose sines print differently: always recomputed
+            changed = [n for n, (a, b) in enumerate(zip(values, last)) if a != b or a == 0.0]
+        if changed:
+            liMi = data.liMi
+            L = np.array([liMi[joints[n]].homogeneous for n in changed])
+            rel = parents_inv[changed] @ L @ placements[changed]
+            rows = np.hstack([rel[:, :3, 3], quats_from_matrices(rel[:, :3, :3])]).tolist()
+            texts = self._texts
+            for n, row in zip(changed, rows):
+                texts[n] = item_fmts[n] % tuple(row)
+        self._last_q = values
+        if everything:
+            texts = self._texts
+            body = ",".join([t if isinstance(t, str) else texts[t] for t in items_all])
+        else:
+            body = ",".join(self._texts)
+        sec, nsec = stamp(ns)
+        text = '{"transforms":[' + body + "]}"
+        return text.replace(_STAMP_MARK, f'{{"sec":{sec},"nsec":{nsec}}}').encode()
+
     @property
     def n_moving(self) -> int:
         """How many links move relative to their parent."""
@@ -183,13 +223,7 @@ class LinkFrames:
         """``foxglove.FrameTransforms`` JSON at time ``ns``: every link, or (``everything``
         False) only the links that can move relative to their parent."""
         if self._fast is not None:
-            data, joints, parents_inv, placements, fmt_all, fmt_moving = self._fast
-            liMi = data.liMi
-            rel = parents_inv @ np.array([liMi[j].homogeneous for j in joints]) @ placements
-            rows = np.hstack([rel[:, :3, 3], quats_from_matrices(rel[:, :3, :3])])
-            text = (fmt_all if everything else fmt_moving) % tuple(rows.ravel().tolist())
-            sec, nsec = stamp(ns)
-            return text.replace(_STAMP_MARK, f'{{"sec":{sec},"nsec":{nsec}}}').encode()
+            return self._joint_message(ns, everything)
         keep = self._all if everything else self._moving
         p, q = self.relative(keep)
         sec, nsec = stamp(ns)

@@ -29,6 +29,8 @@ import time as wall
 from pathlib import Path
 from typing import IO, Any
 
+import numpy as np
+
 from hal.events import Event, EventKind
 from orchestrator.control_loop import ControlLoop, RunResult
 from orchestrator.logging import messages as msg
@@ -101,11 +103,14 @@ class McapLogger:
         self._arms = list(self.robot.arms)
         self._arm_views = [self.robot.arm(side) for side in self._arms]
         names = [n for arm in self._arm_views for n in arm.joint_names]
-        self._joint_fmt = msg.joint_state_formatter(names)
+        self._joint_fmt = msg.joint_state_template(names, len(self._arms))
+        self._goal_text = msg.NumbersText(7)
+        self._joint_texts = [
+            [msg.NumbersText(len(arm.joint_names)) for arm in self._arm_views] for _ in range(3)
+        ]
         self._pose_fmts = [
             (side, f"/robot/{side}/ee_pose", msg.pose_formatter("base")) for side in self._arms
         ]
-        self._zero_cmd = [0.0] * 7
         self._world_every = max(1, round(rate / min(world_hz, rate)))
         self._links_msg = LinkFrames(self.robot) if self._links_every else None
         self._links_all_ns = -(10**18)
@@ -179,14 +184,15 @@ class McapLogger:
         active = loop.active
         sec, nsec = divmod(ns, 1_000_000_000)
         states = [arm.state() for arm in self._arm_views]
-        values: list[float] = [sec, nsec]  # type: ignore[list-item]
-        for state in states:
-            values += state.q.tolist()
-        for state in states:
-            values += state.dq.tolist()
         active_arm = active.spec.arm if active is not None else None
-        for side in self._arms:
-            values += active.command.tolist() if side == active_arm else self._zero_cmd  # type: ignore[union-attr]
+        positions, velocities, commands = self._joint_texts
+        values: list[object] = [sec, nsec]
+        values += [text(state.q) for text, state in zip(positions, states)]
+        values += [text(state.dq) for text, state in zip(velocities, states)]
+        values += [
+            text(active.command if side == active_arm else _ZERO7)  # type: ignore[union-attr]
+            for text, side in zip(commands, self._arms)
+        ]
         write = self._write
         write(
             "/robot/joint_states",
@@ -204,20 +210,17 @@ class McapLogger:
             )
         if active is not None:
             ref = active.reference
-            write(
-                "/task/status",
-                "task.Status",
-                ns,
-                msg.status_message(
-                    self.robot.time,
-                    active.name,
-                    active.phase,
-                    active.spec.arm,
-                    active.distance,
-                    active.goal7.tolist(),
-                    None if ref is None else ref.pose.tolist(),
-                ),
+            reference = "null" if ref is None else f"[{msg.POSE7_NUMS % tuple(ref.pose.tolist())}]"
+            status = msg.STATUS_TEMPLATE % (
+                self.robot.time,
+                active.name,
+                active.phase,
+                active.spec.arm,
+                active.distance,
+                self._goal_text(active.goal7),
+                reference,
             )
+            write("/task/status", "task.Status", ns, status.encode())
 
     def _world(self) -> None:
         robot = self.robot
@@ -279,3 +282,4 @@ class McapLogger:
 
 
 _HELD = {None: "null", "left": '"left"', "right": '"right"'}
+_ZERO7 = np.zeros(7)

@@ -47,6 +47,44 @@ def joint_state_formatter(names: Sequence[str]) -> str:
     )
 
 
+def joint_state_template(names: Sequence[str], n_groups: int) -> str:
+    """:func:`joint_state_formatter` with each of ``position``, ``velocity`` and
+    ``command_velocity`` as ``n_groups`` ``%s`` slots (one per arm, filled by
+    :class:`NumbersText`): ``% (sec, nsec, *positions, *velocities, *commands)``."""
+    slots = ",".join(["%s"] * n_groups)
+    return (
+        "{"
+        + _STAMP
+        + ',"name":'
+        + json.dumps(list(names)).replace("%", "%%")
+        + f',"position":[{slots}],"velocity":[{slots}],"command_velocity":[{slots}]}}'
+    )
+
+
+class NumbersText:
+    """The text of a fixed-size group of numbers (``%.6f``, comma-separated), formatted
+    again only when their bits change (an arm holding still costs nothing).
+
+    Args:
+        n: how many numbers.
+    """
+
+    __slots__ = ("_fmt", "_key", "_text")
+
+    def __init__(self, n: int) -> None:
+        self._fmt = _nums(n)
+        self._key = b""
+        self._text = ""
+
+    def __call__(self, values: FloatArray) -> str:
+        """Text of the (n,) float64 array ``values``."""
+        key = values.tobytes()
+        if key != self._key:
+            self._text = self._fmt % tuple(values.tolist())
+            self._key = key
+        return self._text
+
+
 _STATUS = (
     '{"t":%.4f,"state":"%s","phase":"%s","arm":"%s","distance":%.5f,"goal":['
     + _nums(7)
@@ -64,8 +102,15 @@ def status_message(
     reference: Sequence[float] | None,
 ) -> bytes:
     """``task.Status`` JSON: state, phase, distance to the goal [m], goal and reference."""
-    ref = "null" if reference is None else "[" + (_nums(7) % tuple(reference)) + "]"
+    ref = "null" if reference is None else "[" + (POSE7_NUMS % tuple(reference)) + "]"
     return (_STATUS % (t, state, phase, arm, distance, *goal, ref)).encode()
+
+
+#: seven ``%.6f`` numbers, comma-separated (a pose7 in a status message)
+POSE7_NUMS = _nums(7)
+#: :func:`status_message`'s text with the goal's numbers as one ``%s`` (a
+#: :class:`NumbersText`): ``% (t, state, phase, arm, distance, goal_text, reference_text)``
+STATUS_TEMPLATE = _STATUS.replace(POSE7_NUMS, "%s", 1)
 
 
 _POSE = (

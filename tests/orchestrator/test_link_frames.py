@@ -58,3 +58,23 @@ def test_every_link_is_sent_in_a_full_message_and_the_moving_ones_in_between(
     assert full == set(frames.names) - {"base"}
     assert moving < full and {"right_wrist", "r_gripper_l_finger", "head"} <= moving
     assert "right_gripper" not in moving  # fixed to right_gripper_base_link
+
+
+def test_links_recomputed_only_when_their_joint_moved_are_still_exact(
+    frames: LinkFrames,
+) -> None:
+    robot = frames.robot
+    frames.message(0, False)  # every moving link's text cached
+    right = robot.arm("right")
+    for _ in range(5):
+        right.set_joint_velocities(np.full(7, -0.3))
+        robot.step()  # type: ignore[attr-defined]
+        fast = _transforms(frames, False, fast=True)
+        slow = _transforms(frames, False, fast=False)
+        for a, b in zip(fast, slow):
+            for key in ("translation", "rotation"):
+                assert a[key] == pytest.approx(b[key], abs=2e-7)
+    full = _transforms(frames, True, fast=True)
+    assert [t["child_frame_id"] for t in full] == [
+        t["child_frame_id"] for t in _transforms(frames, True, fast=False)
+    ]
