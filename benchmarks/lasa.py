@@ -1,6 +1,7 @@
 """LASA handwriting benchmark of GMRDMP against a single-demonstration DMP.
 
-Usage: ``python benchmarks/lasa.py [--shapes N] [--out FILE]``; prints ONE JSON object.
+Usage: ``python benchmarks/lasa.py [--shapes N] [--out FILE] [--workers 2]``; prints ONE
+JSON object (``--workers``: shapes in parallel processes, the same numbers).
 
 Per shape (7 demonstrations of 1000 samples, 2-D, dataset units ~mm):
 
@@ -131,26 +132,40 @@ def novel_starts(Y: np.ndarray, n: int, seed: int) -> np.ndarray:
     return np.random.default_rng(seed).uniform(lo - pad, hi + pad, size=(n, Y.shape[2]))
 
 
+def evaluate_shape(job: tuple[int, str, int]) -> tuple[str, dict[str, object]]:
+    """One shape's figures; ``job`` = (index, name, seed), the novel starts seeded by
+    ``seed + index``."""
+    k, name, seed = job
+    T, Y = load_shape(name)
+    extent = float(np.max(np.ptp(Y.reshape(-1, Y.shape[2]), axis=0)))
+    starts = novel_starts(Y, 10, seed + k)
+    f = evaluate_gmrdmp(T, Y, FORCING, starts, loo=True)
+    m = evaluate_gmrdmp(T, Y, MODULATED, starts)
+    d = evaluate_dmp(T, Y, starts)
+    worst = max(f["final_dist_max"], f["novel_final_dist_max"])  # type: ignore[type-var]
+    return name, {
+        "extent": extent, "forcing": f, "modulated": m, "dmp": d,
+        "forcing_converged_within_1pct": bool(worst <= 0.01 * extent),  # type: ignore[operator]
+    }
+
+
 def main(argv: list[str] | None = None) -> dict[str, object]:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--shapes", type=int, default=len(SHAPES), help="first N shapes only")
     ap.add_argument("--out", type=Path, help="also write the JSON here")
     ap.add_argument("--seed", type=int, default=0)
+    ap.add_argument("--workers", type=int, default=1,
+                    help="shapes evaluated in this many processes (same results)")
     args = ap.parse_args(argv)
     t0 = time.perf_counter()
-    shapes: dict[str, dict[str, object]] = {}
-    for k, name in enumerate(SHAPES[: args.shapes]):
-        T, Y = load_shape(name)
-        extent = float(np.max(np.ptp(Y.reshape(-1, Y.shape[2]), axis=0)))
-        starts = novel_starts(Y, 10, args.seed + k)
-        f = evaluate_gmrdmp(T, Y, FORCING, starts, loo=True)
-        m = evaluate_gmrdmp(T, Y, MODULATED, starts)
-        d = evaluate_dmp(T, Y, starts)
-        worst = max(f["final_dist_max"], f["novel_final_dist_max"])  # type: ignore[type-var]
-        shapes[name] = {
-            "extent": extent, "forcing": f, "modulated": m, "dmp": d,
-            "forcing_converged_within_1pct": bool(worst <= 0.01 * extent),  # type: ignore[operator]
-        }
+    jobs = [(k, name, args.seed) for k, name in enumerate(SHAPES[: args.shapes])]
+    if args.workers > 1:
+        from concurrent.futures import ProcessPoolExecutor
+
+        with ProcessPoolExecutor(max_workers=args.workers) as pool:
+            shapes = dict(pool.map(evaluate_shape, jobs))
+    else:
+        shapes = dict(map(evaluate_shape, jobs))
 
     def mean(key: str, sub: str) -> float:
         return float(np.mean([s[key][sub] for s in shapes.values()]))  # type: ignore[index]

@@ -9,6 +9,7 @@ own parameters and loader.
 from __future__ import annotations
 
 import importlib.util
+import os
 from types import ModuleType
 from typing import Any
 
@@ -39,8 +40,12 @@ def lasa_module() -> ModuleType:
 
 
 def lasa_command(ctx: Context) -> list[str]:
+    """The benchmark's command line: 1 shape in quick mode, else all 30, shapes spread over
+    (up to) 2 processes (``--workers``: the same numbers, about half the wall time)."""
     n = 1 if ctx.quick else 30
-    return ["benchmarks/lasa.py", "--shapes", str(n), "--seed", str(ctx.seed)]
+    workers = 1 if ctx.quick else min(2, os.cpu_count() or 1)
+    return ["benchmarks/lasa.py", "--shapes", str(n), "--seed", str(ctx.seed),
+            "--workers", str(workers)]
 
 
 def lasa_result(ctx: Context) -> dict[str, Any]:
@@ -82,7 +87,8 @@ def section(ctx: Context) -> Section:
     better_loo = sum(shapes[n]["forcing"]["rmse_loo"] < shapes[n]["dmp"]["rmse"] for n in names)
     mod_worse = sum(shapes[n]["modulated"]["rmse"] > shapes[n]["forcing"]["rmse"] for n in names)
     text = [
-        f"`python {' '.join(run['cmd'])}` ({len(names)} shapes, {fmt(run['elapsed_s'])} s). "
+        f"`python {' '.join(run['cmd'])}` ({len(names)} shape{'s' * (len(names) != 1)}, "
+        f"{fmt(run['elapsed_s'])} s). "
         "GMRDMP learns from all 7 demonstrations of a shape and reproduces each from its start "
         "to its goal; the DMP (`movement_primitives`, 50 weights per dimension) learns from one "
         "demonstration and is scored on the other six (its score on its own training "
