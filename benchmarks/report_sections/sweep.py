@@ -152,9 +152,10 @@ def section(ctx: Context) -> Section:
         why = (f"no `--sweep-summary` was given and `{scrub(str(DEFAULT_SUMMARY))}` does not "
                "exist" if path is None else f"`{scrub(str(path))}` does not exist")
         return Section(TITLE, f"**Not run in this report** ({why}). Run the sweep "
-                       "(`run-task sweep tasks/pour.yaml --seeds 0:1000 --workers 2`); its "
-                       f"summary at `{scrub(str(DEFAULT_SUMMARY))}` is read by default, another "
-                       "one with `--sweep-summary`.", status="not run")
+                       "(`run-task sweep tasks/pour.yaml --seeds 0:1000 --workers 2 --out DIR`) "
+                       f"and put its `summary.json` (and `failures.png`) at "
+                       f"`{scrub(str(DEFAULT_SUMMARY))}`, which is read by default, or pass "
+                       "`--sweep-summary DIR/summary.json`.", status="not run")
     path = Path(path).resolve()
     summary = json.loads(path.read_text(encoding="utf-8"))
     body, figs = render(summary, ctx, path.parent)
