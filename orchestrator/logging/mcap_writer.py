@@ -29,7 +29,6 @@ from mcap.records import (
     Attachment,
     AttachmentIndex,
     Channel,
-    Chunk,
     ChunkIndex,
     DataEnd,
     Footer,
@@ -91,7 +90,7 @@ class McapWriter:
         self._end_time = 0
 
     # -- records outside the hot path ----------------------------------------------------
-    def _write(self, data: bytes) -> None:
+    def _write(self, data: bytes | bytearray) -> None:
         self._stream.write(data)
         self._offset += len(data)
 
@@ -189,7 +188,7 @@ class McapWriter:
         index = self._index
         if not index:
             return
-        records = bytes(self._records)
+        records = self._records
         times = [t for entries in index.values() for t in entries[0::2]]
         start, end = min(times), max(times)
         if self._n_messages == 0:
@@ -198,19 +197,25 @@ class McapWriter:
             self._start_time = min(self._start_time, start)
             self._end_time = max(self._end_time, end)
         self._n_messages += len(times)
-        data = records if self._compress is None else self._compress(records)
-        chunk = self._encode(
-            Chunk(
-                message_start_time=start,
-                message_end_time=end,
-                uncompressed_size=len(records),
-                uncompressed_crc=zlib.crc32(records),
-                compression=self._compression,
-                data=data,
-            )
+        data = records if self._compress is None else self._compress(bytes(records))
+        # the chunk record by hand, so the records are written without being copied
+        comp = self._compression.encode()
+        head = struct.pack(
+            f"<BQQQQII{len(comp)}sQ",
+            Opcode.CHUNK,
+            8 + 8 + 8 + 4 + 4 + len(comp) + 8 + len(data),
+            start,
+            end,
+            len(records),
+            zlib.crc32(records),
+            len(comp),
+            comp,
+            len(data),
         )
         chunk_offset = self._offset
-        self._write(chunk)
+        self._write(head)
+        self._write(data)
+        chunk_length = len(head) + len(data)
         index_offset = self._offset
         offsets = {}
         parts = []
@@ -230,7 +235,7 @@ class McapWriter:
                 message_start_time=start,
                 message_end_time=end,
                 chunk_start_offset=chunk_offset,
-                chunk_length=len(chunk),
+                chunk_length=chunk_length,
                 message_index_offsets=offsets,
                 message_index_length=at - index_offset,
                 compression=self._compression,
