@@ -181,6 +181,11 @@ def _nominal_text(run: Run) -> str:
         f"({fmt(r.wall_s)} s wall), states {' -> '.join(r.states)}; poured "
         f"{fmt(r.poured_ml)} ml, spilled {fmt(r.spilled_ml)} ml, {fmt(r.in_bottle_ml)} ml left "
         "in the bottle (thesis Fig. 6.13-6.14: the whole job in 3-D and over time).\n\n"
+        + table(["outcome", "reason", "robot time [s]", "wall time [s]", "poured [ml]",
+                 "spilled [ml]", "left in the bottle [ml]"],
+                [[r.outcome, r.reason, fmt(r.time), fmt(r.wall_s), fmt(r.poured_ml),
+                  fmt(r.spilled_ml), fmt(r.in_bottle_ml)]])
+        + "\n\n"
         + table(["state", "time in state [s]", "outcome", "gripper to goal on exit [mm]"],
                 rows)
     )
