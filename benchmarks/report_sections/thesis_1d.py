@@ -291,8 +291,11 @@ def _schedules(ctx: Context, T: np.ndarray, Y: np.ndarray, seed: int, figs: list
     all_end = all(r.err_end <= r.tol for r in [*nom.values(), *far.values()])
     return (
         "### The four gamma schedules\n\n" + link + "\n\n" + verdict
-        + f" Closest to the demonstrations' shape: {best_shape}. All {len(SCHEDULES)} reach "
-        f"both goals by 2 tau: {word(all_end, 'yes', 'no')}."
+        + f" Closest to the demonstrations' shape (RMSE to the mean demonstration): {best_shape}"
+        + word(best_shape == "parabolic", ", as in the thesis.",
+               " (the thesis chose parabolic for keeping the shape).")
+        + word(all_end, f" All {len(SCHEDULES)} schedules are within tolerance of both goals "
+               "by 2 tau.", " Not every schedule is within tolerance of both goals by 2 tau.")
         "\n\n" + table(["schedule", "RMSE to mean demo", "|err| at s=1", "overshoot",
                         "overshoot after s=1", "far goal |err| at s=1", "far goal at s=1",
                         "far settle [s]"], rows)
