@@ -296,7 +296,7 @@ def _schedules(ctx: Context, T: np.ndarray, Y: np.ndarray, seed: int, figs: list
                " (the thesis chose parabolic for keeping the shape).")
         + word(all_end, f" All {len(SCHEDULES)} schedules are within tolerance of both goals "
                "by 2 tau.", " Not every schedule is within tolerance of both goals by 2 tau.")
-        "\n\n" + table(["schedule", "RMSE to mean demo", "|err| at s=1", "overshoot",
+        + "\n\n" + table(["schedule", "RMSE to mean demo", "|err| at s=1", "overshoot",
                         "overshoot after s=1", "far goal |err| at s=1", "far goal at s=1",
                         "far settle [s]"], rows)
     )
