@@ -133,6 +133,8 @@ def render(summary: dict[str, Any], ctx: Context, base: Path) -> tuple[str, list
         if isinstance(v, dict) and v and all(not isinstance(x, (dict, list)) for x in v.values()):
             rows = [[a, _cell(b)] for a, b in v.items()]
             parts.append(f"**{k}**\n\n" + table([k, "value"], rows))
+        elif isinstance(v, dict) and not v:
+            parts.append(f"**{k}**: none")
         elif isinstance(v, dict):
             parts.append(f"**{k}**: `{scrub(json.dumps(v)[:400])}`")
         if isinstance(v, str) and v.endswith(".png"):
