@@ -33,7 +33,13 @@ class _Parser(argparse.ArgumentParser):
 
 
 def build_parser() -> argparse.ArgumentParser:
-    p = _Parser(prog=PROG, description=__doc__.splitlines()[0])
+    p = _Parser(
+        prog=PROG,
+        description="Run one task over many randomised worlds in parallel (processes or "
+        "Ray); write DIR/summary.json, DIR/worlds.jsonl and DIR/failures.png.",
+        epilog="exit status: 0 the sweep ran, 1 every world raised, 2 invalid input, "
+        "130 interrupted (partial summary written)",
+    )
     p.add_argument("task", help="the task file (YAML)")
     p.add_argument("--seeds", default="100", metavar="A:B",
                    help="seeds A..B-1, or N for 0:N (default: 100)")

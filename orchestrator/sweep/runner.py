@@ -143,9 +143,11 @@ def run_sweep(options: SweepOptions, progress: ProgressFn | None = None) -> Swee
         for seeds in chunks(options.seeds, size)
     ]
     records: list[WorldRecord] = []
+    cpu = [0.0]
 
     def collect(result: ChunkResult) -> None:
         records.extend(WorldRecord.from_dict(d) for d in result.records)
+        cpu[0] += result.cpu_s
         if progress is not None:
             progress(len(records), len(options.seeds), sum(r.success for r in records))
 
@@ -173,6 +175,8 @@ def run_sweep(options: SweepOptions, progress: ProgressFn | None = None) -> Swee
         "worlds_s": round(t_worlds, 3),
         "wall_s": round(time.perf_counter() - t0, 3),
         "worlds_per_s": round(len(records) / t_worlds, 3) if t_worlds > 0 else 0.0,
+        "worker_cpu_s": round(cpu[0], 3),
+        "cpu_s_per_world": round(cpu[0] / len(records), 4) if records else 0.0,
     }
     write_outputs(out, summary, records, scene, plot_failures)
     return SweepResult(summary, records, out)

@@ -11,6 +11,7 @@ from __future__ import annotations
 import functools
 import os
 import signal
+import time
 from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
@@ -51,10 +52,13 @@ class ChunkJob:
 @dataclass(frozen=True)
 class ChunkResult:
     """The records (as dicts) of the worlds of a chunk that ran; ``cancelled``: the
-    sweep stopped before the chunk's last world."""
+    sweep stopped before the chunk's last world; ``cpu_s``: the worker's CPU time for the
+    chunk (user + system, s: a throughput figure that contention on the machine does not
+    inflate, unlike wall time)."""
 
     records: list[dict[str, Any]]
     cancelled: bool = False
+    cpu_s: float = 0.0
 
 
 def thread_env() -> dict[str, str]:
@@ -106,11 +110,12 @@ def run_chunk(job: ChunkJob, cancelled: Callable[[], bool] | None = None) -> Chu
     from orchestrator.sweep.world_record import WorldCancelled, run_world
 
     is_cancelled = cancelled or _cancelled
+    cpu0 = time.process_time()
     loaded = loaded_task(job.task_path, job.overrides)
     records: list[dict[str, Any]] = []
     for seed in job.seeds:
         if is_cancelled():
-            return ChunkResult(records, cancelled=True)
+            return ChunkResult(records, True, time.process_time() - cpu0)
         path = name = None
         if job.log_dir is not None:
             name = log_name(loaded.task.name, seed)
@@ -119,9 +124,9 @@ def run_chunk(job: ChunkJob, cancelled: Callable[[], bool] | None = None) -> Chu
         try:
             record = run_world(loaded, seed, path, name, is_cancelled, list(job.argv) or None)
         except WorldCancelled:
-            return ChunkResult(records, cancelled=True)
+            return ChunkResult(records, True, time.process_time() - cpu0)
         records.append(record.to_dict())
-    return ChunkResult(records)
+    return ChunkResult(records, False, time.process_time() - cpu0)
 
 
 def run_chunk_pinned(job: ChunkJob) -> ChunkResult:
