@@ -2,11 +2,15 @@
 MCAP logging) and the realtime factor of the whole pour job with full logging.
 
     python benchmarks/control_tick.py [--task tasks/pour.yaml] [--runs 3] [--set KEY=VALUE]
+                                      [--compression none|lz4|zstd]
 
 Prints JSON: ``tick_us_median``, ``tick_us_p90``, ``realtime_factor`` (simulated seconds
 per wall second of the whole job, logging included), and the no-logging figures. When the
 task's demonstrations are missing, synthetic ones (minimum-jerk) are used and the JSON
-says so.
+says so. ``breakdown_us`` is the mean time per tick of each part (skill step, IK, sim step
+and its collision check, the state's checks, logging, the rest of the tick), measured in
+one more run with timers around those calls (the timers add a little to each part);
+``log_bytes`` is the size of one run's log.
 """
 
 from __future__ import annotations
@@ -17,7 +21,10 @@ import shutil
 import statistics
 import tempfile
 import time
+from collections import defaultdict
+from collections.abc import Callable
 from pathlib import Path
+from typing import Any
 
 from orchestrator.control_loop import ControlLoop
 from orchestrator.exceptions import TaskFileError
@@ -42,8 +49,14 @@ def _loaded(task: Path, overrides: list[str], scratch: Path) -> tuple[LoadedTask
     return load_task_file(copy, [*overrides, "models_dir=models"]), True
 
 
-def one_run(loaded: LoadedTask, log: Path | None) -> tuple[list[float], float, float, bool]:
-    """Tick times [s], simulated time [s], wall time [s], success of one run."""
+def one_run(
+    loaded: LoadedTask,
+    log: Path | None,
+    compression: str = "",
+    timers: dict[str, float] | None = None,
+) -> tuple[list[float], float, float, bool]:
+    """Tick times [s], simulated time [s], wall time [s], success of one run (``timers``:
+    add the time spent in each part of the tick, in s)."""
     robot = build_robot(loaded.task.robot)
     loop = ControlLoop(loaded, robot, train_runners(loaded))
     logger = None
@@ -58,7 +71,10 @@ def one_run(loaded: LoadedTask, log: Path | None) -> tuple[list[float], float, f
             cfg.world_hz,
             cfg.flush_s,
             cfg.chunk_kib,
+            compression,
         )
+    if timers is not None:
+        _instrument(loop, logger, timers)
     ticks: list[float] = []
     clock = time.perf_counter
     start = clock()
@@ -72,12 +88,68 @@ def one_run(loaded: LoadedTask, log: Path | None) -> tuple[list[float], float, f
     return ticks, robot.time, wall, loop.machine.is_success
 
 
+def _timed(timers: dict[str, float], key: str, fn: Callable[..., Any]) -> Callable[..., Any]:
+    clock = time.perf_counter
+
+    def call(*args: Any, **kwargs: Any) -> Any:
+        t0 = clock()
+        try:
+            return fn(*args, **kwargs)
+        finally:
+            timers[key] += clock() - t0
+
+    return call
+
+
+def _instrument(loop: ControlLoop, logger: McapLogger | None, timers: dict[str, float]) -> None:
+    """Timers around the parts of a tick (instance attributes: nothing else is touched)."""
+    robot = loop.robot
+    for runner in loop.runners.values():
+        runner.step = _timed(timers, "skill", runner.step)  # type: ignore[method-assign]
+    for ik in loop.iks.values():
+        ik.joint_velocities = _timed(timers, "ik", ik.joint_velocities)  # type: ignore[method-assign]
+    robot.step = _timed(timers, "sim_step", robot.step)  # type: ignore[method-assign]
+    checker = getattr(robot, "collisions", None)
+    if checker is not None:
+        checker.in_collision = _timed(timers, "collision", checker.in_collision)
+    tick = loop.tick
+    loop.tick = _timed(timers, "tick", tick)  # type: ignore[method-assign]
+    original_enter = loop._enter
+
+    def enter(name: str) -> None:
+        original_enter(name)
+        if loop.active is not None:
+            loop.active.check = _timed(timers, "check", loop.active.check)  # type: ignore[method-assign]
+
+    loop._enter = enter  # type: ignore[method-assign]
+    if loop.active is not None:
+        loop.active.check = _timed(timers, "check", loop.active.check)  # type: ignore[method-assign]
+    if logger is not None:
+        observers = loop._tick_observers
+        observers[observers.index(logger.on_tick)] = _timed(timers, "logging", logger.on_tick)
+
+
+def breakdown(loaded: LoadedTask, log: Path, compression: str) -> dict[str, float]:
+    """Mean us per tick of each part of the tick (one instrumented run)."""
+    timers: dict[str, float] = defaultdict(float)
+    ticks, _, _, _ = one_run(loaded, log, compression, timers)
+    n = len(ticks)
+    out = {k: round(timers[k] / n * 1e6, 1) for k in ("skill", "ik", "sim_step", "collision")}
+    out["check"] = round(timers["check"] / n * 1e6, 1)
+    out["logging"] = round(timers["logging"] / n * 1e6, 1)
+    parts = timers["skill"] + timers["ik"] + timers["sim_step"] + timers["check"]
+    out["rest_of_tick"] = round((timers["tick"] - parts - timers["logging"]) / n * 1e6, 1)
+    return out
+
+
 def main() -> None:
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     p.add_argument("--task", type=Path, default=ROOT / "tasks" / "pour.yaml")
     p.add_argument("--runs", type=int, default=3)
     p.add_argument("--set", dest="overrides", action="append", default=[])
+    p.add_argument("--compression", choices=["none", "lz4", "zstd"], default="none")
     args = p.parse_args()
+    compression = "" if args.compression == "none" else args.compression
     with tempfile.TemporaryDirectory() as tmp:
         scratch = Path(tmp)
         loaded, synthetic = _loaded(args.task, args.overrides, scratch)
@@ -88,7 +160,7 @@ def main() -> None:
             sim = wall = 0.0
             ok = True
             for _ in range(args.runs):
-                t, s, w, success = one_run(loaded, log)
+                t, s, w, success = one_run(loaded, log, compression)
                 ticks += t
                 sim, wall, ok = sim + s, wall + w, ok and success
             ticks.sort()
@@ -97,6 +169,9 @@ def main() -> None:
             out[f"realtime_factor{label}"] = round(sim / wall, 1)
             out[f"success{label}"] = ok
         out["ticks_per_run"] = len(ticks) // args.runs
+        out["compression"] = args.compression
+        out["log_bytes"] = (scratch / "bench.mcap").stat().st_size
+        out["breakdown_us"] = breakdown(loaded, scratch / "bench.mcap", compression)
     print(json.dumps(out))
 
 

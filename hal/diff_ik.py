@@ -83,6 +83,7 @@ class DifferentialIK:
             raise ValueError(f"weights: expected 7 positive numbers, got {w}")
         self._w = w
         self._w_inv = 1.0 / w
+        self._thr2_eye = (self.singular_threshold * self.singular_threshold) * _EYE6
 
     def joint_velocities(
         self,
@@ -111,7 +112,8 @@ class DifferentialIK:
         room_up = upper - q
         near = np.minimum(room_low, room_up)
         margin = self.limit_margin
-        if near.min() < margin:
+        nearest = float(near.min())
+        if nearest < margin:
             penalty = np.minimum(np.maximum((margin - near) / margin, 0.0), 1.0)
             w_inv = 1.0 / (self._w * (1.0 + 50.0 * penalty**2))
         else:  # no joint near a limit: W as configured
@@ -121,16 +123,21 @@ class DifferentialIK:
         # damping from the smallest singular value of J W^-1/2 (eigenvalues of A = sigma^2)
         thr = self.singular_threshold
         lam2 = 0.0
-        if _potrf(A - (thr * thr) * _EYE6, overwrite_a=True)[1] != 0:  # sigma_min < threshold
+        if _potrf(A - self._thr2_eye, overwrite_a=True)[1] != 0:  # sigma_min < threshold
             sigma_min = math.sqrt(max(float(np.linalg.eigvalsh(A)[0]), 0.0))
             if sigma_min < thr:
                 lam2 = (1.0 - (sigma_min / thr) ** 2) * self.max_damping**2
         A.flat[::7] += lam2 + 1e-10
         qdot = JW.T @ _solve(A, twist)
         # hard limits: speed, then position within one period
-        ratio = float((np.abs(qdot) / arm.velocity_limit).max())
+        speed = np.abs(qdot)
+        ratio = float((speed / arm.velocity_limit).max())
+        fastest = float(speed.max())
         if ratio > 1.0:
             qdot = qdot / ratio
+            fastest /= ratio
+        if fastest * dt < 0.5 * nearest:  # no joint gets near a limit: the clip is a no-op
+            return qdot
         return np.minimum(np.maximum(qdot, -room_low / dt), room_up / dt)
 
     def twist_toward(

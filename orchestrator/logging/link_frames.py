@@ -12,6 +12,7 @@ simulator's ``model``/``data``) the link poses are read straight from Pinocchio.
 
 from __future__ import annotations
 
+import math
 from typing import Any
 
 import numpy as np
@@ -194,8 +195,12 @@ class LinkFrames:
         last = self._last_q
         if values is None or last is None:
             changed = list(range(len(joints)))
-        else:  # a zero may be -0.0, whose sines print differently: always recomputed
-            changed = [n for n, (a, b) in enumerate(zip(values, last)) if a != b or a == 0.0]
+        else:  # 0.0 == -0.0, but their sines print differently: the sign decides then
+            changed = [
+                n
+                for n, (a, b) in enumerate(zip(values, last))
+                if a != b or (a == 0.0 and math.copysign(1.0, a) != math.copysign(1.0, b))
+            ]
         if changed:
             liMi = data.liMi
             L = np.array([liMi[joints[n]].homogeneous for n in changed])
