@@ -2,8 +2,9 @@
 
 ``teach`` is a library function so that a task file (orchestrator) can call it as a state;
 ``python -m hal.teleop record`` wraps it for the simulated operator. The pipeline owns the
-control loop: per 50 Hz tick it feeds two 100 Hz tracker frames to the teleoperation,
-ticks it, steps the robot twice (100 Hz) and samples the recorded arm.
+control loop: per 50 Hz tick it feeds the tracker frames of that period (two at 100 Hz)
+to the teleoperation, ticks it, steps the robot twice (100 Hz) and samples the recorded
+arm.
 """
 
 from __future__ import annotations
@@ -18,7 +19,7 @@ import numpy as np
 from hal.demonstration import Demonstration, write_demonstration
 from hal.diff_ik import pose_error, solve_ik
 from hal.mocap.session import MocapSession
-from hal.mocap_source import MocapSource
+from hal.mocap_source import MocapFrame, MocapSource
 from hal.robot import Robot
 from hal.teleop.body_frame import SIDES
 from hal.teleop.calibration import Calibration, calibrate
@@ -138,17 +139,35 @@ def teach(
     if align_first:
         align(robot, teleop, source)
     steps_per_tick = round(robot.rate_hz / teleop.config.rate_hz)
-    frames_per_tick = round(source.rate_hz / teleop.config.rate_hz)
-    recorder = DemoRecorder(robot.arm(arm), teleop.config.period)
+    period = teleop.config.period
+    recorder = DemoRecorder(robot.arm(arm), period)
+    # each tick feeds the frames recorded before it ends, by their time stamps: two per
+    # tick at 100 Hz, 2.4 on average at 120 Hz, one every other tick at 25 Hz (a count
+    # of frames per tick replayed 120 Hz sessions 20 % slow and never ended below 25 Hz)
+    pending: MocapFrame | None = None
+    start: float | None = None  # time of the first frame (a source may start later)
+    frame_dt = 1.0 / source.rate_hz
     done = False
+    ticks = 0
     while not done:
-        for _ in range(frames_per_tick):
-            frame = source.next_frame()
+        ticks += 1
+        due = ticks * period - 1e-9
+        last = None  # time of the last frame fed this tick
+        while True:
+            frame = pending if pending is not None else source.next_frame()
+            pending = None
             if frame is None:
                 done = True
                 break
+            start = frame.time if start is None else start
+            if frame.time - start >= due:
+                pending = frame
+                break
             teleop.feed(frame)
-        if done and len(recorder):
+            last = frame.time - start
+        # the stream ended: a tick whose period is covered still runs, a partial one not
+        complete = last is not None and last + frame_dt >= due
+        if done and len(recorder) and not complete:
             break
         teleop.tick()
         for _ in range(steps_per_tick):

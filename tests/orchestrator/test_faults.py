@@ -24,7 +24,9 @@ transition the machine made, in order.
 | mocap dropouts and jumps while teaching | ``test_teaching_through_mocap_dropouts_and_jumps_records_a_demonstration`` | ``done``, demonstration written |
 | mocap dropouts in the calibration recording | ``test_a_calibration_with_dropouts_fails_the_teaching_state_with_a_named_outcome`` | ``check_failed`` -> ``failed`` |
 | a tracked object never visible in the session | ``test_a_session_whose_wrist_is_never_seen_is_refused_before_anything_moves`` | exit 2 before the run, no log |
-| Ctrl-C while teaching (its own loop) | ``test_ctrl_c_during_a_teaching_state_is_honoured_when_it_returns`` | ``interrupted`` -> ``failed`` |
+| mocap session at 20, 30, 120, 250 Hz while teaching | ``test_a_session_at_another_tracker_rate_is_taught_in_real_time`` | ``done``, real-time demonstration |
+| Ctrl-C while teaching (its own loop) | ``test_ctrl_c_during_a_teaching_state_is_honoured_when_it_returns`` | ``interrupted`` -> ``failed`` (after the session) |
+| ... promptly, before the demonstration is written | ``test_ctrl_c_while_teaching_stops_before_the_demonstration_is_written`` | xfail (strict): not yet |
 | Ctrl-C (subprocess, SIGINT) | ``test_mcap_log.py::test_ctrl_c_finishes_a_valid_log_with_a_named_outcome`` | ``interrupted`` -> ``failed`` |
 | Ctrl-C / SIGTERM in process, mid-pour | ``test_a_signal_in_the_middle_of_the_pour_finishes_the_log[SIGINT, SIGTERM]`` | ``interrupted`` -> ``failed`` |
 | second Ctrl-C (the user insists) | ``test_a_second_ctrl_c_still_finishes_the_log`` | ``KeyboardInterrupt``, ``result.error`` |
@@ -527,6 +529,29 @@ def test_a_calibration_with_dropouts_fails_the_teaching_state_with_a_named_outco
     assert run.log.counts()["/robot/joint_states"] == 0  # failed before anything moved
 
 
+def _resampled(session: MocapSession, rate_hz: float) -> MocapSession:
+    """``session`` as a tracker at ``rate_hz`` would have recorded it (nearest frames)."""
+    duration = (len(session) - 1) / session.rate_hz
+    n = int(duration * rate_hz + 1e-9) + 1
+    idx = np.round(np.arange(n) / rate_hz * session.rate_hz).astype(int)
+    idx = np.minimum(idx, len(session) - 1)
+    poses = {k: v[idx] for k, v in session.poses.items()}
+    return MocapSession(session.source, rate_hz, poses, dict(session.metadata))
+
+
+@pytest.mark.parametrize("rate_hz", [20.0, 30.0, 120.0, 250.0])
+def test_a_session_at_another_tracker_rate_is_taught_in_real_time(
+    tmp_path: Path, rate_hz: float
+) -> None:
+    # frames are fed by their time stamps: before, 120 Hz replayed 20 % slow and a
+    # tracker below 25 Hz fed no frame at all (the teaching state never ended)
+    shipped = _shipped_session()
+    run = _teach(tmp_path, _resampled(shipped, rate_hz))
+    assert run.triggers == ["teach>done:succeeded"], run.result
+    demo = read_demonstration(tmp_path / "demo.mcap")
+    assert demo.t[-1] == pytest.approx((len(shipped) - 1) / shipped.rate_hz, abs=0.05)
+
+
 def test_a_session_whose_wrist_is_never_seen_is_refused_before_anything_moves(
     tmp_path: Path, capsys: pytest.CaptureFixture[str]
 ) -> None:
@@ -583,6 +608,19 @@ def test_ctrl_c_during_a_teaching_state_is_honoured_when_it_returns(tmp_path: Pa
     run = _teach(tmp_path, _shipped_session(), [_signal_at("teach", "teach", 1.0, signal.SIGINT)])
     assert run.triggers == ["teach>failed:interrupted"]
     assert run.result.reason == "interrupted by SIGINT"
+
+
+@pytest.mark.xfail(
+    strict=True,
+    reason="the teaching pipeline owns its loop and the control loop polls the stop flag "
+    "only between ticks: a Ctrl-C while teaching waits until the whole session has been "
+    "replayed and the demonstration written (orchestrator/control_loop.py, teach_state.py)",
+)
+def test_ctrl_c_while_teaching_stops_before_the_demonstration_is_written(tmp_path: Path) -> None:
+    run = _teach(tmp_path, _shipped_session(), [_signal_at("teach", "teach", 1.0, signal.SIGINT)])
+    assert run.triggers == ["teach>failed:interrupted"]
+    assert not (tmp_path / "demo.mcap").exists()
+    assert run.transitions[0].time_in_state < 1.1
 
 
 def test_a_second_ctrl_c_still_finishes_the_log(tmp_path: Path) -> None:
