@@ -9,6 +9,7 @@ and rotated by 90 degrees about x" (METHOD §9). :class:`GoalResolver` turns it 
 from __future__ import annotations
 
 import math
+from functools import lru_cache
 
 import numpy as np
 from numpy.typing import NDArray
@@ -20,14 +21,19 @@ from orchestrator.schema.models import GoalSpec, Rotation
 FloatArray = NDArray[np.float64]
 
 
+@lru_cache(maxsize=256)
 def axis_rotation(axis: str, deg: float) -> FloatArray:
-    """(3, 3) rotation by ``deg`` degrees about the unit ``axis`` ("x", "y" or "z")."""
+    """(3, 3) rotation by ``deg`` degrees about the unit ``axis`` ("x", "y" or "z");
+    read-only (cached: a following goal is resolved again every few ticks)."""
     c, s = math.cos(math.radians(deg)), math.sin(math.radians(deg))
     if axis == "x":
-        return np.array([[1.0, 0.0, 0.0], [0.0, c, -s], [0.0, s, c]])
-    if axis == "y":
-        return np.array([[c, 0.0, s], [0.0, 1.0, 0.0], [-s, 0.0, c]])
-    return np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
+        R = np.array([[1.0, 0.0, 0.0], [0.0, c, -s], [0.0, s, c]])
+    elif axis == "y":
+        R = np.array([[c, 0.0, s], [0.0, 1.0, 0.0], [-s, 0.0, c]])
+    else:
+        R = np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
+    R.flags.writeable = False
+    return R
 
 
 def apply_rotations(R: FloatArray, rotations: list[Rotation]) -> FloatArray:

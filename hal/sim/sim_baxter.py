@@ -119,7 +119,10 @@ class SimBaxter(Robot):
             (self._grippers[side], [(i, float(upper[i])) for i in self._finger_idx[side]])
             for side in ("left", "right")
         ]
-        self._gripper_fid_items = list(self._gripper_fids.items())
+        self._gripper_frames = [
+            (side, fid, self._arms[side].sl) for side, fid in self._gripper_fids.items()
+        ]
+        self._gripper_keys: dict[str, bytes] = {}
         self._collision_every = c.collision_every
         self._gripper_list = list(self._grippers.values())
         table = np.eye(4)
@@ -190,11 +193,17 @@ class SimBaxter(Robot):
                 q[i] = width * upper
         model, data = self.model, self.data
         pin.forwardKinematics(model, data, q)
-        poses = self._gripper_poses
-        for side, fid in self._gripper_fid_items:
+        poses, keys = self._gripper_poses, self._gripper_keys
+        for side, fid, sl in self._gripper_frames:
+            # a gripper frame moves with its arm's joints only: an arm that did not move
+            # keeps its pose array (so whoever caches on it, the world too, reuses work)
+            key = q[sl].tobytes()
+            if keys.get(side) == key:
+                continue
             pose = pin.updateFramePlacement(model, data, fid).homogeneous
             pose.flags.writeable = False
             poses[side] = pose
+            keys[side] = key
 
     def frame_placement(self, frame_id: int) -> FloatArray:
         """(4, 4) pose of a model frame at the current configuration."""

@@ -70,6 +70,8 @@ class _Object:
     dims: dict[str, float]
     attached_to: str | None = None
     in_gripper: FloatArray = field(default_factory=lambda: np.eye(4))
+    #: (gripper pose, in_gripper) arrays ``pose`` was last computed from
+    follows: tuple[FloatArray, FloatArray] | None = None
 
 
 class SimWorld(World):
@@ -162,7 +164,18 @@ class SimWorld(World):
         """Move attached objects with their grippers, then let liquid flow for ``dt`` s."""
         for obj in self._objects.values():
             if obj.attached_to is not None:
-                obj.pose = gripper_poses[obj.attached_to] @ obj.in_gripper
+                gripper = gripper_poses[obj.attached_to]
+                # a read-only pose array (the simulator's) is replaced, never changed, when
+                # the gripper moves: the same arrays give the same pose
+                last = obj.follows
+                if (
+                    last is None
+                    or last[0] is not gripper
+                    or last[1] is not obj.in_gripper
+                    or gripper.flags.writeable
+                ):
+                    obj.pose = gripper @ obj.in_gripper
+                    obj.follows = (gripper, obj.in_gripper)
         bottle, glass = self._objects["bottle"], self._objects["glass"]
         self.last_outflow_ml, _ = self.pour.update(
             dt,

@@ -108,9 +108,12 @@ class McapLogger:
         self._joint_texts = [
             [msg.NumbersText(len(arm.joint_names)) for arm in self._arm_views] for _ in range(3)
         ]
-        self._pose_fmts = [
-            (side, f"/robot/{side}/ee_pose", msg.pose_formatter("base")) for side in self._arms
+        head, body = msg.pose_formatter("base").split('"pose":', 1)
+        #: per arm: topic, the last pose7 (the resolver's cached tuple) and its text
+        self._poses: list[list[Any]] = [
+            [side, f"/robot/{side}/ee_pose", None, ""] for side in self._arms
         ]
+        self._pose_head, self._pose_body = head + '"pose":', body
         self._world_every = max(1, round(rate / min(world_hz, rate)))
         self._links_msg = LinkFrames(self.robot) if self._links_every else None
         self._links_all_ns = -(10**18)
@@ -201,13 +204,12 @@ class McapLogger:
             (self._joint_fmt % tuple(values)).encode(),
         )
         gripper_pose7 = loop.resolver.gripper_pose7
-        for side, topic, fmt in self._pose_fmts:
-            write(
-                topic,
-                "foxglove.PoseInFrame",
-                ns,
-                (fmt % (sec, nsec, *gripper_pose7(side))).encode(),
-            )
+        head = self._pose_head % (sec, nsec)
+        for entry in self._poses:
+            pose = gripper_pose7(entry[0])
+            if pose is not entry[2]:  # a new pose (the same tuple: the arm did not move)
+                entry[2], entry[3] = pose, self._pose_body % pose
+            write(entry[1], "foxglove.PoseInFrame", ns, (head + entry[3]).encode())
         if active is not None:
             ref = active.reference
             reference = "null" if ref is None else f"[{msg.POSE7_NUMS % tuple(ref.pose.tolist())}]"
