@@ -105,6 +105,15 @@ class McapLogger:
         names = [n for arm in self._arm_views for n in arm.joint_names]
         self._joint_fmt = msg.joint_state_template(names, len(self._arms))
         self._goal_text = msg.NumbersText(7)
+        # a robot whose arms are slices of one joint vector (the simulator's ``q``, each
+        # arm's ``sl`` and ``dq``) is read without building JointState copies
+        q = getattr(self.robot, "q", None)
+        self._slices = (
+            [arm.sl for arm in self._arm_views]  # type: ignore[attr-defined]
+            if isinstance(q, np.ndarray)
+            and all(hasattr(arm, "sl") and hasattr(arm, "dq") for arm in self._arm_views)
+            else None
+        )
         self._joint_texts = [
             [msg.NumbersText(len(arm.joint_names)) for arm in self._arm_views] for _ in range(3)
         ]
@@ -186,12 +195,17 @@ class McapLogger:
     def _telemetry(self, loop: ControlLoop, ns: int) -> None:
         active = loop.active
         sec, nsec = divmod(ns, 1_000_000_000)
-        states = [arm.state() for arm in self._arm_views]
         active_arm = active.spec.arm if active is not None else None
         positions, velocities, commands = self._joint_texts
         values: list[object] = [sec, nsec]
-        values += [text(state.q) for text, state in zip(positions, states)]
-        values += [text(state.dq) for text, state in zip(velocities, states)]
+        if self._slices is not None:  # the simulator: its joint vector and arm velocities
+            q = self.robot.q  # type: ignore[attr-defined]
+            values += [text(q[sl]) for text, sl in zip(positions, self._slices)]
+            values += [text(arm.dq) for text, arm in zip(velocities, self._arm_views)]  # type: ignore[attr-defined]
+        else:
+            states = [arm.state() for arm in self._arm_views]
+            values += [text(state.q) for text, state in zip(positions, states)]
+            values += [text(state.dq) for text, state in zip(velocities, states)]
         values += [
             text(active.command if side == active_arm else _ZERO7)  # type: ignore[union-attr]
             for text, side in zip(commands, self._arms)
