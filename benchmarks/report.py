@@ -43,7 +43,9 @@ from benchmarks.report_sections.common import (  # noqa: E402
 
 
 def git_commit() -> str:
-    """``<sha> (branch)``, with ``+ uncommitted changes`` when the tree is dirty."""
+    """``<sha> (branch)``, with ``+ uncommitted changes`` when the tree is dirty (the report's
+    own outputs, ``docs/results.md`` and ``docs/figures/``, do not count). Called before the
+    sections run."""
 
     def git(*args: str) -> str:
         out = subprocess.run(["git", *args], cwd=REPO, capture_output=True, text=True,
@@ -52,7 +54,8 @@ def git_commit() -> str:
 
     sha = git("rev-parse", "--short=12", "HEAD") or "unknown"
     branch = git("rev-parse", "--abbrev-ref", "HEAD")
-    dirty = git("status", "--porcelain", "--untracked-files=no")
+    dirty = git("status", "--porcelain", "--untracked-files=no", "--", ".",
+                ":(exclude)docs/results.md", ":(exclude)docs/figures")
     return f"{sha} ({branch})" + (" + uncommitted changes" if dirty else "")
 
 
@@ -71,7 +74,7 @@ def load_average() -> float:
 
 
 def render(ctx: Context, sections: list[Section], started: datetime, total_s: float,
-           loads: tuple[float, float] = (float("nan"), float("nan"))) -> str:
+           loads: tuple[float, float] = (float("nan"), float("nan")), commit: str = "") -> str:
     mode = "quick (reduced)" if ctx.quick else "full"
     head = [
         "# Results",
@@ -85,7 +88,7 @@ def render(ctx: Context, sections: list[Section], started: datetime, total_s: fl
         "",
         f"* date: {started.strftime('%Y-%m-%d %H:%M UTC')}",
         f"* machine: {machine()}",
-        f"* commit: {git_commit()}",
+        f"* commit: {commit or git_commit()}",
         f"* mode: {mode}, seed {ctx.seed}",
         f"* total run time: {total_s:.1f} s",
         f"* load average (1 min) at start / end: {loads[0]:.1f} / {loads[1]:.1f} on "
@@ -123,6 +126,7 @@ def main(argv: list[str] | None = None) -> int:
     only = {int(x) for x in args.only.split(",") if x.strip()}
     started = datetime.now(timezone.utc)
     load0 = load_average()
+    commit = git_commit()
     t0 = time.perf_counter()
     sections = []
     for number, (title, fn) in enumerate(SECTIONS, start=1):
@@ -134,7 +138,7 @@ def main(argv: list[str] | None = None) -> int:
         sections.append(sec)
     size = shrink_pngs(ctx.fig_dir)
     out.write_text(render(ctx, sections, started, time.perf_counter() - t0,
-                          (load0, load_average())), encoding="utf-8")
+                          (load0, load_average()), commit), encoding="utf-8")
     n_figs = len(list(ctx.fig_dir.glob("*.png")))
     print(f"[report] wrote {scrub(str(out))} and {n_figs} figures ({size / 1e3:.0f} kB)",
           file=sys.stderr)
