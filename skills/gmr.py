@@ -14,6 +14,8 @@ far from every component still gets finite weights.
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 from numpy.typing import NDArray
 
@@ -55,6 +57,9 @@ class GMR:
         self._mu_z1 = self._mu_z[:, 0].copy()
         self._half_inv1 = 0.5 * self._inv_zz[:, 0, 0].copy()
         self._gain1 = self._gain[:, :, 0].copy()
+        self._terms1 = list(
+            zip(self._logc.tolist(), self._half_inv1.tolist(), self._mu_z1.tolist())
+        )
 
     def weights(self, Z: FloatArray) -> FloatArray:
         """(n,) or (n, n_inputs) queries -> (n, K) responsibilities ``h_k``."""
@@ -74,11 +79,17 @@ class GMR:
         return np.einsum("nk,nko->no", h, comp)
 
     def predict_one(self, z: float) -> FloatArray:
-        """One scalar query (1-D input only) -> (n_outputs,) mean; the control-loop path."""
-        dz = z - self._mu_z1
-        logw = self._logc - self._half_inv1 * dz * dz
-        w = np.exp(logw - logw.max())
-        return (w @ (self._offset + z * self._gain1)) / w.sum()
+        """One scalar query (1-D input only) -> (n_outputs,) mean; the control-loop path.
+
+        The K log-weights and their exponentials on plain floats (K is small: a list beats
+        numpy's per-call cost), then one product with the components' means at ``z``;
+        within 1e-15 of the array formula (:meth:`predict`), usually equal to the bit.
+        """
+        logw = [c - h * (z - u) * (z - u) for c, h, u in self._terms1]
+        top = max(logw)
+        exp = math.exp
+        w = [exp(v - top) for v in logw]
+        return np.dot(w, self._offset + z * self._gain1) / sum(w)  # type: ignore[no-any-return]
 
     def predict_with_covariance(self, Z: FloatArray) -> tuple[FloatArray, FloatArray]:
         """Means (n, n_outputs) and conditional covariances (n, n_outputs, n_outputs).
