@@ -10,7 +10,9 @@ task's demonstrations are missing, synthetic ones (minimum-jerk) are used and th
 says so. ``breakdown_us`` is the mean time per tick of each part (skill step, IK, sim step
 and its collision check, the state's checks, logging, the rest of the tick), measured in
 one more run with timers around those calls (the timers add a little to each part);
-``log_bytes`` is the size of one run's log.
+``log_bytes`` is the size of one run's log. ``realtime_factor_cpu`` (and ``_no_log``) is
+the realtime factor of the best run from the loop's thread CPU time: on a shared machine
+the wall clock also counts the time other processes hold the CPU.
 """
 
 from __future__ import annotations
@@ -54,9 +56,9 @@ def one_run(
     log: Path | None,
     compression: str = "",
     timers: dict[str, float] | None = None,
-) -> tuple[list[float], float, float, bool]:
-    """Tick times [s], simulated time [s], wall time [s], success of one run (``timers``:
-    add the time spent in each part of the tick, in s)."""
+) -> tuple[list[float], float, float, bool, float]:
+    """Tick times [s], simulated time [s], wall time [s], success and CPU time of the loop
+    [s] of one run (``timers``: add the time spent in each part of the tick, in s)."""
     robot = build_robot(loaded.task.robot)
     loop = ControlLoop(loaded, robot, train_runners(loaded))
     logger = None
@@ -77,15 +79,17 @@ def one_run(
         _instrument(loop, logger, timers)
     ticks: list[float] = []
     clock = time.perf_counter
+    cpu_start = time.thread_time()
     start = clock()
     while not loop.finished:
         t0 = clock()
         loop.tick()
         ticks.append(clock() - t0)
     wall = clock() - start
+    cpu = time.thread_time() - cpu_start
     if logger is not None:
         logger.close(loop.result(wall))
-    return ticks, robot.time, wall, loop.machine.is_success
+    return ticks, robot.time, wall, loop.machine.is_success, cpu
 
 
 def _timed(timers: dict[str, float], key: str, fn: Callable[..., Any]) -> Callable[..., Any]:
@@ -132,7 +136,7 @@ def _instrument(loop: ControlLoop, logger: McapLogger | None, timers: dict[str, 
 def breakdown(loaded: LoadedTask, log: Path, compression: str) -> dict[str, float]:
     """Mean us per tick of each part of the tick (one instrumented run)."""
     timers: dict[str, float] = defaultdict(float)
-    ticks, _, _, _ = one_run(loaded, log, compression, timers)
+    ticks, _, _, _, _ = one_run(loaded, log, compression, timers)
     n = len(ticks)
     out = {k: round(timers[k] / n * 1e6, 1) for k in ("skill", "ik", "sim_step", "collision")}
     out["check"] = round(timers["check"] / n * 1e6, 1)
@@ -159,15 +163,20 @@ def main() -> None:
             ticks: list[float] = []
             sim = wall = 0.0
             ok = True
+            cpus: list[float] = []
             for _ in range(args.runs):
-                t, s, w, success = one_run(loaded, log, compression)
+                t, s, w, success, cpu = one_run(loaded, log, compression)
                 ticks += t
                 sim, wall, ok = sim + s, wall + w, ok and success
+                cpus.append(cpu / s)  # CPU s per simulated s
             ticks.sort()
             out[f"tick_us_median{label}"] = round(statistics.median(ticks) * 1e6, 1)
             out[f"tick_us_p90{label}"] = round(ticks[int(0.9 * len(ticks))] * 1e6, 1)
             out[f"realtime_factor{label}"] = round(sim / wall, 1)
             out[f"success{label}"] = ok
+            # on a shared machine the wall clock also counts the time other processes
+            # hold the CPU: the best run's thread CPU time is the load-independent figure
+            out[f"realtime_factor_cpu{label}"] = round(1.0 / min(cpus), 1)
         out["ticks_per_run"] = len(ticks) // args.runs
         out["compression"] = args.compression
         out["log_bytes"] = (scratch / "bench.mcap").stat().st_size
