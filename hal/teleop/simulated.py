@@ -14,6 +14,7 @@ from pathlib import Path
 
 import numpy as np
 
+from hal.exceptions import MocapError
 from hal.mocap.mcap_io import read_session_mcap, write_session_mcap
 from hal.mocap.replay import ReplaySource
 from hal.mocap.session import MocapSession
@@ -40,13 +41,39 @@ def demo_seed(seed: int, task: str, index: int) -> int:
 
 
 def scene_from_metadata(session: MocapSession) -> tuple[str, Scene, GripperPath]:
-    """Rebuild the task, scene and intended path from a task session's metadata."""
+    """Rebuild the task, scene and intended path from a task session's metadata.
+
+    Raises:
+        MocapError: a missing or malformed ``task``, ``bottle``, ``glass`` or ``start``
+            ((3,) m each) or ``time_scale`` (names the session and the key).
+    """
     m = session.metadata
-    task = str(m["task"])
-    start = np.asarray(m["start"], dtype=float)
-    scene = Scene(np.asarray(m["bottle"], dtype=float), np.asarray(m["glass"], dtype=float), start)
-    path = gripper_path(task, scene, float(m["time_scale"]), session.rate_hz)  # type: ignore[arg-type]
-    return task, scene, path
+    task = m.get("task")
+    if task not in TASKS:
+        raise MocapError(
+            f"{session.source}: metadata 'task': expected one of {', '.join(TASKS)}, "
+            f"got {task!r}"
+        )
+    points = {}
+    for key in ("bottle", "glass", "start"):
+        try:
+            value = np.asarray(m[key], dtype=float)
+        except (KeyError, TypeError, ValueError):
+            value = np.empty(0)
+        if value.shape != (3,) or not np.isfinite(value).all():
+            raise MocapError(
+                f"{session.source}: metadata {key!r}: expected a position [x, y, z] in m, "
+                f"got {m.get(key)!r}"
+            )
+        points[key] = value
+    scale = m.get("time_scale")
+    if isinstance(scale, bool) or not isinstance(scale, (int, float)) or not 0.1 <= scale <= 10:
+        raise MocapError(
+            f"{session.source}: metadata 'time_scale': expected a number in [0.1, 10], "
+            f"got {scale!r}"
+        )
+    scene = Scene(points["bottle"], points["glass"], points["start"])
+    return str(task), scene, gripper_path(str(task), scene, float(scale), session.rate_hz)
 
 
 def outcome(task: str, scene: Scene, path: GripperPath) -> object:

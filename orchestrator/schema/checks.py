@@ -149,6 +149,30 @@ def _success_path(task: TaskFile) -> list[str]:
     return out
 
 
+def check_mocap(loaded: LoadedTask) -> None:
+    """A teaching task's sessions read (MCAP or Vicon CSV) and, with
+    ``scene_from_session``, the scene they describe can be set up."""
+    from hal.exceptions import MocapError
+    from orchestrator.exceptions import TaskRuntimeError
+    from orchestrator.world_setup import build_robot
+
+    mocap = loaded.task.robot.mocap
+    if mocap is None:
+        return
+    from hal.mocap.session import read_session
+
+    for key in ("calibration", "session"):
+        try:
+            read_session(loaded.base_dir / getattr(mocap, key))
+        except MocapError as err:
+            raise loaded.error(("robot", "mocap", key), f"unusable mocap session: {err}") from err
+    if mocap.scene_from_session:
+        try:
+            build_robot(loaded.task.robot, seed=None, base_dir=loaded.base_dir)
+        except TaskRuntimeError as err:
+            raise loaded.error(("robot", "mocap", "session"), str(err)) from err
+
+
 def check_skill_types(loaded: LoadedTask) -> None:
     """Every skill type is registered (imports the skill registry)."""
     from skills import skill_types
@@ -167,5 +191,6 @@ def check_task(loaded: LoadedTask, check_world: bool = True) -> None:
     check_graph(loaded)
     check_files(loaded)
     if check_world:
+        check_mocap(loaded)
         check_goals(loaded)
         check_skill_types(loaded)

@@ -742,3 +742,60 @@ def demonstration_bytes(draw: st.DrawFn) -> bytes:
             i = draw(st.integers(0, len(raw) - 1))
             raw = raw[:i] + bytes([raw[i] ^ (1 << draw(st.integers(0, 7)))]) + raw[i + 1 :]
     return raw
+
+
+# -- teaching sessions -----------------------------------------------------------------------
+TEACH_OBJECTS = ("body", "elbow_right", "wrist_right", "elbow_left", "wrist_left")
+
+
+@st.composite
+def shipped_session_faults(draw: st.DrawFn) -> MocapSession:
+    """``tasks/sessions/grasp_bottle.mcap`` with 1-4 tracker faults: long dropouts,
+    misdetection jumps (short and persistent), sign flips, NaN or inf cells, millimetres,
+    a missing object, a truncated object, a wrong rate or broken scene metadata."""
+    from hal.mocap.session import read_session
+
+    base = read_session(TASKS / "sessions" / "grasp_bottle.mcap")
+    poses = {k: v.copy() for k, v in base.poses.items()}
+    meta = dict(base.metadata)
+    rate = base.rate_hz
+    n = len(base)
+    for _ in range(draw(st.integers(1, 4))):
+        name = draw(st.sampled_from(sorted(poses)))
+        k = draw(st.integers(0, n - 1))
+        length = draw(st.sampled_from([1, 5, 20, 60, 200]))
+        op = draw(
+            st.sampled_from(
+                ["dropout", "jump", "flip", "cell", "mm", "drop", "truncate", "rate", "meta"]
+            )
+        )
+        if op == "dropout":
+            poses[name][k : k + length] = np.nan
+        elif op == "jump":
+            offset = draw(st.sampled_from([(0.3, 0, 0), (0, -0.5, 0.2), (0, 0, 2.0)]))
+            poses[name][k : k + length, :3] += offset
+        elif op == "flip":
+            poses[name][k : k + length, 3:] *= -1.0
+        elif op == "cell":
+            poses[name][k, draw(st.integers(0, 6))] = draw(
+                st.sampled_from([np.nan, np.inf, -np.inf, 1e308, 0.0, -1.0])
+            )
+        elif op == "mm":
+            poses[name][:, :3] *= 1000.0
+        elif op == "drop" and len(poses) > 1:
+            del poses[name]
+        elif op == "truncate":
+            poses[name] = poses[name][: draw(st.integers(0, n))]
+        elif op == "rate":
+            rate = draw(st.sampled_from([50.0, 120.0, 1000.0, 10.0]))
+        else:
+            key = draw(st.sampled_from(["bottle", "glass", "start", "task", "time_scale"]))
+            meta[key] = draw(st.sampled_from([None, "x", [0.0, 0.0], [9.0, 9.0, 9.0], 0.5]))
+    return _unchecked(rate, poses, meta)
+
+
+def _unchecked(rate: float, poses: dict[str, np.ndarray], meta: dict[str, Any]) -> MocapSession:
+    """A session object that skips validation (so that the file holds the faults)."""
+    session = object.__new__(MocapSession)
+    session.source, session.rate_hz, session.poses, session.metadata = "fuzz", rate, poses, meta
+    return session

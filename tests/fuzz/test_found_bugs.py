@@ -227,3 +227,45 @@ def test_ragged_non_numeric_or_nan_demonstration_rows_are_refused(
     _rewrite(path, "/demo/ee_velocity", 3, change)
     with pytest.raises(DemonstrationError, match=r"d\.mcap: " + pattern):
         read_demonstration(path)
+
+
+# -- teaching task files -------------------------------------------------------------------
+TEACH = Path(__file__).resolve().parents[2] / "tasks" / "teach_grasp.yaml"
+
+
+def test_an_unreadable_teaching_session_is_a_task_file_error_at_load(tmp_path: Path) -> None:
+    # before: accepted at load; --validate then died with a TaskRuntimeError traceback
+    (tmp_path / "junk.mcap").write_bytes(b"junk")
+    with pytest.raises(
+        TaskFileError, match=r"teach_grasp\.yaml:\d+: field robot\.mocap\.session: unusable mocap"
+    ):
+        load_task_file(TEACH, [f"robot.mocap.session={tmp_path / 'junk.mcap'}"])
+
+
+@pytest.mark.parametrize(
+    ("key", "value"), [("bottle", "abc"), ("start", [1, 2]), ("task", "dance"), ("time_scale", -1)]
+)
+def test_bad_scene_metadata_in_a_teaching_session_is_a_task_file_error(
+    tmp_path: Path, key: str, value: object
+) -> None:
+    # before: a KeyError, ValueError or TypeError out of scene_from_metadata
+    session = read_session(TEACH.parent / "sessions" / "grasp_bottle.mcap")
+    session.metadata[key] = value
+    path = write_session_mcap(tmp_path / "s.mcap", session)
+    with pytest.raises(TaskFileError, match=rf"field robot\.mocap\.session: .*metadata '{key}'"):
+        load_task_file(TEACH, [f"robot.mocap.session={path}"])
+
+
+@pytest.mark.xfail(
+    strict=True,
+    raises=Exception,
+    reason="orchestrator/cli/run_task.py _validate_goals builds the robot without the task "
+    "file's folder, so a teaching task's relative session path is looked up in the working "
+    "directory: TaskRuntimeError traceback (fix: build_robot(..., base_dir=loaded.base_dir))",
+)
+def test_validate_of_the_shipped_teaching_task_from_another_directory(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch, capsys: pytest.CaptureFixture[str]
+) -> None:
+    monkeypatch.chdir(tmp_path)
+    assert main([str(TEACH), "--validate"]) == 0
+    assert "Traceback" not in capsys.readouterr().err

@@ -12,8 +12,16 @@ from hypothesis import event, given
 from hal.exceptions import MocapError
 from hal.mocap import ReplaySource, read_session, write_session_mcap, write_vicon_csv
 from hal.mocap.session import MAX_POSITION_M, QUATERNION_NORM_TOLERANCE, MocapSession
+from orchestrator.cli.run_task import main
+from orchestrator.logging.log_reader import read_log
 
-from .strategies import examples, mocap_mcap_bytes, session_arrays, vicon_csv_bytes
+from .strategies import (
+    examples,
+    mocap_mcap_bytes,
+    session_arrays,
+    shipped_session_faults,
+    vicon_csv_bytes,
+)
 
 
 @pytest.fixture(scope="module")
@@ -87,3 +95,37 @@ def test_a_session_is_validated_when_built_and_round_trips_through_both_formats(
         a, b = csv.poses[name], session.poses[name]
         np.testing.assert_array_equal(np.isnan(a[:, 0]), np.isnan(b[:, 0]))
         np.testing.assert_allclose(a[:, :3], b[:, :3], atol=1e-9, equal_nan=True)
+
+
+TEACH = Path(__file__).resolve().parents[2] / "tasks" / "teach_grasp.yaml"
+
+
+@examples(12)
+@given(session=shipped_session_faults())
+def test_teaching_from_a_faulty_session_ends_in_a_named_outcome_or_invalid_input(
+    folder: Path, session: MocapSession, capsys: pytest.CaptureFixture[str]
+) -> None:
+    capsys.readouterr()
+    path, log, demo = folder / "teach.mcap", folder / "run.mcap", folder / "demo.mcap"
+    for old in (log, demo):
+        old.unlink(missing_ok=True)
+    try:
+        write_session_mcap(path, session)
+    except (ValueError, IndexError):  # the writer cannot write it (ragged arrays)
+        return
+    args = [str(TEACH), "--quiet", "--log", str(log), "--set", f"robot.mocap.session={path}"]
+    code = main([*args, "--set", f"states.teach.teach.record={demo}"])
+    err = capsys.readouterr().err
+    assert "Traceback" not in err
+    assert code in (0, 1, 2), err
+    event({0: "recorded", 1: "failure outcome", 2: "invalid input"}[code])
+    if code == 2:
+        assert len(err.strip().splitlines()) == 1, err
+        assert not log.exists()
+        return
+    run = read_log(log)
+    assert run.complete and run.transitions
+    assert run.result["outcome"] == ("done" if code == 0 else "failed")
+    assert run.transitions[-1]["trigger"] in ("succeeded", "check_failed", "timeout")
+    if code == 0:
+        assert demo.exists()
