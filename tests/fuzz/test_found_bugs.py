@@ -45,7 +45,11 @@ def test_an_unprintable_character_is_a_task_file_error_with_its_line(tmp_path: P
         load_task_file(path)
 
 
-@pytest.mark.parametrize("text", ["deep: " + "[" * 5000 + "]" * 5000, "deep: " + "{a: " * 300])
+@pytest.mark.parametrize(
+    "text",
+    ["deep: " + "[" * 5000 + "]" * 5000, "deep: " + "{a: " * 300],
+    ids=["5000_lists", "300_maps"],
+)
 def test_deep_nesting_is_refused_with_its_line(tmp_path: Path, text: str) -> None:
     path = tmp_path / "t.yaml"
     path.write_text("version: 1\n" + text + "\n")
