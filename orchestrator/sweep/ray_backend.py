@@ -8,6 +8,7 @@ file system): a task gets the file's path, not its contents.
 from __future__ import annotations
 
 import logging
+import socket
 from collections.abc import Sequence
 from typing import Any
 
@@ -34,6 +35,26 @@ def import_ray() -> Any:
     return ray
 
 
+def probe(address: str, timeout_s: float = 5.0) -> None:
+    """Fail fast on a ``host:port`` (or ``ray://host:port``) nobody listens on: Ray
+    itself retries such an address for minutes.
+
+    Raises:
+        SweepError: the TCP connection is refused or times out.
+    """
+    if address in (LOCAL, AUTO):
+        return
+    host, sep, port = address.removeprefix("ray://").rpartition(":")
+    if not sep or not port.isdigit():
+        raise SweepError(
+            f"--ray: expected local, auto, HOST:PORT or ray://HOST:PORT, got {address!r}"
+        )
+    try:
+        socket.create_connection((host or "127.0.0.1", int(port)), timeout=timeout_s).close()
+    except OSError as err:
+        raise SweepError(f"--ray {address}: cannot connect ({err})") from err
+
+
 class RayBackend(Backend):
     """Connects to (or starts) Ray; ``workers`` is the CPU count of a ``local`` instance
     and, on a cluster, only the size of the chunks (Ray schedules on every CPU).
@@ -49,6 +70,7 @@ class RayBackend(Backend):
         super().__init__(workers)
         self.address = address
         self.ray = import_ray()
+        probe(address)
 
     def _connect(self) -> bool:
         """Initialise Ray unless it already is; returns whether this call started it."""

@@ -234,6 +234,24 @@ def test_ray_backend_gives_the_same_summary(
     assert deterministic(res.summary) == deterministic(two_workers.summary)
 
 
+@pytest.mark.parametrize(
+    ("address", "message"),
+    [("nonsense", "expected local, auto, HOST:PORT"), ("127.0.0.1:1", "cannot connect")],
+)
+def test_a_bad_ray_address_exits_2_before_any_work(
+    pour_task: Path, tmp_path: Path, capsys: pytest.CaptureFixture[str],
+    address: str, message: str,
+) -> None:
+    pytest.importorskip("ray", reason="ray is not installed (pip install '.[ray]')")
+    code = run_task_cli.main(
+        ["sweep", str(pour_task), "--ray", address, "--out", str(tmp_path / "out")]
+    )
+    assert code == 2
+    err = capsys.readouterr().err
+    assert len(err.strip().splitlines()) == 1 and message in err
+    assert not (tmp_path / "out").exists()
+
+
 # -- at scale -----------------------------------------------------------------------------
 @pytest.mark.slow
 def test_a_thousand_worlds_on_two_workers_in_under_ten_minutes(
