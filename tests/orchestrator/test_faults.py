@@ -21,7 +21,7 @@ transition the machine made, in order.
 | skill returns NaN (a registered skill type, full run) | ``test_a_registered_skill_returning_nan_stops_safely`` | ``skill_error`` -> ``failed`` |
 | command that would collide | ``test_a_motion_into_the_table_is_refused_with_outcome_collision`` | ``collision`` -> ``failed`` |
 | velocity stream stops (control loop stalls) | ``test_a_stalled_velocity_stream_times_out_in_the_hal`` | HAL ``velocity_timeout`` event, ``done`` |
-| mocap dropouts and jumps while teaching | ``test_teaching_through_mocap_dropouts_and_jumps_records_a_demonstration`` | ``done``, demonstration written |
+| mocap dropouts and jumps while teaching (grasp, reach, pour; edited arrays and ``faults.py``) | ``test_teaching_through_mocap_dropouts_and_jumps_records_a_demonstration`` | ``done``, demonstration written |
 | mocap dropouts in the calibration recording | ``test_a_calibration_with_dropouts_fails_the_teaching_state_with_a_named_outcome`` | ``check_failed`` -> ``failed`` |
 | a tracked object never visible in the session | ``test_a_session_whose_wrist_is_never_seen_is_refused_before_anything_moves`` | exit 2 before the run, no log |
 | mocap session at 20, 30, 120, 250 Hz while teaching | ``test_a_session_at_another_tracker_rate_is_taught_in_real_time`` | ``done``, real-time demonstration |
@@ -438,18 +438,30 @@ def test_a_stalled_velocity_stream_times_out_in_the_hal(pour_task: Path, tmp_pat
 TASKS = Path(__file__).resolve().parents[2] / "tasks"
 
 
-def _teach(tmp_path: Path, session: MocapSession, observers: Sequence[TickObserver] = ()) -> Run:
-    """``tasks/teach_grasp.yaml`` on ``session`` (the shipped calibration), demo in tmp."""
+TEACH_FILES = {
+    "grasp_bottle": "teach_grasp.yaml",
+    "reach_glass": "teach_reach.yaml",
+    "pour": "teach_pour.yaml",
+}
+
+
+def _teach(
+    tmp_path: Path,
+    session: MocapSession,
+    observers: Sequence[TickObserver] = (),
+    task: str = "grasp_bottle",
+) -> Run:
+    """``tasks/teach_<task>.yaml`` on ``session`` (the shipped calibration), demo in tmp."""
     path = write_session_mcap(tmp_path / "session.mcap", session)
     overrides = [
         f"robot.mocap.session={path}",
         f"states.teach.teach.record={tmp_path / 'demo.mcap'}",
     ]
-    return _run(TASKS / "teach_grasp.yaml", tmp_path, overrides, observers)
+    return _run(TASKS / TEACH_FILES[task], tmp_path, overrides, observers)
 
 
-def _shipped_session() -> MocapSession:
-    return read_session(TASKS / "sessions" / "grasp_bottle.mcap")
+def _shipped_session(task: str = "grasp_bottle") -> MocapSession:
+    return read_session(TASKS / "sessions" / f"{task}.mcap")
 
 
 def _edited(session: MocapSession) -> MocapSession:
@@ -479,14 +491,23 @@ def _joint_recorder(out: list[np.ndarray]) -> TickObserver:
     )
 
 
-@pytest.mark.parametrize("inject", [_edited, _faulty], ids=["edited", "fault_model"])
+@pytest.mark.parametrize(
+    ("inject", "task"),
+    [
+        (_edited, "grasp_bottle"),
+        (_edited, "reach_glass"),
+        (_edited, "pour"),
+        (_faulty, "grasp_bottle"),
+    ],
+    ids=["edited-grasp", "edited-reach", "edited-pour", "fault_model-grasp"],
+)
 def test_teaching_through_mocap_dropouts_and_jumps_records_a_demonstration(
-    tmp_path: Path, inject: Callable[[MocapSession], MocapSession]
+    tmp_path: Path, inject: Callable[[MocapSession], MocapSession], task: str
 ) -> None:
     clean_q: list[np.ndarray] = []
-    clean = _teach(tmp_path / "clean", _shipped_session(), [_joint_recorder(clean_q)])
+    clean = _teach(tmp_path / "clean", _shipped_session(task), [_joint_recorder(clean_q)], task)
     qs: list[np.ndarray] = []
-    run = _teach(tmp_path, inject(_shipped_session()), [_joint_recorder(qs)])
+    run = _teach(tmp_path, inject(_shipped_session(task)), [_joint_recorder(qs)], task)
     assert run.triggers == ["teach>done:succeeded"], run.result
     assert clean.triggers == run.triggers
     demo = read_demonstration(tmp_path / "demo.mcap")
@@ -506,7 +527,8 @@ def test_teaching_through_mocap_dropouts_and_jumps_records_a_demonstration(
     speed = np.linalg.norm(np.diff(demo.position, axis=0), axis=1) / 0.02
     assert speed.max() < 0.8  # m/s
     n = min(len(demo), len(reference))
-    assert np.linalg.norm(demo.position[:n] - reference.position[:n], axis=1).max() < 0.06
+    # hold-last lag: a 0.3 s dropout of the wrist at up to 0.25 m/s
+    assert np.linalg.norm(demo.position[:n] - reference.position[:n], axis=1).max() < 0.08
     assert run.log.counts()["/robot/joint_states"] > 200  # the teaching run is logged
 
 
