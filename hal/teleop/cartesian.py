@@ -70,6 +70,10 @@ class CartesianConfig:
         command: ``"raw_position"`` (integrated joint positions) or ``"velocity"``.
         correct_misalignment: apply ``R_E,MISS^-1`` to the wrist orientation.
         robot_arm_length: ``R_arm`` in m; None: measured on the robot model.
+        max_speed: the position target moves at most this fast, m/s (None: no limit). A
+            safety limit, not in the thesis: a catch-up after a tracker dropout or a
+            misdetection that outlasts the jump filter would otherwise reach the robot as
+            a step; 0.8 m/s is above the fastest shipped demonstration (0.72 m/s, a reach).
     """
 
     rate_hz: float = 50.0
@@ -81,6 +85,7 @@ class CartesianConfig:
     command: str = "velocity"
     correct_misalignment: bool = True
     robot_arm_length: float | None = None
+    max_speed: float | None = 0.8
 
     @property
     def period(self) -> float:
@@ -246,6 +251,9 @@ class CartesianTeleop:
             pq = self._target(side)
             if pq is None:
                 continue
+            prev = self._previous_pq[side]
+            if c.max_speed is not None and prev is not None:
+                pq = _rate_limited(pq, prev, c.max_speed * T)
             target_r = quat_to_matrix(pq[3:])
             arm = self.arms[side]
             q = arm.state().q
@@ -254,7 +262,6 @@ class CartesianTeleop:
             rot = rotation_error(current[:3, :3], target_r).tolist()
             twist = [kp * (pq[0] - cp[0]), kp * (pq[1] - cp[1]), kp * (pq[2] - cp[2])]
             twist += [kr * rot[0], kr * rot[1], kr * rot[2]]
-            prev = self._previous_pq[side]
             if c.feedforward and prev is not None:
                 w = _rotvec(qmul(pq[3:], qconj(prev[3:])))
                 raw = [(pq[i] - prev[i]) / T for i in range(3)] + [v / T for v in w]
@@ -277,3 +284,13 @@ class CartesianTeleop:
         self.filters.reset()
         self._previous_pq = {s: None for s in self.sides}
         self._ff = {s: [0.0] * 6 for s in self.sides}
+
+
+def _rate_limited(pq: list[float], prev: list[float], step: float) -> list[float]:
+    """``pq`` with its position moved at most ``step`` (m) from ``prev``'s."""
+    dx, dy, dz = pq[0] - prev[0], pq[1] - prev[1], pq[2] - prev[2]
+    d = math.sqrt(dx * dx + dy * dy + dz * dz)
+    if d <= step:
+        return pq
+    k = step / d
+    return [prev[0] + k * dx, prev[1] + k * dy, prev[2] + k * dz, *pq[3:]]
