@@ -83,6 +83,7 @@ class ControlLoop:
         self.last_ending: Ending | None = None
         self._collided: set[str] = set()
         self._tick_observers: list[TickObserver] = []
+        self._should_stop: Callable[[], str | None] | None = None
         robot.events.subscribe(self._on_event)
         self.machine.subscribe(self._on_transition)
         self.active: StateRunner | None = None
@@ -120,7 +121,15 @@ class ControlLoop:
             observer(self)
 
     def _teach(self, state: StateRunner) -> Ending:
-        from orchestrator.teach_state import run_teaching
+        from orchestrator.teach_state import TeachingInterrupted, run_teaching
+
+        def on_step() -> None:
+            # the teaching pipeline owns its loop while it runs: tick observers (the log)
+            # and the stop flag (Ctrl-C) are served from inside it, once per robot step
+            self._notify_tick()
+            reason = self._should_stop() if self._should_stop is not None else None
+            if reason:
+                raise TeachingInterrupted(reason)
 
         mocap, teach = self.task.robot.mocap, state.spec.teach
         assert mocap is not None and teach is not None
@@ -130,7 +139,7 @@ class ControlLoop:
             teach,
             mocap,
             self.loaded.base_dir,
-            self._notify_tick,
+            on_step,
             {"task": self.task.name, "state": state.name},
         )
         return Ending(outcome, reason)
@@ -204,6 +213,7 @@ class ControlLoop:
         and, when it returns a reason, the run is interrupted (Ctrl-C).
         """
         start_wall = wall.perf_counter()
+        self._should_stop = should_stop
         t0 = self.robot.time
         limit = max_time if max_time is not None else self._time_budget()
         while not self.finished:

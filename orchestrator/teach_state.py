@@ -19,6 +19,10 @@ from hal.world import World
 from orchestrator.schema.models import MocapSpec, TeachSpec
 
 
+class TeachingInterrupted(Exception):
+    """Raised by a step observer to abandon a teaching run (Ctrl-C); nothing is recorded."""
+
+
 class ObservedRobot(Robot):
     """A robot that calls ``on_step()`` after every step of the wrapped one."""
 
@@ -68,8 +72,9 @@ def run_teaching(
     on_step: Callable[[], None],
     metadata: dict[str, object],
 ) -> tuple[str, str]:
-    """Teach one demonstration; returns ``(outcome, reason)`` (``succeeded`` or
-    ``check_failed`` with the pipeline's message, e.g. an unusable calibration)."""
+    """Teach one demonstration; returns ``(outcome, reason)``: ``succeeded``,
+    ``check_failed`` with the pipeline's message (e.g. an unusable calibration), or
+    ``interrupted`` when ``on_step`` raised :class:`TeachingInterrupted` (no file written)."""
     from hal.mocap.replay import ReplaySource
     from hal.mocap.session import read_session
     from hal.teleop.teach import teach
@@ -94,4 +99,6 @@ def run_teaching(
         )
     except FrameworkError as err:
         return "check_failed", f"teaching failed: {err}"
+    except TeachingInterrupted as stop:
+        return "interrupted", f"{stop}; nothing recorded"
     return "succeeded", f"recorded {len(result.demonstration)} samples to {result.path}"

@@ -25,8 +25,7 @@ transition the machine made, in order.
 | mocap dropouts in the calibration recording | ``test_a_calibration_with_dropouts_fails_the_teaching_state_with_a_named_outcome`` | ``check_failed`` -> ``failed`` |
 | a tracked object never visible in the session | ``test_a_session_whose_wrist_is_never_seen_is_refused_before_anything_moves`` | exit 2 before the run, no log |
 | mocap session at 20, 30, 120, 250 Hz while teaching | ``test_a_session_at_another_tracker_rate_is_taught_in_real_time`` | ``done``, real-time demonstration |
-| Ctrl-C while teaching (its own loop) | ``test_ctrl_c_during_a_teaching_state_is_honoured_when_it_returns`` | ``interrupted`` -> ``failed`` (after the session) |
-| ... promptly, before the demonstration is written | ``test_ctrl_c_while_teaching_stops_before_the_demonstration_is_written`` | xfail (strict): not yet |
+| Ctrl-C while teaching (its own loop), promptly, before the demonstration is written | ``test_ctrl_c_while_teaching_stops_before_the_demonstration_is_written`` | ``interrupted`` -> ``failed``, nothing recorded |
 | Ctrl-C (subprocess, SIGINT) | ``test_mcap_log.py::test_ctrl_c_finishes_a_valid_log_with_a_named_outcome`` | ``interrupted`` -> ``failed`` |
 | Ctrl-C / SIGTERM in process, mid-pour | ``test_a_signal_in_the_middle_of_the_pour_finishes_the_log[SIGINT, SIGTERM]`` | ``interrupted`` -> ``failed`` |
 | second Ctrl-C (the user insists) | ``test_a_second_ctrl_c_still_finishes_the_log`` | ``KeyboardInterrupt``, ``result.error`` |
@@ -625,24 +624,12 @@ def test_a_signal_in_the_middle_of_the_pour_finishes_the_log(
     assert robot.grippers["right"].holding == "bottle"
 
 
-def test_ctrl_c_during_a_teaching_state_is_honoured_when_it_returns(tmp_path: Path) -> None:
-    # the teaching pipeline owns its loop: the signal ends the run at the next tick
-    run = _teach(tmp_path, _shipped_session(), [_signal_at("teach", "teach", 1.0, signal.SIGINT)])
-    assert run.triggers == ["teach>failed:interrupted"]
-    assert run.result.reason == "interrupted by SIGINT"
-
-
-@pytest.mark.xfail(
-    strict=True,
-    reason="the teaching pipeline owns its loop and the control loop polls the stop flag "
-    "only between ticks: a Ctrl-C while teaching waits until the whole session has been "
-    "replayed and the demonstration written (orchestrator/control_loop.py, teach_state.py)",
-)
 def test_ctrl_c_while_teaching_stops_before_the_demonstration_is_written(tmp_path: Path) -> None:
     run = _teach(tmp_path, _shipped_session(), [_signal_at("teach", "teach", 1.0, signal.SIGINT)])
     assert run.triggers == ["teach>failed:interrupted"]
     assert not (tmp_path / "demo.mcap").exists()
     assert run.transitions[0].time_in_state < 1.1
+    assert run.result.reason == "interrupted by SIGINT; nothing recorded"
 
 
 def test_a_second_ctrl_c_still_finishes_the_log(tmp_path: Path) -> None:
