@@ -61,7 +61,7 @@ def _validate_goals(loaded: object) -> list[str]:
     from orchestrator.world_setup import build_robot
 
     assert isinstance(loaded, LoadedTask)
-    robot = build_robot(loaded.task.robot)
+    robot = build_robot(loaded.task.robot, base_dir=loaded.base_dir)
     resolver = GoalResolver(robot)
     predicted = {side: resolver.gripper_pose(side) for side in ("left", "right")}
     q = {side: robot.arm(side).state().q for side in ("left", "right")}

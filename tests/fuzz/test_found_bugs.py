@@ -260,13 +260,7 @@ def test_bad_scene_metadata_in_a_teaching_session_is_a_task_file_error(
         load_task_file(TEACH, [f"robot.mocap.session={path}"])
 
 
-@pytest.mark.xfail(
-    strict=True,
-    raises=Exception,
-    reason="orchestrator/cli/run_task.py _validate_goals builds the robot without the task "
-    "file's folder, so a teaching task's relative session path is looked up in the working "
-    "directory: TaskRuntimeError traceback (fix: build_robot(..., base_dir=loaded.base_dir))",
-)
+# before: _validate_goals looked the teaching task's sessions up in the working directory
 def test_validate_of_the_shipped_teaching_task_from_another_directory(
     tmp_path: Path, monkeypatch: pytest.MonkeyPatch, capsys: pytest.CaptureFixture[str]
 ) -> None:
