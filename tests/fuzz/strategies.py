@@ -402,9 +402,11 @@ def session_arrays(draw: st.DrawFn) -> tuple[float, dict[str, np.ndarray], dict[
         elif op == "inf":
             arr[k, c] = draw(st.sampled_from([np.inf, -np.inf, 1e308]))
         elif op == "mm":
-            arr[:, :3] *= 1000.0
+            with np.errstate(over="ignore", invalid="ignore"):  # an earlier 1e308 may overflow
+                arr[:, :3] *= 1000.0
         elif op == "quat":
-            arr[k, 3:] *= draw(st.sampled_from([0.0, 0.5, 1.01, 2.0, -1.0]))
+            with np.errstate(over="ignore", invalid="ignore"):
+                arr[k, 3:] *= draw(st.sampled_from([0.0, 0.5, 1.01, 2.0, -1.0]))
         elif op == "drop":
             del poses[name]
         elif op == "ragged":
@@ -781,7 +783,8 @@ def shipped_session_faults(draw: st.DrawFn) -> MocapSession:
                 st.sampled_from([np.nan, np.inf, -np.inf, 1e308, 0.0, -1.0])
             )
         elif op == "mm":
-            poses[name][:, :3] *= 1000.0
+            with np.errstate(over="ignore", invalid="ignore"):  # a 1e308 cell may overflow
+                poses[name][:, :3] *= 1000.0
         elif op == "drop" and len(poses) > 1:
             del poses[name]
         elif op == "truncate":
