@@ -25,6 +25,7 @@ from pathlib import Path
 from typing import Any
 
 from orchestrator.schema.loader import LoadedTask
+from orchestrator.session import package_version
 from orchestrator.sweep.backend import Backend
 from orchestrator.sweep.errors import SweepError
 from orchestrator.sweep.seed_range import chunk_size, chunks, format_seeds
@@ -166,6 +167,8 @@ def run_sweep(options: SweepOptions, progress: ProgressFn | None = None) -> Swee
         interrupted=interrupted,
         plot=PLOT,
     )
+    summary["overrides"] = list(options.overrides)
+    summary["version"] = package_version()
     summary["run"] = {
         "backend": backend.name if options.ray is None else f"ray ({options.ray})",
         "workers": workers,
