@@ -26,6 +26,8 @@ from benchmarks.report_sections.common import REPO, Context, Section, fmt, scrub
 TITLE = "6. Sweep at scale (run-task sweep)"
 #: where ``run-task sweep`` saves the summary the report reads by default
 DEFAULT_SUMMARY = REPO / "docs" / "sweep" / "summary.json"
+#: a sweep with wider world ranges than the task file's, where failures happen (optional)
+STRESS_SUMMARY = REPO / "docs" / "sweep" / "stress" / "summary.json"
 TIME_KEYS = ("finished", "started", "date", "created", "timestamp", "generated", "time_utc",
              "run_at", "when")
 COMMIT_KEYS = ("commit", "git_commit", "git_sha", "sha", "revision")
@@ -124,7 +126,9 @@ def headline(summary: dict[str, Any]) -> str:
     return "Headline: " + ", ".join(show(k, v) for k, v in picks) + "."
 
 
-def render(summary: dict[str, Any], ctx: Context, base: Path) -> tuple[str, list[str]]:
+def render(
+    summary: dict[str, Any], ctx: Context, base: Path, prefix: str = "s6_"
+) -> tuple[str, list[str]]:
     """Markdown for a sweep summary, and the figures copied next to the report."""
     scalars = [[k, _cell(v)] for k, v in summary.items() if not isinstance(v, (dict, list))]
     parts = [table(["figure", "value"], scalars)] if scalars else []
@@ -140,7 +144,7 @@ def render(summary: dict[str, Any], ctx: Context, base: Path) -> tuple[str, list
         if isinstance(v, str) and v.endswith(".png"):
             src = Path(v) if Path(v).is_absolute() else base / v
             if src.is_file():
-                name = f"s6_{src.name}"
+                name = f"{prefix}{src.name}"
                 ctx.fig_dir.mkdir(parents=True, exist_ok=True)
                 shutil.copy(src, ctx.fig_dir / name)
                 figs.append(name)
@@ -161,5 +165,16 @@ def section(ctx: Context) -> Section:
     path = Path(path).resolve()
     summary = json.loads(path.read_text(encoding="utf-8"))
     body, figs = render(summary, ctx, path.parent)
-    return Section(TITLE, provenance(summary, path) + "\n\n" + headline(summary) + "\n\n"
-                   + body, figs, status="read")
+    text = provenance(summary, path) + "\n\n" + headline(summary) + "\n\n" + body
+    if ctx.sweep_summary is None or path == DEFAULT_SUMMARY.resolve():
+        stress = STRESS_SUMMARY
+        if stress.is_file():
+            more = json.loads(stress.read_text(encoding="utf-8"))
+            sbody, sfigs = render(more, ctx, stress.parent, prefix="s6_stress_")
+            over = ", ".join(f"`--set {o}`" for o in more.get("overrides", [])) or "none"
+            text += ("\n\n### Wider world ranges: where the job fails\n\n"
+                     f"The same task with overrides {over}, so that worlds reach the edge of "
+                     "what the arms and the skills can do. " + provenance(more, stress)
+                     + "\n\n" + headline(more) + "\n\n" + sbody)
+            figs += sfigs
+    return Section(TITLE, text, figs, status="read")
