@@ -5,11 +5,16 @@ MCAP logging) and the realtime factor of the whole pour job with full logging.
                                       [--compression none|lz4|zstd]
 
 Prints JSON: ``tick_us_median``, ``tick_us_p90``, ``realtime_factor`` (simulated seconds
-per wall second of the whole job, logging included), and the no-logging figures. When the
+per wall second of the whole job, logging included: from the logger's start, which forks
+the writer process, to its close, which waits for the finished file), the same with the
+in-process writer (``_inline``, the runs interleaved with the others;
+``realtime_factor_ratio`` is process over inline) and the no-logging figures. When the
 task's demonstrations are missing, synthetic ones (minimum-jerk) are used and the JSON
 says so. ``breakdown_us`` is the mean time per tick of each part (skill step, IK, sim step
 and its collision check, the state's checks, logging, the rest of the tick), measured in
-one more run with timers around those calls (the timers add a little to each part);
+one more run with timers around those calls (the timers add a little to each part;
+``breakdown_us_inline``: the same with the in-process writer); ``writer_cpu_per_sim_s`` is
+the writer process's CPU time per simulated second (on the other core);
 ``log_bytes`` is the size of one run's log. ``realtime_factor_cpu`` (and ``_no_log``) is
 the realtime factor of the best run from the loop's thread CPU time: on a shared machine
 the wall clock also counts the time other processes hold the CPU.
@@ -19,6 +24,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import resource
 import shutil
 import statistics
 import tempfile
@@ -56,12 +62,17 @@ def one_run(
     log: Path | None,
     compression: str = "",
     timers: dict[str, float] | None = None,
+    writer: str = "process",
 ) -> tuple[list[float], float, float, bool, float]:
-    """Tick times [s], simulated time [s], wall time [s], success and CPU time of the loop
-    [s] of one run (``timers``: add the time spent in each part of the tick, in s)."""
+    """Tick times [s], simulated time [s], wall time [s] (the logger's start and close
+    included), success and CPU time of the loop [s] of one run (``timers``: add the time
+    spent in each part of the tick, in s)."""
     robot = build_robot(loaded.task.robot)
     loop = ControlLoop(loaded, robot, train_runners(loaded))
     logger = None
+    clock = time.perf_counter
+    cpu_start = time.thread_time()
+    start = clock()
     if log is not None:
         cfg = loaded.task.logging
         logger = McapLogger(
@@ -74,21 +85,20 @@ def one_run(
             cfg.flush_s,
             cfg.chunk_kib,
             compression,
+            writer,
         )
+        assert logger.writer_kind == writer, f"asked for the {writer} writer"
     if timers is not None:
         _instrument(loop, logger, timers)
     ticks: list[float] = []
-    clock = time.perf_counter
-    cpu_start = time.thread_time()
-    start = clock()
     while not loop.finished:
         t0 = clock()
         loop.tick()
         ticks.append(clock() - t0)
+    if logger is not None:
+        logger.close(loop.result(clock() - start))
     wall = clock() - start
     cpu = time.thread_time() - cpu_start
-    if logger is not None:
-        logger.close(loop.result(wall))
     return ticks, robot.time, wall, loop.machine.is_success, cpu
 
 
@@ -133,10 +143,12 @@ def _instrument(loop: ControlLoop, logger: McapLogger | None, timers: dict[str, 
         observers[observers.index(logger.on_tick)] = _timed(timers, "logging", logger.on_tick)
 
 
-def breakdown(loaded: LoadedTask, log: Path, compression: str) -> dict[str, float]:
+def breakdown(
+    loaded: LoadedTask, log: Path, compression: str, writer: str = "process"
+) -> dict[str, float]:
     """Mean us per tick of each part of the tick (one instrumented run)."""
     timers: dict[str, float] = defaultdict(float)
-    ticks, _, _, _, _ = one_run(loaded, log, compression, timers)
+    ticks, _, _, _, _ = one_run(loaded, log, compression, timers, writer)
     n = len(ticks)
     out = {k: round(timers[k] / n * 1e6, 1) for k in ("skill", "ik", "sim_step", "collision")}
     out["check"] = round(timers["check"] / n * 1e6, 1)
@@ -159,28 +171,49 @@ def main() -> None:
         loaded, synthetic = _loaded(args.task, args.overrides, scratch)
         one_run(loaded, None)  # warm-up: trains or loads the skills
         out: dict[str, object] = {"task": str(args.task), "synthetic_demos": synthetic}
-        for label, log in (("", scratch / "bench.mcap"), ("_no_log", None)):
-            ticks: list[float] = []
-            sim = wall = 0.0
-            ok = True
-            cpus: list[float] = []
-            for _ in range(args.runs):
-                t, s, w, success, cpu = one_run(loaded, log, compression)
-                ticks += t
-                sim, wall, ok = sim + s, wall + w, ok and success
-                cpus.append(cpu / s)  # CPU s per simulated s
-            ticks.sort()
-            out[f"tick_us_median{label}"] = round(statistics.median(ticks) * 1e6, 1)
-            out[f"tick_us_p90{label}"] = round(ticks[int(0.9 * len(ticks))] * 1e6, 1)
-            out[f"realtime_factor{label}"] = round(sim / wall, 1)
-            out[f"success{label}"] = ok
+        variants = [
+            ("", scratch / "bench.mcap", "process"),
+            ("_inline", scratch / "inline.mcap", "inline"),
+            ("_no_log", None, "inline"),
+        ]
+        ticks: dict[str, list[float]] = defaultdict(list)
+        sims: dict[str, float] = defaultdict(float)
+        walls: dict[str, float] = defaultdict(float)
+        oks: dict[str, bool] = defaultdict(lambda: True)
+        cpus: dict[str, list[float]] = defaultdict(list)
+        writer_cpu = 0.0
+        for _ in range(args.runs):  # interleaved: a change of the machine's load hits all
+            for label, log, writer in variants:
+                children = resource.getrusage(resource.RUSAGE_CHILDREN)
+                t, s, w, success, cpu = one_run(loaded, log, compression, writer=writer)
+                if label == "":
+                    after = resource.getrusage(resource.RUSAGE_CHILDREN)
+                    writer_cpu += (after.ru_utime + after.ru_stime) - (
+                        children.ru_utime + children.ru_stime
+                    )
+                ticks[label] += t
+                sims[label] += s
+                walls[label] += w
+                oks[label] = oks[label] and success
+                cpus[label].append(cpu / s)  # CPU s per simulated s
+        for label, _, _ in variants:
+            times = sorted(ticks[label])
+            out[f"tick_us_median{label}"] = round(statistics.median(times) * 1e6, 1)
+            out[f"tick_us_p90{label}"] = round(times[int(0.9 * len(times))] * 1e6, 1)
+            out[f"realtime_factor{label}"] = round(sims[label] / walls[label], 1)
+            out[f"success{label}"] = oks[label]
             # on a shared machine the wall clock also counts the time other processes
             # hold the CPU: the best run's thread CPU time is the load-independent figure
-            out[f"realtime_factor_cpu{label}"] = round(1.0 / min(cpus), 1)
-        out["ticks_per_run"] = len(ticks) // args.runs
+            out[f"realtime_factor_cpu{label}"] = round(1.0 / min(cpus[label]), 1)
+        out["realtime_factor_ratio"] = round(walls["_inline"] / walls[""], 2)
+        out["writer_cpu_per_sim_s"] = round(writer_cpu / sims[""], 4)
+        out["ticks_per_run"] = len(ticks[""]) // args.runs
         out["compression"] = args.compression
         out["log_bytes"] = (scratch / "bench.mcap").stat().st_size
         out["breakdown_us"] = breakdown(loaded, scratch / "bench.mcap", compression)
+        out["breakdown_us_inline"] = breakdown(
+            loaded, scratch / "inline.mcap", compression, "inline"
+        )
     print(json.dumps(out))
 
 

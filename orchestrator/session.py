@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import json
 import logging
+import multiprocessing
 import signal
 import sys
 from collections.abc import Callable
@@ -105,6 +106,9 @@ def run_task(
             "started": datetime.now(timezone.utc).isoformat(),
         }
         cfg = task.logging
+        # the log's formatting and writing go to a forked process on the other core; a
+        # world of a sweep (a pool worker) keeps them inline: every core runs a world
+        in_worker = multiprocessing.parent_process() is not None
         logger = McapLogger(
             path,
             loop,
@@ -114,6 +118,7 @@ def run_task(
             cfg.world_hz,
             cfg.flush_s,
             cfg.chunk_kib,
+            writer="inline" if in_worker else "process",
         )
         logger.attach(f"task/{loaded.path.name}", "application/yaml", loaded.text.encode())
         for name, runner in runners.items():

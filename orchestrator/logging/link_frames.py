@@ -187,10 +187,10 @@ class LinkFrames:
         p = np.einsum("nji,nj->ni", Rp, T[:, :3, 3] - P[:, :3, 3])
         return p, quats_from_matrices(R)
 
-    def _joint_message(self, ns: int, everything: bool) -> bytes:
-        """:meth:`message` from the joint placements (see :meth:`_joint_plan`); only the
-        links whose joint value changed since the last message are computed again."""
-        data, joints, parents_inv, placements, items_all, item_fmts, idx_q = self._fast  # type: ignore[misc]
+    def _joint_sample(self) -> tuple[list[int], FloatArray | None]:
+        """The moving links whose joint value changed since the last sample, and their
+        joints' placements ``liMi`` ((k, 4, 4), None when none changed)."""
+        data, joints, _, _, _, _, idx_q = self._fast  # type: ignore[misc]
         values = None if idx_q is None else self.robot.q[idx_q].tolist()  # type: ignore[attr-defined]
         last = self._last_q
         if values is None or last is None:
@@ -201,15 +201,24 @@ class LinkFrames:
                 for n, (a, b) in enumerate(zip(values, last))
                 if a != b or (a == 0.0 and math.copysign(1.0, a) != math.copysign(1.0, b))
             ]
-        if changed:
-            liMi = data.liMi
-            L = np.array([liMi[joints[n]].homogeneous for n in changed])
+        self._last_q = values
+        if not changed:
+            return changed, None
+        liMi = data.liMi
+        return changed, np.array([liMi[joints[n]].homogeneous for n in changed])
+
+    def _joint_format(
+        self, ns: int, everything: bool, changed: list[int], L: FloatArray | None
+    ) -> bytes:
+        """:meth:`format` from the joint placements (see :meth:`_joint_plan`); only the
+        links whose joint value changed since the last message are computed again."""
+        _, _, parents_inv, placements, items_all, item_fmts, _ = self._fast  # type: ignore[misc]
+        if changed and L is not None:
             rel = parents_inv[changed] @ L @ placements[changed]
             rows = np.hstack([rel[:, :3, 3], quats_from_matrices(rel[:, :3, :3])]).tolist()
             texts = self._texts
             for n, row in zip(changed, rows):
                 texts[n] = item_fmts[n] % tuple(row)
-        self._last_q = values
         if everything:
             texts = self._texts
             body = ",".join([t if isinstance(t, str) else texts[t] for t in items_all])
@@ -224,14 +233,25 @@ class LinkFrames:
         """How many links move relative to their parent."""
         return int(self._moving.sum())
 
-    def message(self, ns: int, everything: bool = True) -> bytes:
-        """``foxglove.FrameTransforms`` JSON at time ``ns``: every link, or (``everything``
-        False) only the links that can move relative to their parent."""
+    def sample(self, everything: bool = True) -> tuple[Any, Any]:
+        """The numbers :meth:`format` needs (read from the robot now): with Pinocchio the
+        changed joints and their placements, otherwise the links' relative poses. A
+        process writing the log elsewhere formats them with its copy of this object."""
         if self._fast is not None:
-            return self._joint_message(ns, everything)
-        keep = self._all if everything else self._moving
-        p, q = self.relative(keep)
+            return self._joint_sample()
+        return self.relative(self._all if everything else self._moving)
+
+    def format(self, ns: int, everything: bool, sample: tuple[Any, Any]) -> bytes:
+        """The message of a :meth:`sample` taken with the same ``everything``."""
+        if self._fast is not None:
+            return self._joint_format(ns, everything, *sample)
+        p, q = sample
         sec, nsec = stamp(ns)
         rows = np.hstack([np.tile([sec, nsec], (len(p), 1)), p, q])
         fmt = self._fmt_all if everything else self._fmt_moving
         return (fmt % tuple(rows.ravel().tolist())).encode()
+
+    def message(self, ns: int, everything: bool = True) -> bytes:
+        """``foxglove.FrameTransforms`` JSON at time ``ns``: every link, or (``everything``
+        False) only the links that can move relative to their parent."""
+        return self.format(ns, everything, self.sample(everything))

@@ -19,40 +19,33 @@ package version, world draw, time offset) and ``result`` (outcome, poured_ml, sp
 
 The writer ends the current chunk at every transition and at least every ``flush_s``
 seconds of wall time, so a killed process loses at most that much; :meth:`close` writes
-the summary (call it from ``finally``).
+the summary (call it from ``finally``). With ``writer="process"`` (what ``run-task``
+uses) the formatting and writing run in a forked process
+(:mod:`orchestrator.logging.writer_process`): the tick only copies numbers, the messages
+are the same; a SIGKILL of the control process then loses only its last batch.
 """
 
 from __future__ import annotations
 
 import json
+import logging
 import time as wall
 from pathlib import Path
 from typing import IO, Any
 
 import numpy as np
 
-from hal.events import Event, EventKind
+from hal.events import Event
 from orchestrator.control_loop import ControlLoop, RunResult
 from orchestrator.logging import messages as msg
 from orchestrator.logging.link_frames import LinkFrames
+from orchestrator.logging.log_formatter import _HELD, _OBJECTS_FMT, LEVELS
 from orchestrator.logging.mcap_writer import McapWriter
+from orchestrator.logging.writer_process import LogWriterError, ProcessWriter
 from orchestrator.machine import TransitionRecord
 from orchestrator.pose import pose7_tuple
 
-_LEVELS = {
-    EventKind.COLLISION_REFUSED: 4,
-    EventKind.COMMAND_REJECTED: 4,
-    EventKind.VELOCITY_TIMEOUT: 3,
-    EventKind.VELOCITY_CLIPPED: 3,
-    EventKind.POSITION_CLIPPED: 3,
-}
-_OBJECTS_FMT = (
-    '{"t":%.4f,"objects":{'
-    + ",".join(
-        f'"{n}":{{"pose":[{",".join(["%.6f"] * 7)}],"held_by":%s}}' for n in ("bottle", "glass")
-    )
-    + "}}"
-)
+_log = logging.getLogger(__name__)
 
 
 class McapLogger:
@@ -68,6 +61,10 @@ class McapLogger:
         chunk_kib: chunk size that also ends a chunk.
         compression: of the chunks, ``""`` (none, the fastest: see
             ``benchmarks/control_tick.py --compression``), ``"lz4"`` or ``"zstd"``.
+        writer: ``"inline"`` formats and writes on the control thread; ``"process"``
+            in a forked writer process (:mod:`orchestrator.logging.writer_process`: the
+            tick only copies numbers; the same messages), or inline when no process can
+            be forked here. :attr:`writer_kind` says which.
     """
 
     def __init__(
@@ -81,7 +78,10 @@ class McapLogger:
         flush_s: float = 1.0,
         chunk_kib: int = 1024,
         compression: str = "",
+        writer: str = "inline",
     ) -> None:
+        if writer not in ("inline", "process"):
+            raise ValueError(f"unknown log writer {writer!r}; valid: 'inline', 'process'")
         self.path = Path(path)
         self.path.parent.mkdir(parents=True, exist_ok=True)
         self.loop = loop
@@ -89,15 +89,48 @@ class McapLogger:
         rate = self.robot.rate_hz
         self._every = max(1, round(rate / min(telemetry_hz, rate)))
         self._links_every = max(1, round(rate / min(links_hz, rate))) if links_hz > 0 else 0
+        self._world_every = max(1, round(rate / min(world_hz, rate)))
         self.flush_s = flush_s
+        self.offset_ns = wall.time_ns()
+        self.closed = False
+        self._links_msg = LinkFrames(self.robot) if self._links_every else None
+        run = {**run_info, "time_offset_ns": self.offset_ns}
+        run_meta = {k: json.dumps(v) for k, v in run.items()}
+        self._process: ProcessWriter | None = None
+        self.writer_kind = "inline"
+        if writer == "process":
+            try:
+                self._process = ProcessWriter(
+                    self.path,
+                    loop,
+                    self.offset_ns,
+                    run_meta,
+                    self._every,
+                    self._world_every,
+                    self._links_every,
+                    self._links_msg,
+                    flush_s,
+                    chunk_kib * 1024,
+                    compression,
+                )
+            except LogWriterError as err:
+                _log.warning("writing the log in-process: %s", err)
+        if self._process is not None:
+            self.writer_kind = "process"
+            proc = self._process
+            self.on_tick = proc.on_tick  # type: ignore[method-assign]
+            self.on_transition = proc.on_transition  # type: ignore[method-assign]
+            self.on_event = proc.on_event  # type: ignore[method-assign]
+            loop.machine.subscribe(self.on_transition)
+            loop.subscribe_tick(self.on_tick)
+            self._unsubscribe = self.robot.events.subscribe(self.on_event)
+            return
         self._stream: IO[bytes] = self.path.open("wb")
         self.writer = McapWriter(self._stream, chunk_kib * 1024, compression)
         self.writer.start(profile="", library="baxter-pbd orchestrator")
         self._add = self.writer.add_message
         self._schemas: dict[str, int] = {}
         self._channels: dict[str, int] = {}
-        self.offset_ns = wall.time_ns()
-        self.closed = False
         self._ticks = 0
         self._last_flush = wall.perf_counter()
         self._arms = list(self.robot.arms)
@@ -123,11 +156,8 @@ class McapLogger:
             [side, f"/robot/{side}/ee_pose", None, ""] for side in self._arms
         ]
         self._pose_head, self._pose_body = head + '"pose":', body
-        self._world_every = max(1, round(rate / min(world_hz, rate)))
-        self._links_msg = LinkFrames(self.robot) if self._links_every else None
         self._links_all_ns = -(10**18)
-        run = {**run_info, "time_offset_ns": self.offset_ns}
-        self.writer.add_metadata("run", {k: json.dumps(v) for k, v in run.items()})
+        self.writer.add_metadata("run", run_meta)
         loop.machine.subscribe(self.on_transition)
         loop.subscribe_tick(self.on_tick)
         self._unsubscribe = self.robot.events.subscribe(self.on_event)
@@ -148,6 +178,9 @@ class McapLogger:
 
     def attach(self, name: str, media_type: str, data: bytes) -> None:
         """Add an attachment (the task file, a learned skill)."""
+        if self._process is not None:
+            self._process.attach(name, media_type, data)
+            return
         now = self.offset_ns + round(self.robot.time * 1e9)
         self.writer.add_attachment(now, now, name, media_type, data)
 
@@ -170,7 +203,7 @@ class McapLogger:
     def on_event(self, event: Event) -> None:
         """Log a HAL event."""
         ns = self.offset_ns + round(event.time * 1e9)
-        level = _LEVELS.get(event.kind, 2)
+        level = LEVELS.get(event.kind, 2)
         text = f"[{event.kind.value}] {event.message}"
         self._write(
             "/events",
@@ -277,6 +310,10 @@ class McapLogger:
     # -- output --------------------------------------------------------------------------
     def flush(self) -> None:
         """End the current chunk and push everything to the file."""
+        if self._process is not None:
+            if not self.closed:
+                self._process.flush()
+            return
         if not self.closed:
             self.writer.flush()
             self._last_flush = wall.perf_counter()
@@ -286,16 +323,21 @@ class McapLogger:
         if self.closed:
             return
         self._unsubscribe()
+        data: dict[str, Any] | None = None
         if result is not None or error is not None:
-            data: dict[str, Any] = result.to_dict() if result is not None else {}
+            data = result.to_dict() if result is not None else {}
             if error is not None:
                 data["error"] = error
                 data.setdefault("outcome", "error")
+        if self._process is not None:
+            self.closed = True
+            self._process.close(data, quiet=error is not None)
+            return
+        if data is not None:
             self.writer.add_metadata("result", {k: json.dumps(v) for k, v in data.items()})
         self.writer.finish()
         self._stream.close()
         self.closed = True
 
 
-_HELD = {None: "null", "left": '"left"', "right": '"right"'}
 _ZERO7 = np.zeros(7)

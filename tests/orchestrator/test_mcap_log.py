@@ -3,19 +3,28 @@
 from __future__ import annotations
 
 import json
+import multiprocessing
+import os
 import signal
 import subprocess
+import threading
 import time
 from collections import Counter
 from pathlib import Path
+from typing import Any
 
 import pytest
 from mcap.reader import make_reader
 
+from orchestrator.control_loop import ControlLoop
 from orchestrator.logging.log_reader import read_log
+from orchestrator.logging.mcap_logger import McapLogger
 from orchestrator.logging.recover import recover_log
+from orchestrator.logging.writer_process import ProcessWriter
 from orchestrator.schema.loader import load_task_file
 from orchestrator.session import run_task
+from orchestrator.skill_runner import train_runners
+from orchestrator.world_setup import build_robot
 
 from .conftest import cli, cli_env
 from .mcap_parser import parse_mcap
@@ -163,4 +172,152 @@ def test_ctrl_c_finishes_a_valid_log_with_a_named_outcome(pour_task: Path, tmp_p
     run = read_log(log)
     assert run.result["outcome"] == "failed"
     assert run.transitions[-1]["trigger"] == "interrupted"
+    assert "SIGINT" in run.transitions[-1]["reason"]
+
+
+# -- the writer process ----------------------------------------------------------------------
+def _run_with_writer(task: Path, path: Path, writer: str, seed: int) -> McapLogger:
+    loaded = load_task_file(task)
+    robot = build_robot(loaded.task.robot, seed, loaded.base_dir)
+    loop = ControlLoop(loaded, robot, train_runners(loaded))
+    cfg = loaded.task.logging
+    logger = McapLogger(
+        path,
+        loop,
+        {"task": loaded.task.name, "seed": seed},
+        cfg.telemetry_hz,
+        cfg.links_hz,
+        cfg.world_hz,
+        cfg.flush_s,
+        cfg.chunk_kib,
+        writer=writer,
+    )
+    logger.attach("task/pour.yaml", "application/yaml", loaded.text.encode())
+    logger.close(loop.run())
+    return logger
+
+
+def _everything(path: Path) -> tuple[list[tuple[object, ...]], dict[str, dict[str, str]], Any]:
+    with path.open("rb") as f:
+        reader = make_reader(f)
+        summary = reader.get_summary()
+        assert summary is not None and summary.statistics is not None
+        messages = [
+            (
+                ch.topic,
+                s.name if s else None,
+                ch.message_encoding,
+                m.log_time,
+                m.publish_time,
+                m.data,
+            )
+            for s, ch, m in reader.iter_messages(log_time_order=False)
+        ]
+        meta = {m.name: dict(m.metadata) for m in reader.iter_metadata()}
+        attachments = [(a.name, a.log_time, a.data) for a in reader.iter_attachments()]
+    return messages, meta, (attachments, summary.statistics.channel_message_counts)
+
+
+def test_the_writer_process_logs_exactly_the_messages_of_the_inline_writer(
+    pour_task: Path, tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    monkeypatch.setattr(time, "time_ns", lambda: 1_700_000_000_000_000_000)  # one offset
+    inline = _run_with_writer(pour_task, tmp_path / "inline.mcap", "inline", seed=5)
+    process = _run_with_writer(pour_task, tmp_path / "process.mcap", "process", seed=5)
+    assert (inline.writer_kind, process.writer_kind) == ("inline", "process")
+    a_msgs, a_meta, a_rest = _everything(tmp_path / "inline.mcap")
+    b_msgs, b_meta, b_rest = _everything(tmp_path / "process.mcap")
+    assert len(a_msgs) > 3000 and {m[0] for m in a_msgs} >= set(TOPICS) - {"/events"}
+    assert a_msgs == b_msgs  # topics, schemas, encodings, log/publish times, bytes, order
+    assert a_rest == b_rest  # attachments, message counts per channel
+    assert a_meta["run"] == b_meta["run"]
+    a_res, b_res = dict(a_meta["result"]), dict(b_meta["result"])
+    assert a_res.pop("wall_s") and b_res.pop("wall_s")
+    assert a_res == b_res
+
+
+def test_run_task_logs_through_a_writer_process_that_is_gone_afterwards(
+    pour_task: Path, tmp_path: Path
+) -> None:
+    writers: list[ProcessWriter] = []
+
+    def on_loop(loop: ControlLoop) -> None:
+        owners = [getattr(f, "__self__", None) for f in loop._tick_observers]
+        writers.extend(w for w in owners if isinstance(w, ProcessWriter))
+
+    result, path = run_task(
+        load_task_file(pour_task), seed=1, log_path=tmp_path / "r.mcap", on_loop=on_loop
+    )
+    assert len(writers) == 1
+    assert not writers[0].process.is_alive() and writers[0].process.exitcode == 0
+    assert multiprocessing.active_children() == []
+    assert path is not None and read_log(path).result["outcome"] == result.outcome
+
+
+def test_a_writer_whose_control_process_vanishes_keeps_what_it_received(
+    pour_task: Path, tmp_path: Path
+) -> None:
+    loaded = load_task_file(pour_task)
+    loop = ControlLoop(loaded, build_robot(loaded.task.robot), train_runners(loaded))
+    log = tmp_path / "orphaned.mcap"
+    logger = McapLogger(log, loop, {"task": "pour"}, writer="process")
+    assert logger._process is not None
+    for _ in range(150):
+        loop.tick()
+    logger.flush()  # everything sent
+    logger._process._conn.close()  # as when the control process dies: the pipe ends
+    logger._process.process.join(10.0)
+    assert logger._process.process.exitcode == 0
+    run = read_log(log)
+    assert not run.complete and "result" not in run.metadata
+    assert len(run.topic("/robot/joint_states")) == 150
+    assert not recover_log(log, tmp_path / "fixed.mcap").complete
+
+
+def test_the_writer_process_falls_back_to_inline_when_threads_run(
+    pour_task: Path, tmp_path: Path
+) -> None:
+    loaded = load_task_file(pour_task)
+    loop = ControlLoop(loaded, build_robot(loaded.task.robot), train_runners(loaded))
+    stop = threading.Event()
+    other = threading.Thread(target=stop.wait)
+    other.start()
+    try:
+        logger = McapLogger(tmp_path / "t.mcap", loop, {"task": "pour"}, writer="process")
+    finally:
+        stop.set()
+        other.join()
+    assert logger.writer_kind == "inline"
+    logger.close(loop.run())
+    assert read_log(tmp_path / "t.mcap").result["outcome"] == "done"
+
+
+def test_an_unknown_writer_is_refused(pour_task: Path, tmp_path: Path) -> None:
+    loaded = load_task_file(pour_task)
+    loop = ControlLoop(loaded, build_robot(loaded.task.robot), train_runners(loaded))
+    with pytest.raises(ValueError, match="unknown log writer 'thread'; valid: 'inline', 'process'"):
+        McapLogger(tmp_path / "x.mcap", loop, {}, writer="thread")
+
+
+def test_ctrl_c_on_the_terminal_group_spares_the_writer_process(
+    pour_task: Path, tmp_path: Path
+) -> None:
+    # a terminal's Ctrl-C goes to the whole process group, the writer process included
+    log = tmp_path / "group.mcap"
+    proc = subprocess.Popen(
+        [*cli("run_task"), str(pour_task), "--log", str(log), "--realtime", "--quiet"],
+        env=cli_env(),
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+        start_new_session=True,
+    )
+    _wait_for_log(log, 1.5)
+    os.killpg(proc.pid, signal.SIGINT)
+    _, err = proc.communicate(timeout=20)
+    assert proc.returncode == 1, err
+    assert "Traceback" not in err
+    assert parse_mcap(log.read_bytes()).complete
+    run = read_log(log)
+    assert run.result["outcome"] == "failed"
     assert "SIGINT" in run.transitions[-1]["reason"]
