@@ -14,11 +14,12 @@ file without its summary, as a killed writer would (``task-log recover`` rebuild
 
 from __future__ import annotations
 
+import base64
 import gc
 import json
 import os
-import pickle
 import signal
+import struct
 import time as wall
 from dataclasses import dataclass
 from multiprocessing.connection import Connection
@@ -31,6 +32,48 @@ from orchestrator.logging import messages as msg
 from orchestrator.logging.link_frames import LinkFrames
 from orchestrator.logging.mcap_writer import McapWriter
 from orchestrator.pose import pose7_tuple
+
+# -- the pipe's batch format -------------------------------------------------------------
+# A batch is the telemetry records (raw float64 bytes) and the ordered items as JSON, in
+# which bytes and arrays travel as base64 (floats keep every bit: JSON writes repr). No
+# pickle: both ends are this module's, and nothing on the pipe can construct objects.
+_LENGTH = struct.Struct("<Q")
+
+
+def _encode_value(value: Any) -> Any:
+    if isinstance(value, (bytes, bytearray)):
+        return {"$b": base64.b64encode(value).decode("ascii")}
+    if isinstance(value, np.ndarray):
+        data = np.ascontiguousarray(value, dtype=np.float64)
+        return {"$a": base64.b64encode(data.tobytes()).decode("ascii"), "shape": data.shape}
+    if isinstance(value, np.generic):
+        return value.item()
+    raise TypeError(f"cannot send {type(value).__name__} to the log writer")
+
+
+def _decode_value(obj: dict[str, Any]) -> Any:
+    if "$b" in obj:
+        return base64.b64decode(obj["$b"])
+    if "$a" in obj:
+        raw = base64.b64decode(obj["$a"])
+        return np.frombuffer(raw, dtype=np.float64).reshape(obj["shape"])
+    return obj
+
+
+def encode_batch(records: bytes | bytearray, items: list[Any]) -> bytes:
+    """One batch for the pipe: ``records`` (float64 rows) and ``items`` (JSON values,
+    bytes, float64 arrays, numpy scalars; tuples arrive as lists)."""
+    body = json.dumps(items, default=_encode_value, separators=(",", ":")).encode()
+    return _LENGTH.pack(len(records)) + bytes(records) + body
+
+
+def decode_batch(data: bytes) -> tuple[bytes, list[Any]]:
+    """The ``(records, items)`` of :func:`encode_batch`."""
+    (n,) = _LENGTH.unpack_from(data)
+    start = _LENGTH.size
+    records = data[start : start + n]
+    items = json.loads(data[start + n :], object_hook=_decode_value)
+    return records, items
 
 #: item kinds of a batch (``(records before it, kind, payload)``)
 STRING, WORLD, LINKS, EVENT, TRANSITION, ATTACH, FLUSH, CLOSE = range(8)
@@ -145,7 +188,7 @@ class LogFormatter:
 
     def batch(self, data: bytes) -> bool:
         """Write one batch; True when it ended with the close item."""
-        records, items = pickle.loads(data)
+        records, items = decode_batch(data)
         width = self.setup.record_size
         rows = np.frombuffer(records, dtype=np.float64).reshape(-1, width).tolist()
         done = 0
@@ -167,8 +210,6 @@ class LogFormatter:
             self._world(*payload)
         elif kind == LINKS:
             t, everything, (first, second) = payload
-            if isinstance(second, tuple):  # an array as (bytes, shape)
-                second = np.frombuffer(second[0], dtype=np.float64).reshape(second[1])
             self._links(off + round(t * 1e9), everything, (first, second))
         elif kind == EVENT:
             t, level, source, text, data = payload

@@ -10,7 +10,7 @@ in-process :class:`~orchestrator.logging.mcap_logger.McapLogger` writes and runs
 other core. World, ``/tf`` (the changed joints' placements), events, transitions,
 attachments and the result go as items in the same ordered batch. In the pour job the
 observer costs the control thread ~10 us a tick (copies ~6, world and ``/tf`` samples ~3,
-the batch's pickle and send ~1) and the writer process ~45 us of the other core's.
+the batch's encoding and send ~1) and the writer process ~45 us of the other core's.
 
 The process is *forked*: it starts in 2-5 ms with everything imported and the run's
 layout inherited (and is joined 3-8 ms after the close), where ``spawn``/``forkserver``
@@ -33,7 +33,6 @@ import json
 import logging
 import multiprocessing
 import multiprocessing.util  # its exit hook is registered before ours
-import pickle
 import signal
 import struct
 import threading
@@ -60,6 +59,7 @@ from orchestrator.logging.log_formatter import (
     TRANSITION,
     WORLD,
     WriterSetup,
+    encode_batch,
     writer_main,
 )
 from orchestrator.machine import TransitionRecord
@@ -214,7 +214,7 @@ class ProcessWriter:
                 f"telemetry records of {len(buf)} bytes for {self._n} ticks, expected"
                 f" {self._record_bytes} each (a robot value that is not float64?)"
             )
-        data = pickle.dumps((buf, self._items), protocol=5)
+        data = encode_batch(buf, self._items)
         self._buf, self._items, self._n = bytearray(), [], 0
         self._last_send = self._clock()
         try:
@@ -319,10 +319,7 @@ class ProcessWriter:
             everything = ns - self._links_all_ns >= 1_000_000_000
             if everything:
                 self._links_all_ns = ns
-            first, second = self._links.sample(everything)
-            if isinstance(second, np.ndarray):  # raw bytes pickle in a fraction of the time
-                second = (second.tobytes(), second.shape)
-            self._put(LINKS, (t, everything, (first, second)))
+            self._put(LINKS, (t, everything, self._links.sample(everything)))
 
     # -- output --------------------------------------------------------------------------
     def attach(self, name: str, media_type: str, data: bytes) -> None:

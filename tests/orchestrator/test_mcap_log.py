@@ -13,6 +13,7 @@ from collections import Counter
 from pathlib import Path
 from typing import Any
 
+import numpy as np
 import pytest
 from mcap.reader import make_reader
 
@@ -321,3 +322,24 @@ def test_ctrl_c_on_the_terminal_group_spares_the_writer_process(
     run = read_log(log)
     assert run.result["outcome"] == "failed"
     assert "SIGINT" in run.transitions[-1]["reason"]
+
+
+def test_writer_pipe_batches_round_trip_bytes_arrays_and_every_float_bit() -> None:
+    from orchestrator.logging.log_formatter import decode_batch, encode_batch
+
+    records = np.array([0.1, -0.0, 1e-300, np.pi]).tobytes()
+    placements = np.arange(32, dtype=np.float64).reshape(2, 4, 4) / 3.0
+    items = [
+        [0, 3, [0.1 + 0.2, float("nan"), np.int64(7), np.bool_(True), None]],
+        [1, 4, [b"\x00\xffpose", "bottle", {"width": np.float64(0.0125)}]],
+        [1, 5, [[2, 5], placements]],
+    ]
+    got_records, got = decode_batch(encode_batch(bytearray(records), items))
+    assert got_records == records
+    first = got[0][2]
+    assert first[0] == 0.1 + 0.2 and np.isnan(first[1]) and first[2:] == [7, True, None]
+    assert got[1][2] == [b"\x00\xffpose", "bottle", {"width": 0.0125}]
+    assert got[2][2][0] == [2, 5]
+    np.testing.assert_array_equal(got[2][2][1], placements)
+    with pytest.raises(TypeError, match="cannot send set"):
+        encode_batch(b"", [{1, 2}])
