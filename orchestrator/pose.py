@@ -81,27 +81,6 @@ def from_pose7(p: FloatArray) -> FloatArray:
     return T
 
 
-def quat_error(
-    target: tuple[float, float, float, float], current: tuple[float, float, float, float]
-) -> tuple[float, float, float]:
-    """Rotation vector [rad] (base axes) from unit quaternion ``current`` to ``target``:
-    the rotation vector of ``target * current^-1``, angle in [0, pi] (the same rotation as
-    :func:`hal.diff_ik.rotation_error` of their matrices, without building them)."""
-    gx, gy, gz, gw = target
-    qx, qy, qz, qw = current
-    x = -gw * qx + gx * qw - gy * qz + gz * qy
-    y = -gw * qy + gx * qz + gy * qw - gz * qx
-    z = -gw * qz - gx * qy + gy * qx + gz * qw
-    w = gw * qw + gx * qx + gy * qy + gz * qz
-    if w < 0.0:
-        x, y, z, w = -x, -y, -z, -w
-    s = math.sqrt(x * x + y * y + z * z)
-    if s < 1e-12:
-        return (2.0 * x, 2.0 * y, 2.0 * z)
-    k = 2.0 * math.atan2(s, w) / s
-    return (x * k, y * k, z * k)
-
-
 def rotation_angle(Ra: FloatArray, Rb: FloatArray) -> float:
     """Angle in rad of the rotation between the (3, 3) rotations ``Ra`` and ``Rb``."""
     c = (float(np.sum(Ra * Rb)) - 1.0) / 2.0

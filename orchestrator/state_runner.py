@@ -19,9 +19,10 @@ import numpy as np
 from hal.diff_ik import DifferentialIK, pose_error
 from hal.robot import Robot
 from orchestrator.goals import FloatArray, GoalResolver
-from orchestrator.pose import quat_error, rotation_angle, to_pose7
+from orchestrator.pose import rotation_angle, to_pose7
 from orchestrator.schema.models import GripperAction, PouredCheck, SpilledCheck, StateSpec
 from orchestrator.skill_runner import Reference, SkillRunner
+from skills.quaternion import error_rotvec_s
 
 #: feedback gains from the skill's reference to the measured pose [1/s].
 GAIN_POSITION = 8.0
@@ -183,7 +184,7 @@ class StateRunner:
                     f"gripper {track:.3f} m from the skill's reference "
                     f"(limit {spec.monitors.max_tracking_error_m} m)",
                 )
-            rx, ry, rz = quat_error(q_ref, q_cur)  # type: ignore[arg-type]
+            rx, ry, rz = error_rotvec_s(q_ref, q_cur)  # type: ignore[arg-type]
             vx, vy, vz, wx, wy, wz = ref.twist.tolist()
             twist = np.array(
                 [
