@@ -69,17 +69,25 @@ def joint_mapping_error() -> float:
     return worst
 
 
-def cartesian(seed: int = 1) -> tuple[float, list[float]]:
-    """Worst tracking RMS (mm) over the tasks, and the tick times (us) of the runs."""
-    worst, ticks = 0.0, []
+def _replay(mode: str, seed: int) -> tuple[list[float], list[float]]:
+    """Teleoperate the three tasks of operator ``seed`` (seed 1: noise-free) in ``mode``;
+    returns the tick times (us: filter, map, IK, both arms) and, per tick, the Cartesian
+    tracking error (m) of the right gripper (Cartesian mode only)."""
+    ticks: list[float] = []
+    errors: list[float] = []
     for task in ("grasp_bottle", "reach_glass", "pour"):
         op = HumanOperator(robot_reference(), seed, CLEAN if seed == 1 else OperatorConfig())
         session, scene, path = op.task_session(task)
         robot = build_robot(task, scene, path)
-        teleop = CartesianTeleop(robot, op.true_calibration())
+        teleop: CartesianTeleop | JointMappingTeleop
+        if mode == "cartesian":
+            teleop = CartesianTeleop(robot, op.true_calibration())
+        else:
+            teleop = JointMappingTeleop(robot, op.true_calibration())
         source = ReplaySource(session)
-        align(robot, teleop, source)
-        errors = []
+        if mode == "cartesian":
+            align(robot, teleop, source)
+        task_errors = []
         while True:
             a, b = source.next_frame(), source.next_frame()
             if b is None or a is None:
@@ -91,33 +99,23 @@ def cartesian(seed: int = 1) -> tuple[float, list[float]]:
             ticks.append((time.perf_counter() - t0) * 1e6)
             robot.step()
             robot.step()
-            ee = robot.arm("right").forward_kinematics()[:3, 3]
-            errors.append(np.linalg.norm(ee - teleop.last_targets["right"][:3, 3]))
-        worst = max(worst, float(np.sqrt(np.mean(np.square(errors)))) * 1000.0)
-    return worst, ticks
+            if isinstance(teleop, CartesianTeleop):
+                ee = robot.arm("right").forward_kinematics()[:3, 3]
+                task_errors.append(float(np.linalg.norm(ee - teleop.last_targets["right"][:3, 3])))
+        if task_errors:
+            errors.append(float(np.sqrt(np.mean(np.square(task_errors)))))
+    return ticks, errors
+
+
+def cartesian(seed: int = 1) -> tuple[float, list[float]]:
+    """Worst tracking RMS (mm) over the tasks, and the tick times (us) of the runs."""
+    ticks, rms = _replay("cartesian", seed)
+    return max(rms) * 1000.0, ticks
 
 
 def joint_mapping_ticks(seed: int = 2) -> list[float]:
     """Tick times (us) of joint-mapping teleoperation on the sessions ``cartesian`` times."""
-    ticks = []
-    for task in ("grasp_bottle", "reach_glass", "pour"):
-        op = HumanOperator(robot_reference(), seed, CLEAN if seed == 1 else OperatorConfig())
-        session, scene, path = op.task_session(task)
-        robot = build_robot(task, scene, path)
-        teleop = JointMappingTeleop(robot, op.true_calibration())
-        source = ReplaySource(session)
-        while True:
-            a, b = source.next_frame(), source.next_frame()
-            if b is None or a is None:
-                break
-            t0 = time.perf_counter()
-            teleop.feed(a)
-            teleop.feed(b)
-            teleop.tick()
-            ticks.append((time.perf_counter() - t0) * 1e6)
-            robot.step()
-            robot.step()
-    return ticks
+    return _replay("joint_mapping", seed)[0]
 
 
 def calibration_errors() -> dict[str, float]:
