@@ -74,19 +74,8 @@ def one_run(
     cpu_start = time.thread_time()
     start = clock()
     if log is not None:
-        cfg = loaded.task.logging
-        logger = McapLogger(
-            log,
-            loop,
-            {"task": loaded.task.name, "benchmark": True},
-            cfg.telemetry_hz,
-            cfg.links_hz,
-            cfg.world_hz,
-            cfg.flush_s,
-            cfg.chunk_kib,
-            compression,
-            writer,
-        )
+        info = {"task": loaded.task.name, "benchmark": True}
+        logger = McapLogger.from_task(log, loop, info, loaded.task.logging, compression, writer)
         assert logger.writer_kind == writer, f"asked for the {writer} writer"
     if timers is not None:
         _instrument(loop, logger, timers)

@@ -105,20 +105,11 @@ def run_task(
             "argv": argv if argv is not None else sys.argv,
             "started": datetime.now(timezone.utc).isoformat(),
         }
-        cfg = task.logging
         # the log's formatting and writing go to a forked process on the other core; a
         # world of a sweep (a pool worker) keeps them inline: every core runs a world
         in_worker = multiprocessing.parent_process() is not None
-        logger = McapLogger(
-            path,
-            loop,
-            info,
-            cfg.telemetry_hz,
-            cfg.links_hz,
-            cfg.world_hz,
-            cfg.flush_s,
-            cfg.chunk_kib,
-            writer="inline" if in_worker else "process",
+        logger = McapLogger.from_task(
+            path, loop, info, task.logging, writer="inline" if in_worker else "process"
         )
         logger.attach(f"task/{loaded.path.name}", "application/yaml", loaded.text.encode())
         for name, runner in runners.items():

@@ -44,6 +44,7 @@ from orchestrator.logging.mcap_writer import McapWriter
 from orchestrator.logging.writer_process import LogWriterError, ProcessWriter
 from orchestrator.machine import TransitionRecord
 from orchestrator.pose import pose7_tuple
+from orchestrator.schema.models import LoggingSpec
 
 _log = logging.getLogger(__name__)
 
@@ -66,6 +67,30 @@ class McapLogger:
             tick only copies numbers; the same messages), or inline when no process can
             be forked here. :attr:`writer_kind` says which.
     """
+
+    @classmethod
+    def from_task(
+        cls,
+        path: str | Path,
+        loop: ControlLoop,
+        run_info: dict[str, Any],
+        spec: LoggingSpec,
+        compression: str = "",
+        writer: str = "inline",
+    ) -> McapLogger:
+        """A logger with the rates and chunking of a task file's ``logging`` block."""
+        return cls(
+            path,
+            loop,
+            run_info,
+            spec.telemetry_hz,
+            spec.links_hz,
+            spec.world_hz,
+            spec.flush_s,
+            spec.chunk_kib,
+            compression,
+            writer,
+        )
 
     def __init__(
         self,

@@ -181,18 +181,8 @@ def _run_with_writer(task: Path, path: Path, writer: str, seed: int) -> McapLogg
     loaded = load_task_file(task)
     robot = build_robot(loaded.task.robot, seed, loaded.base_dir)
     loop = ControlLoop(loaded, robot, train_runners(loaded))
-    cfg = loaded.task.logging
-    logger = McapLogger(
-        path,
-        loop,
-        {"task": loaded.task.name, "seed": seed},
-        cfg.telemetry_hz,
-        cfg.links_hz,
-        cfg.world_hz,
-        cfg.flush_s,
-        cfg.chunk_kib,
-        writer=writer,
-    )
+    info = {"task": loaded.task.name, "seed": seed}
+    logger = McapLogger.from_task(path, loop, info, loaded.task.logging, writer=writer)
     logger.attach("task/pour.yaml", "application/yaml", loaded.text.encode())
     logger.close(loop.run())
     return logger
