@@ -41,6 +41,7 @@ TARGETS: dict[tuple[str, str], tuple[Compare, Any, str]] = {
     ("lasa", "converged_within_1pct"): (operator.eq, True, "benchmarks/lasa.py"),
     ("control_tick", "tick_us_median"): (LE, 300.0, "issue 5"),
     ("control_tick", "realtime_factor"): (GE, 100.0, "issue 5"),
+    ("mcap_write", "identical_messages"): (operator.eq, True, "benchmarks/mcap_write.py"),
 }
 
 #: (benchmark, value key, peer key, what): the peer measured in the same run
@@ -55,6 +56,8 @@ PEERS = [
     ("lasa", "mean_rmse_modulated", "mean_rmse_dmp", "DMP mean RMSE (modulated)"),
     ("teleop", "tick_us_median", "joint_mapping_tick_us_median",
      "one tick of the thesis's joint-mapping teleoperation, same sessions [us]"),
+    ("mcap_write", "ours_us_per_message", "mcap_us_per_message",
+     "the `mcap` library's `Writer.add_message`, same messages [us]"),
     ("control_tick", "tick_us_median", "tick_us_median_no_log",
      "the same tick without MCAP logging [us] (the cost of logging, not an outside peer)"),
     ("control_tick", "realtime_factor", "realtime_factor_no_log",
@@ -72,6 +75,7 @@ QUICK_ARGS: dict[str, list[str] | None] = {
     "hal_step": ["--steps", "2000", "--checks", "300"],
     "teleop": None,
     "control_tick": ["--runs", "1"],
+    "mcap_write": ["--messages", "3000"],
 }
 SKIP = {"report"}
 
