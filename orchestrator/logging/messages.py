@@ -29,28 +29,11 @@ def stamp(ns: int) -> tuple[int, int]:
     return divmod(ns, 1_000_000_000)
 
 
-def joint_state_formatter(names: Sequence[str]) -> str:
-    """Format string of a ``baxter.JointState`` message for these joint names."""
-    n = len(names)
-    return (
-        "{"
-        + _STAMP
-        + ',"name":'
-        + json.dumps(list(names)).replace("%", "%%")
-        + ',"position":['
-        + _nums(n)
-        + '],"velocity":['
-        + _nums(n)
-        + '],"command_velocity":['
-        + _nums(n)
-        + "]}"
-    )
-
-
 def joint_state_template(names: Sequence[str], n_groups: int) -> str:
-    """:func:`joint_state_formatter` with each of ``position``, ``velocity`` and
-    ``command_velocity`` as ``n_groups`` ``%s`` slots (one per arm, filled by
-    :class:`NumbersText`): ``% (sec, nsec, *positions, *velocities, *commands)``."""
+    """Format string of a ``baxter.JointState`` message for these joint names, with each
+    of ``position``, ``velocity`` and ``command_velocity`` as ``n_groups`` ``%s`` slots
+    (one per arm, filled by :class:`NumbersText`):
+    ``% (sec, nsec, *positions, *velocities, *commands)``."""
     slots = ",".join(["%s"] * n_groups)
     return (
         "{"
@@ -92,24 +75,11 @@ _STATUS = (
 )
 
 
-def status_message(
-    t: float,
-    state: str,
-    phase: str,
-    arm: str,
-    distance: float,
-    goal: Sequence[float],
-    reference: Sequence[float] | None,
-) -> bytes:
-    """``task.Status`` JSON: state, phase, distance to the goal [m], goal and reference."""
-    ref = "null" if reference is None else "[" + (POSE7_NUMS % tuple(reference)) + "]"
-    return (_STATUS % (t, state, phase, arm, distance, *goal, ref)).encode()
-
-
 #: seven ``%.6f`` numbers, comma-separated (a pose7 in a status message)
 POSE7_NUMS = _nums(7)
-#: :func:`status_message`'s text with the goal's numbers as one ``%s`` (a
-#: :class:`NumbersText`): ``% (t, state, phase, arm, distance, goal_text, reference_text)``
+#: ``task.Status`` JSON (state, phase, distance to the goal [m], goal and reference) with
+#: the goal's numbers as one ``%s`` (a :class:`NumbersText`):
+#: ``% (t, state, phase, arm, distance, goal_text, reference_text)``
 STATUS_TEMPLATE = _STATUS.replace(POSE7_NUMS, "%s", 1)
 
 
@@ -120,33 +90,14 @@ _POSE = (
 _POSE_FMT = "{" + _STAMP + ',"frame_id":"%s",' + _POSE + "}"
 
 
-def pose_message(ns: int, frame_id: str, pose7: Sequence[float]) -> bytes:
-    """``foxglove.PoseInFrame`` JSON of pose7 ``[x, y, z, qx, qy, qz, qw]``."""
-    return (_POSE_FMT % (*stamp(ns), frame_id, *pose7)).encode()
-
-
 def pose_formatter(frame_id: str) -> str:
     """Format string of a ``foxglove.PoseInFrame`` in ``frame_id``: ``% (sec, nsec, *pose7)``
-    gives the same text as :func:`pose_message`."""
+    with pose7 ``[x, y, z, qx, qy, qz, qw]``."""
     return _POSE_FMT.replace(
         '"frame_id":"%s"', '"frame_id":' + json.dumps(frame_id).replace("%", "%%")
     )
 
 
-_TF = (
-    '{"timestamp":{"sec":%d,"nsec":%d},"parent_frame_id":"%s","child_frame_id":"%s",'
-    '"translation":{"x":%.6f,"y":%.6f,"z":%.6f},'
-    '"rotation":{"x":%.7f,"y":%.7f,"z":%.7f,"w":%.7f}}'
-)
-
-
-def frame_transforms_message(
-    ns: int, transforms: Sequence[tuple[str, str, Sequence[float]]]
-) -> bytes:
-    """``foxglove.FrameTransforms`` JSON of ``(parent, child, pose7)`` triples."""
-    sec, nsec = stamp(ns)
-    items = [_TF % (sec, nsec, parent, child, *p) for parent, child, p in transforms]
-    return ('{"transforms":[' + ",".join(items) + "]}").encode()
 
 
 def log_message(ns: int, level: int, name: str, message: str, data: dict[str, object]) -> bytes:
