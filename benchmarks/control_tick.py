@@ -137,6 +137,7 @@ def breakdown(
 ) -> dict[str, float]:
     """Mean us per tick of each part of the tick (one instrumented run)."""
     timers: dict[str, float] = defaultdict(float)
+    log.unlink(missing_ok=True)
     ticks, _, _, _, _ = one_run(loaded, log, compression, timers, writer)
     n = len(ticks)
     out = {k: round(timers[k] / n * 1e6, 1) for k in ("skill", "ik", "sim_step", "collision")}
@@ -173,6 +174,8 @@ def main() -> None:
         writer_cpu = 0.0
         for _ in range(args.runs):  # interleaved: a change of the machine's load hits all
             for label, log, writer in variants:
+                if log is not None:  # a new file each run, as run-task writes one
+                    log.unlink(missing_ok=True)
                 children = resource.getrusage(resource.RUSAGE_CHILDREN)
                 t, s, w, success, cpu = one_run(loaded, log, compression, writer=writer)
                 if label == "":

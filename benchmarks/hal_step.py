@@ -8,9 +8,11 @@ Prints one JSON object::
 (commands renewed every step, as a 100 Hz controller does), forward kinematics of both
 grippers, grippers and world updated, no collision check. ``collision_check_us_median``:
 one full check of every collision pair (arms, torso, head, pedestal, table) with
-Pinocchio + coal, through a dynamic-AABB-tree broad phase;
+Pinocchio + coal, through coal's naive broad phase (all pairs of bounding boxes);
 ``collision_check_pairwise_us_median``: the same check pair by pair (Pinocchio's plain
-``computeCollisions``), the peer, on the same configurations (answers asserted equal).
+``computeCollisions``), the peer, on the same configurations (answers asserted equal);
+``collision_check_tree_us_median``: the same through coal's dynamic AABB tree (rebuilt
+as the links move), the broad phase this project used before.
 Targets (2-core machine): <= 30 us and <= 300 us.
 """
 
@@ -22,6 +24,7 @@ import platform
 import time
 
 import numpy as np
+import pinocchio as pin
 
 from hal.sim import SimBaxter, SimBaxterConfig
 
@@ -41,9 +44,15 @@ def bench_step(n: int) -> list[float]:
     return times
 
 
-def bench_collision(n: int) -> tuple[list[float], list[float], int]:
+def bench_collision(n: int) -> tuple[list[float], list[float], list[float], int]:
     robot = SimBaxter()
-    assert robot.collisions is not None
+    checker = robot.collisions
+    assert checker is not None
+    tree_data = checker.model.createData()
+    tree_geom_data = pin.GeometryData(checker.geom)
+    tree = pin.BroadPhaseManager_DynamicAABBTreeCollisionManager(
+        checker.model, checker.geom, tree_geom_data
+    )
     rng = np.random.default_rng(1)
     configs = []
     for _ in range(n):
@@ -52,17 +61,20 @@ def bench_collision(n: int) -> tuple[list[float], list[float], int]:
             sl = robot.sim_arm(arm.name).sl
             q[sl] = np.clip(q[sl] + rng.normal(0.0, 0.05, 7), arm.lower, arm.upper)
         configs.append(q)
-    broad, pairwise = [], []
+    broad, pairwise, trees = [], [], []
     for q in configs:
         t0 = time.perf_counter()
-        a = robot.collisions.in_collision(q)
+        a = checker.in_collision(q)
         t1 = time.perf_counter()
-        b = robot.collisions.in_collision_pairwise(q)
+        b = checker.in_collision_pairwise(q)
         t2 = time.perf_counter()
-        assert a == b
+        c = pin.computeCollisions(checker.model, tree_data, tree, q, True)
+        t3 = time.perf_counter()
+        assert a == b == bool(c)
         broad.append(t1 - t0)
         pairwise.append(t2 - t1)
-    return broad, pairwise, robot.collisions.n_pairs
+        trees.append(t3 - t2)
+    return broad, pairwise, trees, checker.n_pairs
 
 
 def main() -> None:
@@ -71,7 +83,7 @@ def main() -> None:
     parser.add_argument("--checks", type=int, default=3000)
     args = parser.parse_args()
     steps = bench_step(args.steps)
-    checks, pairwise, n_pairs = bench_collision(args.checks)
+    checks, pairwise, trees, n_pairs = bench_collision(args.checks)
     print(
         json.dumps(
             {
@@ -80,6 +92,7 @@ def main() -> None:
                 "collision_check_us_median": round(float(np.median(checks)) * 1e6, 2),
                 "collision_check_us_p90": round(float(np.percentile(checks, 90)) * 1e6, 2),
                 "collision_check_pairwise_us_median": round(float(np.median(pairwise)) * 1e6, 2),
+                "collision_check_tree_us_median": round(float(np.median(trees)) * 1e6, 2),
                 "collision_pairs": n_pairs,
                 "targets": {"step_us_median": 30, "collision_check_us_median": 300},
                 "steps": args.steps,

@@ -91,6 +91,11 @@ class Arm(ABC):
     def state(self) -> JointState:
         """The current joint state."""
 
+    def positions(self) -> FloatArray:
+        """(n,) current joint positions in rad: ``state().q`` (a backend may answer
+        without building the whole state)."""
+        return np.asarray(self.state().q, dtype=float)
+
     @abstractmethod
     def set_joint_positions(self, q: ArrayLike | Mapping[str, float], raw: bool = False) -> None:
         """Command joint positions [rad] (``raw=True``: Baxter's raw position mode).

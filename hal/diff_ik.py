@@ -104,15 +104,15 @@ class DifferentialIK:
         value does not matter).
         """
         arm = self.arm
-        q = arm.state().q if q is None else q
+        q = arm.positions() if q is None else q
         J = arm.jacobian(self.frame, q) if jacobian is None else jacobian
-        lower, upper = arm.lower, arm.upper
         # joint-limit awareness: penalise joints close to a limit (weighted least norm)
-        room_low = q - lower
-        room_up = upper - q
+        room_low = q - arm.lower
+        room_up = arm.upper - q
         near = np.minimum(room_low, room_up)
         margin = self.limit_margin
-        nearest = float(near.min())
+        # min/max of 7 numbers: on a list, in a third of an array reduction's time
+        nearest = min(near.tolist())
         if nearest < margin:
             penalty = np.minimum(np.maximum((margin - near) / margin, 0.0), 1.0)
             w_inv = 1.0 / (self._w * (1.0 + 50.0 * penalty**2))
@@ -131,8 +131,8 @@ class DifferentialIK:
         qdot = JW.T @ _solve(A, twist)
         # hard limits: speed, then position within one period
         speed = np.abs(qdot)
-        ratio = float((speed / arm.velocity_limit).max())
-        fastest = float(speed.max())
+        ratio = max((speed / arm.velocity_limit).tolist())
+        fastest = max(speed.tolist())
         if ratio > 1.0:
             qdot = qdot / ratio
             fastest /= ratio

@@ -75,6 +75,8 @@ class ControlLoop:
         self.task = loaded.task
         self.robot = robot
         self.runners = runners
+        for runner in runners.values():
+            runner.prepare(robot.dt)
         self.resolver = GoalResolver(robot)
         self.iks = {side: DifferentialIK(robot.arm(side)) for side in robot.arms}
         self.machine = TaskMachine(self.task)

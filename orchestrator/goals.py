@@ -51,6 +51,8 @@ class GoalResolver:
         self.robot = robot
         self._fast = getattr(robot, "gripper_pose", None)
         self._pose7: dict[str, tuple[FloatArray, tuple[float, ...]]] = {}
+        #: per goal spec (by id, the spec kept to check it): its sources' bytes, its pose
+        self._goals: dict[int, tuple[GoalSpec, bytes, FloatArray]] = {}
 
     def gripper_pose(self, side: str) -> FloatArray:
         """(4, 4) pose of the ``side`` gripper frame."""
@@ -84,17 +86,24 @@ class GoalResolver:
         return self.robot.world.pose(source)
 
     def resolve(self, spec: GoalSpec, entry: FloatArray) -> FloatArray:
-        """(4, 4) goal pose of ``spec`` now."""
+        """(4, 4) goal pose of ``spec`` now (read-only: the same array while its sources
+        have not moved, so a following goal costs a comparison when nothing moved)."""
         src = self.source_pose(spec.source, entry)
-        offset = np.asarray(spec.offset)
-        goal = np.eye(4)
-        if spec.offset_frame == "source":
-            offset = src[:3, :3] @ offset
-        goal[:3, 3] = src[:3, 3] + offset
         rsrc = (
             src
             if spec.orientation_from in (None, spec.source)
             else self.source_pose(spec.orientation_from, entry)
         )
+        key = src.tobytes() + rsrc.tobytes()
+        cached = self._goals.get(id(spec))
+        if cached is not None and cached[0] is spec and cached[1] == key:
+            return cached[2]
+        offset = np.asarray(spec.offset)
+        goal = np.eye(4)
+        if spec.offset_frame == "source":
+            offset = src[:3, :3] @ offset
+        goal[:3, 3] = src[:3, 3] + offset
         goal[:3, :3] = apply_rotations(rsrc[:3, :3], spec.rotate)
+        goal.flags.writeable = False
+        self._goals[id(spec)] = (spec, key, goal)
         return goal

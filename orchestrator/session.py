@@ -131,5 +131,7 @@ def run_task(
         raise
     finally:
         stop.restore()
-        if logger is not None and result is not None:
-            logger.close(result)
+        if logger is not None:
+            if result is not None:
+                logger.close(result)
+            logger.reap()  # the writer process's exit, after the finished file

@@ -59,6 +59,13 @@ class SkillRunner:
         self.skill = skill
         self.skill_type = skill_type
 
+    def prepare(self, dt: float) -> None:
+        """Get ready to be stepped every ``dt`` s (the robot's control period): a skill
+        that can tabulates what its steps at that period need."""
+        prepare = getattr(self.skill, "prepare", None)
+        if prepare is not None:
+            prepare(dt)
+
     def start(self, current: FloatArray, goal: FloatArray) -> None:
         """Start the motion at pose7 ``current`` toward pose7 ``goal``."""
         self.skill.configure(start=current, goal=goal)

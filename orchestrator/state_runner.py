@@ -158,7 +158,7 @@ class StateRunner:
         side = spec.arm
         if self._follow and self.ticks % FOLLOW_EVERY == 0:
             goal = self.resolver.resolve(spec.goal, self.entry)  # type: ignore[arg-type]
-            if np.abs(goal - self.goal).max() > 1e-4:
+            if goal is not self.goal and np.abs(goal - self.goal).max() > 1e-4:
                 self.goal = goal
                 if self.runner is not None:
                     self.runner.set_goal(self.goal7.copy())
@@ -204,7 +204,7 @@ class StateRunner:
         arm = self.arm
         ik = self.ik
         J = arm.jacobian(ik.frame)  # at the current configuration, like the IK's own
-        self.command = ik.joint_velocities(twist, dt, q=arm.state().q, jacobian=J)
+        self.command = ik.joint_velocities(twist, dt, q=arm.positions(), jacobian=J)
         arm.set_joint_velocities(self.command)
         if done_phase and self._at_goal(self.resolver.gripper_pose(side)):
             arm.stop()

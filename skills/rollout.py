@@ -13,6 +13,8 @@ also ``qx, qy, qz``) and, for geodesic pose skills, a quaternion ``q`` and angul
 from __future__ import annotations
 
 import math
+from collections.abc import Mapping
+from types import MappingProxyType
 from typing import Any
 
 import numpy as np
@@ -45,6 +47,10 @@ class RolloutMixin:
     extent_: float
     amplitude_: float
     direction_: FloatArray
+    #: the GMR term at the phases a motion visits (:meth:`prepare`), for ``_terms_model``
+    _terms: Mapping[float, list[float]] = MappingProxyType({})
+    _terms_model: object = None
+    _terms_dt: float = 0.0
 
     def _split(self, y: Any, what: str) -> tuple[FloatArray, quat.Quat]:
         """pose or position -> (linear channel, quaternion); validates the shape."""
@@ -90,6 +96,41 @@ class RolloutMixin:
             self.set_goal(goal)
         if start is not None:
             self.reset()
+
+    def prepare(self, dt: float) -> None:
+        """Tabulate the GMR term along the phases a motion stepped every ``dt`` s visits,
+        from its start until the schedule ends it (modulated geodesic pose skills, the
+        control loop's case; others are left as they are).
+
+        Each tick of such a motion then looks its term up instead of querying the mixture:
+        the same numbers (:meth:`GMR.predict_one` at the same phases, the times summed in
+        the same order as :meth:`step` sums them), about 8 us less a tick. A step at any
+        other phase (another ``dt``, a motion past its schedule) queries the mixture.
+        ``dt`` is the robot's fixed control period, known before the first motion.
+        """
+        if self._terms_model is self.model_ and self._terms_dt == dt:
+            return  # ready
+        terms: dict[float, list[float]] = {}
+        self._terms, self._terms_model, self._terms_dt = terms, self.model_, dt
+        if (
+            self.model_ is None
+            or self.formulation != "modulated"
+            or not self._geodesic
+            or not (dt > 0.0 and math.isfinite(dt))
+        ):
+            return
+        tau = self.tau_
+        steps = int(tau / dt) + 2
+        if steps > 100_000:  # a period far below the skill's timescale: not worth a table
+            return
+        predict = self.model_.predict_one
+        t = 0.0
+        for _ in range(steps):
+            if self._gamma(t / tau) <= 0.0:
+                break
+            z = (t + dt) / tau
+            terms[z] = predict(z).tolist()
+            t += dt
 
     def set_goal(self, goal: Any) -> None:
         """Change the goal, at any time (also during a motion); same layout as ``configure``."""
@@ -206,7 +247,10 @@ class RolloutMixin:
         v2 = v2 + dt * (kp * (g2 - x2) - kd * v2)
         F = None
         if gam > 0.0:
-            F = self.model_.predict_one((t + dt) / tau).tolist()  # type: ignore[union-attr]
+            z = (t + dt) / tau
+            F = self._terms.get(z) if self._terms_model is self.model_ else None
+            if F is None:
+                F = self.model_.predict_one(z).tolist()  # type: ignore[union-attr]
             c = 1.0 - gam
             v0, v1, v2 = gam * F[0] + c * v0, gam * F[1] + c * v1, gam * F[2] + c * v2
         x0, x1, x2 = x0 + dt * v0, x1 + dt * v1, x2 + dt * v2

@@ -11,6 +11,15 @@ from hal.sim.baxter_model import load_collision_model, remove_disabled_pairs
 
 FloatArray = NDArray[np.float64]
 
+#: the broad phase of :meth:`CollisionChecker.in_collision`
+BROAD_PHASE = pin.BroadPhaseManager_NaiveCollisionManager
+
+
+def _pair_indices(geom: pin.GeometryModel) -> list[tuple[int, int]]:
+    """The collision pairs as index tuples (the bound vector's items are views into it:
+    removing pairs while holding them would skip some)."""
+    return [(pair.first, pair.second) for pair in geom.collisionPairs]
+
 
 class CollisionChecker:
     """Checks a full configuration of Baxter for collisions between the arms, the torso,
@@ -43,27 +52,27 @@ class CollisionChecker:
         geom.addAllCollisionPairs()
         remove_disabled_pairs(model, geom)
         # pairs on the same joint never move relative to each other
-        for pair in list(geom.collisionPairs):
-            first = geom.geometryObjects[pair.first]
-            second = geom.geometryObjects[pair.second]
+        for i, j in _pair_indices(geom):
+            first, second = geom.geometryObjects[i], geom.geometryObjects[j]
             same_body = first.parentJoint == second.parentJoint
             # pairs among the torso, head and pedestal (joints 0 and head_pan) are static
             # relative to the arms' concerns: the head pan is never commanded here.
             static = {first.parentJoint, second.parentJoint} <= {0, 1}
             if same_body or static:
-                geom.removeCollisionPair(pair)
+                geom.removeCollisionPair(pin.CollisionPair(i, j))
         self.geom = geom
         self.data = model.createData()
         self.geom_data = pin.GeometryData(geom)
         self.names = [g.name for g in geom.geometryObjects]
-        # Broad phase (a dynamic AABB tree) in front of the narrow phase: only pairs whose
-        # bounding boxes overlap reach coal's exact test; the active pairs above still
-        # filter what counts. Same answers as the pair-by-pair loop, about 7x faster.
+        # Broad phase in front of the narrow phase: only pairs whose bounding boxes overlap
+        # reach coal's exact test; the active pairs above still filter what counts. Same
+        # answers as the pair-by-pair loop. Of coal's managers the naive one (every pair
+        # of the 42 boxes, nothing to rebuild when they move) is the fastest here: about
+        # 8 us on the pour job's configurations, where the dynamic AABB tree (updated each
+        # step) takes 15 and the pair-by-pair loop 105 (benchmarks/hal_step.py).
         self._broad_data = model.createData()
         self._broad_geom_data = pin.GeometryData(geom)
-        self._broad = pin.BroadPhaseManager_DynamicAABBTreeCollisionManager(
-            model, geom, self._broad_geom_data
-        )
+        self._broad = BROAD_PHASE(model, geom, self._broad_geom_data)
 
     @property
     def n_pairs(self) -> int:

@@ -97,6 +97,9 @@ class SimArm(Arm):
     def state(self) -> JointState:
         return JointState(q=self.q, dq=self.dq.copy(), time=self._robot.time)
 
+    def positions(self) -> FloatArray:
+        return np.array(self._robot.q[self.sl])
+
     # -- commands ----------------------------------------------------------------------
     def _reject(self, err: CommandError) -> CommandError:
         self.stop()

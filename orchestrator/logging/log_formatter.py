@@ -343,12 +343,19 @@ def _keep_off_the_control_core() -> None:
 
 
 def writer_main(
-    conn: Connection, others: list[Connection], setup: WriterSetup, stream: IO[bytes]
+    conn: Connection,
+    others: list[Connection],
+    setup: WriterSetup,
+    stream: IO[bytes],
+    done_fd: int = -1,
 ) -> None:
     """The writer process: batches from ``conn`` until the close item or the pipe's end.
 
     ``others``: the control process's connection ends this process inherited (closed, so
-    only the control process keeps its writers' pipes open).
+    only the control process keeps its writers' pipes open). ``done_fd`` (when >= 0): a
+    pipe on which one byte says the file is finished and closed, so the control process
+    need not wait for this process's exit (which takes 5-8 ms for a process forked from a
+    large one: the kernel unmaps everything it inherited).
     """
     for sig in (signal.SIGINT, signal.SIGTERM):  # the control process decides the end
         signal.signal(sig, signal.SIG_IGN)
@@ -374,4 +381,6 @@ def writer_main(
             out.abandon()
             return
         if out.batch(data):
+            if done_fd >= 0:
+                os.write(done_fd, b"\x01")
             return

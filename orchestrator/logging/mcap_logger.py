@@ -364,5 +364,11 @@ class McapLogger:
         self._stream.close()
         self.closed = True
 
+    def reap(self, timeout: float = 5.0) -> None:
+        """After :meth:`close`: wait for the writer process to exit (``close`` returns as
+        soon as the file is finished; the process's exit takes a few ms more)."""
+        if self._process is not None and self.closed:
+            self._process.reap(timeout)
+
 
 _ZERO7 = np.zeros(7)

@@ -13,7 +13,8 @@ observer costs the control thread ~10 us a tick (copies ~6, world and ``/tf`` sa
 the batch's encoding and send ~1) and the writer process ~45 us of the other core's.
 
 The process is *forked*: it starts in 2-5 ms with everything imported and the run's
-layout inherited (and is joined 3-8 ms after the close), where ``spawn``/``forkserver``
+layout inherited (and says the file is finished ~1-3 ms after the close; its exit is not
+waited for), where ``spawn``/``forkserver``
 take ~0.5 s of imports before the first write, more than a whole pour job (~0.2 s).
 A fork is safe here because the control loop's process runs one Python thread
 (checked: with other threads, e.g. in a Ray worker, the logger writes in-process
@@ -33,6 +34,8 @@ import json
 import logging
 import multiprocessing
 import multiprocessing.util  # its exit hook is registered before ours
+import os
+import select
 import signal
 import struct
 import threading
@@ -184,12 +187,13 @@ class ProcessWriter:
         recv, send = ctx.Pipe(duplex=False)
         _grow_pipe(send.fileno())
         stream = path.open("wb")  # here, so a bad path fails in the caller
+        done_r, done_w = os.pipe()  # the writer's "file finished" byte
         blocked = {signal.SIGINT, signal.SIGTERM}
         old = signal.pthread_sigmask(signal.SIG_BLOCK, blocked)
         try:
             self.process = ctx.Process(
                 target=writer_main,
-                args=(recv, [send, *_LIVE], self.setup, stream),
+                args=(recv, [send, *_LIVE], self.setup, stream, done_w),
                 name="mcap-writer",
                 daemon=True,
             )
@@ -197,13 +201,27 @@ class ProcessWriter:
         except BaseException as err:
             stream.close()
             send.close()
+            os.close(done_r)
             raise LogWriterError(f"cannot start the writer process: {err}") from err
         finally:
             signal.pthread_sigmask(signal.SIG_SETMASK, old)
             recv.close()
+            os.close(done_w)  # only the child holds it: its exit ends the pipe
         stream.close()
         self._conn = send
+        self._done = done_r
         _LIVE.add(send)
+
+    def _wait_finished(self, timeout: float) -> bool:
+        """Whether the writer said the file is finished within ``timeout`` s (False: it
+        ended without saying so, or is still running)."""
+        poller = select.poll()
+        poller.register(self._done, select.POLLIN)
+        try:  # a readable pipe holds the byte or has ended (the writer died: b"")
+            return bool(poller.poll(timeout * 1000.0)) and os.read(self._done, 1) == b"\x01"
+        finally:
+            os.close(self._done)
+            self._done = -1
 
     def _send(self) -> None:
         if self._dead:
@@ -332,6 +350,10 @@ class ProcessWriter:
         self._put(FLUSH, None)
         self._send()
 
+    def reap(self, timeout: float) -> None:
+        """Wait up to ``timeout`` s for the process to exit (after :meth:`close`)."""
+        self.process.join(timeout)
+
     def close(self, result: dict[str, Any] | None, quiet: bool = False) -> None:
         """Send the rest and the ``result`` metadata, wait for the finished file.
 
@@ -349,7 +371,11 @@ class ProcessWriter:
             self._conn.close()
             _LIVE.discard(self._conn)
         process = self.process
-        process.join(JOIN_S)
+        if self._wait_finished(0.0 if problem else JOIN_S):
+            # the file is complete; the process's own exit (unmapping what it inherited)
+            # goes on without us, and multiprocessing reaps it later
+            return
+        process.join(5.0)
         if process.exitcode is None:
             process.kill()
             process.join(5.0)

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from typing import Any
+
 import numpy as np
 import pytest
 from hypothesis import given, settings
@@ -116,3 +118,45 @@ def test_the_float_step_of_a_pose_skill_gives_the_array_steps_numbers_bit_for_bi
         b = slow._step_arrays(0.01)  # the generic numpy path
         assert np.array_equal(a.pose, b.pose) and np.array_equal(a.twist, b.twist)
         assert (a.phase, a.done) == (b.phase, b.done)
+
+
+def test_a_prepared_skill_steps_the_same_numbers_from_its_table(demos_pose) -> None:
+    T, Y = demos_pose
+    plain = GMRDMP(formulation="modulated", orientation="geodesic").imitate(T, Y)
+    tabled = GMRDMP(formulation="modulated", orientation="geodesic").imitate(T, Y)
+    tabled.prepare(0.01)
+    assert len(tabled._terms) >= int(tabled.tau_ / 0.01)  # every tick of the schedule
+    queries: list[float] = []
+    model = tabled.model_
+    assert model is not None
+    original = model.predict_one
+
+    def counted(z: float) -> Any:
+        queries.append(z)
+        return original(z)
+
+    model.predict_one = counted  # type: ignore[method-assign]
+    for prim in (plain, tabled):
+        prim.configure(start=Y[0, 0], goal=Y[0, -1])
+    for k in range(400):
+        if k == 100:  # a new goal mid-motion: the term depends on the phase only
+            plain.set_goal(Y[1, -1])
+            tabled.set_goal(Y[1, -1])
+        a, b = plain.step(dt=0.01), tabled.step(dt=0.01)
+        assert np.array_equal(a.pose, b.pose) and np.array_equal(a.twist, b.twist)
+    assert queries == []  # every term came from the table
+    tabled.configure(start=Y[0, 0], goal=Y[0, -1])
+    tabled.step(dt=0.013)  # another period: a phase not in the table, the mixture answers
+    assert len(queries) == 1
+
+
+def test_a_retrained_skill_does_not_use_its_old_table(demos_pose) -> None:
+    T, Y = demos_pose
+    prim = GMRDMP(formulation="modulated", orientation="geodesic").imitate(T, Y)
+    prim.prepare(0.01)
+    prim.imitate(T, Y[::-1, ::-1])  # other data: another mixture
+    fresh = GMRDMP(formulation="modulated", orientation="geodesic").imitate(T, Y[::-1, ::-1])
+    for p in (prim, fresh):
+        p.configure(start=Y[0, -1], goal=Y[0, 0])
+    for _ in range(50):
+        assert np.array_equal(prim.step(dt=0.01).twist, fresh.step(dt=0.01).twist)
