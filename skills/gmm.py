@@ -17,14 +17,15 @@ import logging
 import warnings
 from collections.abc import Sequence
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
 import numpy as np
 from numpy.typing import NDArray
-from sklearn.exceptions import ConvergenceWarning
-from sklearn.mixture import GaussianMixture
-from threadpoolctl import threadpool_limits
 
 from skills.exceptions import SkillError
+
+if TYPE_CHECKING:
+    from sklearn.mixture import GaussianMixture
 
 FloatArray = NDArray[np.float64]
 log = logging.getLogger(__name__)
@@ -46,6 +47,12 @@ class GMMParameters:
 def _fit_one(
     X: FloatArray, k: int, reg_covar: float, random_state: int, init: str, max_iter: int
 ) -> tuple[GaussianMixture, float]:
+    # imported here: scikit-learn takes ~0.7 s and ~30 MB to import, and a run whose
+    # skills come from the model cache never fits a mixture
+    from sklearn.exceptions import ConvergenceWarning
+    from sklearn.mixture import GaussianMixture
+    from threadpoolctl import threadpool_limits
+
     kwargs: dict[str, object] = {}
     if init == "phase":
         order = np.argsort(X[:, 0], kind="stable")

@@ -14,7 +14,6 @@ file without its summary, as a killed writer would (``task-log recover`` rebuild
 
 from __future__ import annotations
 
-import base64
 import gc
 import json
 import os
@@ -34,46 +33,56 @@ from orchestrator.logging.mcap_writer import McapWriter
 from orchestrator.pose import pose7_tuple
 
 # -- the pipe's batch format -------------------------------------------------------------
-# A batch is the telemetry records (raw float64 bytes) and the ordered items as JSON, in
-# which bytes and arrays travel as base64 (floats keep every bit: JSON writes repr). No
-# pickle: both ends are this module's, and nothing on the pipe can construct objects.
-_LENGTH = struct.Struct("<Q")
-
-
-def _encode_value(value: Any) -> Any:
-    if isinstance(value, (bytes, bytearray)):
-        return {"$b": base64.b64encode(value).decode("ascii")}
-    if isinstance(value, np.ndarray):
-        data = np.ascontiguousarray(value, dtype=np.float64)
-        return {"$a": base64.b64encode(data.tobytes()).decode("ascii"), "shape": data.shape}
-    if isinstance(value, np.generic):
-        return value.item()
-    raise TypeError(f"cannot send {type(value).__name__} to the log writer")
-
-
-def _decode_value(obj: dict[str, Any]) -> Any:
-    if "$b" in obj:
-        return base64.b64decode(obj["$b"])
-    if "$a" in obj:
-        raw = base64.b64decode(obj["$a"])
-        return np.frombuffer(raw, dtype=np.float64).reshape(obj["shape"])
-    return obj
+# A batch is the telemetry records (raw float64 bytes), a raw region with the items' bytes
+# and float64 arrays, and the ordered items as JSON, in which each of those is a reference
+# into the raw region (floats keep every bit: JSON writes repr). No pickle: both ends are
+# this module's, and nothing on the pipe can construct objects.
+_LENGTHS = struct.Struct("<QQ")
 
 
 def encode_batch(records: bytes | bytearray, items: list[Any]) -> bytes:
     """One batch for the pipe: ``records`` (float64 rows) and ``items`` (JSON values,
     bytes, float64 arrays, numpy scalars; tuples arrive as lists)."""
-    body = json.dumps(items, default=_encode_value, separators=(",", ":")).encode()
-    return _LENGTH.pack(len(records)) + bytes(records) + body
+    raw = bytearray()
+
+    def value(obj: Any) -> Any:
+        if isinstance(obj, (bytes, bytearray)):
+            at = len(raw)
+            raw.extend(obj)
+            return {"$b": [at, len(obj)]}
+        if isinstance(obj, np.ndarray):
+            data = np.ascontiguousarray(obj, dtype=np.float64)
+            at = len(raw)
+            raw.extend(data.tobytes())
+            return {"$a": [at, data.size], "shape": data.shape}
+        if isinstance(obj, np.generic):
+            return obj.item()
+        raise TypeError(f"cannot send {type(obj).__name__} to the log writer")
+
+    body = json.dumps(items, default=value, separators=(",", ":")).encode()
+    return _LENGTHS.pack(len(records), len(raw)) + bytes(records) + bytes(raw) + body
 
 
 def decode_batch(data: bytes) -> tuple[bytes, list[Any]]:
     """The ``(records, items)`` of :func:`encode_batch`."""
-    (n,) = _LENGTH.unpack_from(data)
-    start = _LENGTH.size
-    records = data[start : start + n]
-    items = json.loads(data[start + n :], object_hook=_decode_value)
+    n_records, n_raw = _LENGTHS.unpack_from(data)
+    start = _LENGTHS.size
+    records = data[start : start + n_records]
+    base = start + n_records
+    raw = memoryview(data)[base : base + n_raw]
+
+    def value(obj: dict[str, Any]) -> Any:
+        if "$b" in obj:
+            at, n = obj["$b"]
+            return bytes(raw[at : at + n])
+        if "$a" in obj:
+            at, n = obj["$a"]
+            return np.frombuffer(raw, dtype=np.float64, count=n, offset=at).reshape(obj["shape"])
+        return obj
+
+    items = json.loads(data[base + n_raw :], object_hook=value)
     return records, items
+
 
 #: item kinds of a batch (``(records before it, kind, payload)``)
 STRING, WORLD, LINKS, EVENT, TRANSITION, ATTACH, FLUSH, CLOSE = range(8)
