@@ -1,14 +1,16 @@
 """Benchmark of the control loop: one tick (both arms: skill step, IK, sim step, checks,
 MCAP logging) and the realtime factor of the whole pour job with full logging.
 
-    python benchmarks/control_tick.py [--task tasks/pour.yaml] [--runs 3] [--set KEY=VALUE]
+    python benchmarks/control_tick.py [--task tasks/pour.yaml] [--runs 5] [--set KEY=VALUE]
                                       [--compression none|lz4|zstd]
 
 Prints JSON: ``tick_us_median``, ``tick_us_p90``, ``realtime_factor`` (simulated seconds
 per wall second of the whole job, logging included: from the logger's start, which forks
-the writer process, to its close, which waits for the finished file), the same with the
-in-process writer (``_inline``, the runs interleaved with the others;
-``realtime_factor_ratio`` is process over inline) and the no-logging figures. When the
+the writer process, to its close, which waits for the finished file; the median of the
+runs, each in ``realtime_factor_runs``, so that one run slowed by another process on a
+shared machine does not decide it), the same with the in-process writer (``_inline``, the
+runs interleaved with the others; ``realtime_factor_ratio`` is process over inline) and
+the no-logging figures. Each run writes a new log file, as ``run-task`` does. When the
 task's demonstrations are missing, synthetic ones (minimum-jerk) are used and the JSON
 says so. ``breakdown_us`` is the mean time per tick of each part (skill step, IK, sim step
 and its collision check, the state's checks, logging, the rest of the tick), measured in
@@ -88,6 +90,8 @@ def one_run(
         logger.close(loop.result(clock() - start))
     wall = clock() - start
     cpu = time.thread_time() - cpu_start
+    if logger is not None:
+        logger.reap()  # after the clock: the writer's exit (its CPU time then counts)
     return ticks, robot.time, wall, loop.machine.is_success, cpu
 
 
@@ -151,7 +155,7 @@ def breakdown(
 def main() -> None:
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     p.add_argument("--task", type=Path, default=ROOT / "tasks" / "pour.yaml")
-    p.add_argument("--runs", type=int, default=3)
+    p.add_argument("--runs", type=int, default=5)
     p.add_argument("--set", dest="overrides", action="append", default=[])
     p.add_argument("--compression", choices=["none", "lz4", "zstd"], default="none")
     args = p.parse_args()
@@ -167,8 +171,8 @@ def main() -> None:
             ("_no_log", None, "inline"),
         ]
         ticks: dict[str, list[float]] = defaultdict(list)
+        factors: dict[str, list[float]] = defaultdict(list)
         sims: dict[str, float] = defaultdict(float)
-        walls: dict[str, float] = defaultdict(float)
         oks: dict[str, bool] = defaultdict(lambda: True)
         cpus: dict[str, list[float]] = defaultdict(list)
         writer_cpu = 0.0
@@ -184,20 +188,23 @@ def main() -> None:
                         children.ru_utime + children.ru_stime
                     )
                 ticks[label] += t
+                factors[label].append(s / w)
                 sims[label] += s
-                walls[label] += w
                 oks[label] = oks[label] and success
                 cpus[label].append(cpu / s)  # CPU s per simulated s
         for label, _, _ in variants:
             times = sorted(ticks[label])
             out[f"tick_us_median{label}"] = round(statistics.median(times) * 1e6, 1)
             out[f"tick_us_p90{label}"] = round(times[int(0.9 * len(times))] * 1e6, 1)
-            out[f"realtime_factor{label}"] = round(sims[label] / walls[label], 1)
+            out[f"realtime_factor{label}"] = round(statistics.median(factors[label]), 1)
+            out[f"realtime_factor_runs{label}"] = [round(f, 1) for f in factors[label]]
             out[f"success{label}"] = oks[label]
             # on a shared machine the wall clock also counts the time other processes
             # hold the CPU: the best run's thread CPU time is the load-independent figure
             out[f"realtime_factor_cpu{label}"] = round(1.0 / min(cpus[label]), 1)
-        out["realtime_factor_ratio"] = round(walls["_inline"] / walls[""], 2)
+        out["realtime_factor_ratio"] = round(
+            statistics.median(factors[""]) / statistics.median(factors["_inline"]), 2
+        )
         out["writer_cpu_per_sim_s"] = round(writer_cpu / sims[""], 4)
         out["ticks_per_run"] = len(ticks[""]) // args.runs
         out["compression"] = args.compression

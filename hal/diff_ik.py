@@ -140,23 +140,6 @@ class DifferentialIK:
             return qdot
         return np.minimum(np.maximum(qdot, -room_low / dt), room_up / dt)
 
-    def twist_toward(
-        self,
-        target: FloatArray,
-        gain_position: float = 5.0,
-        gain_rotation: float = 5.0,
-        feedforward: FloatArray | None = None,
-        current: FloatArray | None = None,
-    ) -> FloatArray:
-        """(6,) twist driving the frame to ``target`` (4, 4): ``ff + K * error``."""
-        current = self.arm.forward_kinematics(self.frame) if current is None else current
-        err = pose_error(current, target)
-        err[:3] *= gain_position
-        err[3:] *= gain_rotation
-        if feedforward is not None:
-            err += feedforward
-        return err
-
 
 def solve_ik(
     arm: Arm,

@@ -75,6 +75,8 @@ class StateRunner:
         )
         self._dt = robot.dt
         self._max_track = spec.monitors.max_tracking_error_m
+        self._holding = spec.monitors.holding
+        self._gripper = robot.gripper(spec.arm)
         self._follow = spec.goal is not None and spec.goal.follow
         self.phase = "enter"
         self.phase_started = self.started
@@ -167,11 +169,13 @@ class StateRunner:
         if runner is not None:
             ref = runner.step(dt)
             self.reference = ref
-            if not ref.finite():
+            pose, velocity = ref.pose.tolist(), ref.twist.tolist()
+            # a sum is finite when every term is (and only then needs the full check)
+            if not math.isfinite(sum(pose) + sum(velocity)) and not ref.finite():
                 self.arm.stop()
                 return Ending("skill_error", f"skill {runner.name!r} returned NaN or inf")
             # feedback from the reference to the measured pose, on plain floats
-            px, py, pz, qx, qy, qz, qw = ref.pose.tolist()
+            px, py, pz, qx, qy, qz, qw = pose
             n = math.sqrt(qx * qx + qy * qy + qz * qz + qw * qw)  # as quat_to_matrix does
             q_ref = (qx / n, qy / n, qz / n, qw / n)
             cx, cy, cz, *q_cur = self.resolver.gripper_pose7(side)
@@ -185,7 +189,7 @@ class StateRunner:
                     f"(limit {spec.monitors.max_tracking_error_m} m)",
                 )
             rx, ry, rz = error_rotvec_s(q_ref, q_cur)  # type: ignore[arg-type]
-            vx, vy, vz, wx, wy, wz = ref.twist.tolist()
+            vx, vy, vz, wx, wy, wz = velocity
             twist = np.array(
                 [
                     vx + GAIN_POSITION * dx,
@@ -231,8 +235,8 @@ class StateRunner:
         if collided:
             self.arm.stop()
             return Ending("collision", f"the {self.spec.arm} arm's motion was refused (collision)")
-        held = self.spec.monitors.holding
-        if held is not None and self.robot.gripper(self.spec.arm).holding != held:
+        held = self._holding
+        if held is not None and self._gripper.holding != held:
             self.arm.stop()
             return Ending("dropped", f"the {self.spec.arm} gripper no longer holds {held!r}")
         return None

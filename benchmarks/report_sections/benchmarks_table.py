@@ -51,6 +51,8 @@ PEERS = [
      "one `movement_primitives` CartesianDMP step [us]"),
     ("hal_step", "collision_check_us_median", "collision_check_pairwise_us_median",
      "the pair-by-pair check (Pinocchio `computeCollisions`) [us]"),
+    ("hal_step", "collision_check_us_median", "collision_check_tree_us_median",
+     "coal's dynamic AABB tree as the broad phase, same configurations [us]"),
     ("lasa", "mean_rmse_forcing", "mean_rmse_dmp", "movement_primitives DMP mean RMSE"),
     ("lasa", "mean_rmse_forcing_loo", "mean_rmse_dmp", "DMP mean RMSE (forcing left-one-out)"),
     ("lasa", "mean_rmse_modulated", "mean_rmse_dmp", "DMP mean RMSE (modulated)"),

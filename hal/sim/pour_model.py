@@ -86,6 +86,12 @@ class PourModel:
         glass_height: float,
     ) -> tuple[float, bool]:
         """Advance ``dt`` s. Returns (ml that left the bottle, whether it went in the glass)."""
+        # most steps: the bottle is tilted less than the smallest threshold of any fill
+        # level (less a margin for the rounding of the threshold's formula), so nothing
+        # flows; the same answer as flow_rate's, without its calls
+        tilt = math.acos(max(-1.0, min(1.0, float(bottle_pose[2, 2]))))
+        if tilt < math.radians(min(self.threshold_full_deg, self.threshold_empty_deg)) - 1e-9:
+            return 0.0, False
         rate = self.flow_rate(bottle_pose)
         if rate <= 0.0:
             return 0.0, False

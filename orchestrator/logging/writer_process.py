@@ -9,22 +9,24 @@ time and at every transition sends the batch through a pipe to the writer proces
 in-process :class:`~orchestrator.logging.mcap_logger.McapLogger` writes and runs on the
 other core. World, ``/tf`` (the changed joints' placements), events, transitions,
 attachments and the result go as items in the same ordered batch. In the pour job the
-observer costs the control thread ~10 us a tick (copies ~6, world and ``/tf`` samples ~3,
-the batch's encoding and send ~1) and the writer process ~45 us of the other core's.
+observer costs the control thread ~10 us a tick (copies, world and ``/tf`` samples, the
+batches' encoding and send) and the writer process ~30 us of the other core's.
 
-The process is *forked*: it starts in 2-5 ms with everything imported and the run's
-layout inherited (and says the file is finished ~1-3 ms after the close; its exit is not
-waited for), where ``spawn``/``forkserver``
-take ~0.5 s of imports before the first write, more than a whole pour job (~0.2 s).
+The process is *forked*: it starts in 2-4 ms with everything imported and the run's
+layout inherited, and writes one byte on a second pipe when the file is finished, ~1-2 ms
+after the close item (``close`` waits for that byte, not for the process's exit, which
+takes another 5-8 ms of unmapping what it inherited); ``spawn``/``forkserver`` would take
+~0.5 s of imports before the first write, more than a whole pour job (~0.15 s).
 A fork is safe here because the control loop's process runs one Python thread
 (checked: with other threads, e.g. in a Ray worker, the logger writes in-process
 instead), the child only touches its pipe, its file and pure-Python formatting, and
 SIGINT/SIGTERM are blocked around the fork and ignored in the child: the control process
 decides when the log ends. The child runs ``SCHED_BATCH`` (no wake-up preemption of the
 control loop) off the control process's CPU, with its inherited objects frozen for its
-garbage collector. The child is a daemon, ``close`` joins it (with a timeout),
-and when the control process dies the child sees the pipe's end, keeps everything it
-received and exits: no orphan, and a SIGKILL loses only the last batch (< 50 ms).
+garbage collector. The child is a daemon; ``close`` waits (with a timeout) for the finished
+file and ``reap`` for the exit (``run_task`` calls both). When the control process dies the
+child sees the pipe's end, keeps everything it received and exits: no orphan, and a
+SIGKILL loses only the last batch (< 50 ms).
 """
 
 from __future__ import annotations
