@@ -6,8 +6,6 @@ import time
 from collections.abc import Callable
 from pathlib import Path
 
-import numpy as np
-
 from hal.exceptions import MocapError
 from hal.mocap.session import MocapSession, read_session
 from hal.mocap_source import MocapFrame, MocapSource
@@ -93,7 +91,3 @@ class ReplaySource(MocapSource):
         poses = {name: rows[k] for name, rows in zip(self._names, self._rows)}
         self._index = k + 1
         return MocapFrame(k, t, poses)
-
-    def skip_to(self, t: float) -> None:
-        """Continue from the first frame at or after time ``t`` (s)."""
-        self._index = int(np.ceil(t * self.session.rate_hz - 1e-9))

@@ -72,11 +72,3 @@ def matrix_to_quat(R: FloatArray) -> list[float]:
 
     q = Rotation.from_matrix(R).as_quat()
     return (q if q[3] >= 0 else -q).tolist()
-
-
-def pose_matrix(pose: Sequence[float]) -> FloatArray:
-    """(4, 4) homogeneous transform of a pose ``[x, y, z, qx, qy, qz, qw]``."""
-    T = np.eye(4)
-    T[:3, :3] = quat_to_matrix(pose[3:7])
-    T[:3, 3] = pose[:3]
-    return T

@@ -17,7 +17,7 @@ from pathlib import Path
 import numpy as np
 
 from hal.demonstration import Demonstration, write_demonstration
-from hal.diff_ik import pose_error, solve_ik
+from hal.diff_ik import solve_ik
 from hal.mocap.session import MocapSession
 from hal.mocap_source import MocapFrame, MocapSource
 from hal.robot import Robot
@@ -191,8 +191,3 @@ def teach(
     if path is not None:
         logger.info("wrote %s (%d samples)", path, len(demo))
     return TeachResult(demo, cal, path)
-
-
-def final_error(robot: Robot, arm: str, target: np.ndarray) -> float:
-    """Position error (m) of ``arm``'s gripper from ``target`` (4, 4)."""
-    return float(np.linalg.norm(pose_error(robot.arm(arm).forward_kinematics(), target)[:3]))

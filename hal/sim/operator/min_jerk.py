@@ -33,8 +33,3 @@ def segments(
         out[after] = knots[i] + s[after] * (knots[i + 1] - knots[i])
         start += dur
     return out
-
-
-def total_time(durations: list[float], holds: list[float], final_hold: float) -> float:
-    """Length in s of a :func:`segments` motion ending with ``final_hold`` s at rest."""
-    return float(sum(durations) + sum(holds) + final_hold)
