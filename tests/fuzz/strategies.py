@@ -35,6 +35,7 @@ from scipy.spatial.transform import Rotation
 
 from hal.demonstration import Demonstration
 from hal.mocap.session import MocapSession
+from hal.testing.demonstrations import random_demonstration
 from orchestrator.schema.yaml_reader import read_yaml
 
 REPO = Path(__file__).resolve().parents[2]
@@ -621,24 +622,11 @@ def _times(cell: str, factor: float) -> str:
 
 
 # -- demonstrations --------------------------------------------------------------------------
-JOINTS = [f"right_{j}" for j in ("s0", "s1", "e0", "e1", "w0", "w1", "w2")]
-
-
 def small_demo(n: int = 12) -> Demonstration:
-    """A valid demonstration of ``n`` samples at 50 Hz."""
-    rng = np.random.default_rng(0)
+    """A valid demonstration of ``n`` samples at 50 Hz, orientations from scipy's
+    ``Rotation.random`` (seed 0)."""
     quat = Rotation.random(n, random_state=0).as_quat()
-    return Demonstration(
-        t=np.arange(n) * 0.02,
-        position=rng.normal(size=(n, 3)),
-        orientation=quat,
-        linear_velocity=rng.normal(size=(n, 3)),
-        angular_velocity=rng.normal(size=(n, 3)),
-        joint_names=list(JOINTS),
-        q=rng.normal(size=(n, 7)),
-        dq=rng.normal(size=(n, 7)),
-        metadata={"task": "fuzz", "seed": 0},
-    )
+    return random_demonstration(n, orientation=quat, metadata={"task": "fuzz", "seed": 0})
 
 
 def demo_messages(demo: Demonstration) -> dict[str, list[dict[str, Any]]]:

@@ -7,27 +7,13 @@ import pytest
 
 from hal.demonstration import Demonstration, read_demonstration, write_demonstration
 from hal.exceptions import DemonstrationError
+from hal.testing.demonstrations import random_demonstration
 
-
-def _demo(n: int = 30) -> Demonstration:
-    rng = np.random.default_rng(0)
-    quat = rng.normal(size=(n, 4))
-    quat /= np.linalg.norm(quat, axis=1, keepdims=True)
-    return Demonstration(
-        t=np.arange(n) * 0.02,
-        position=rng.normal(size=(n, 3)),
-        orientation=quat,
-        linear_velocity=rng.normal(size=(n, 3)),
-        angular_velocity=rng.normal(size=(n, 3)),
-        joint_names=[f"right_{j}" for j in ("s0", "s1", "e0", "e1", "w0", "w1", "w2")],
-        q=rng.normal(size=(n, 7)),
-        dq=rng.normal(size=(n, 7)),
-        metadata={"task": "grasp_bottle", "seed": 4, "mode": "cartesian"},
-    )
+METADATA = {"task": "grasp_bottle", "seed": 4, "mode": "cartesian"}
 
 
 def test_round_trip_keeps_every_field(tmp_path) -> None:
-    demo = _demo()
+    demo = random_demonstration(30, metadata=METADATA)
     back = read_demonstration(write_demonstration(tmp_path / "d.mcap", demo))
     for field in ("t", "position", "orientation", "linear_velocity", "angular_velocity", "q", "dq"):
         assert np.allclose(getattr(back, field), getattr(demo, field), atol=1e-9), field
@@ -49,7 +35,7 @@ def test_garbage_file_is_refused(tmp_path) -> None:
 
 
 def test_truncated_file_is_refused(tmp_path) -> None:
-    path = write_demonstration(tmp_path / "d.mcap", _demo(200))
+    path = write_demonstration(tmp_path / "d.mcap", random_demonstration(200, metadata=METADATA))
     data = path.read_bytes()
     path.write_bytes(data[: len(data) // 2])
     with pytest.raises(DemonstrationError, match=r"d\.mcap"):
@@ -57,7 +43,7 @@ def test_truncated_file_is_refused(tmp_path) -> None:
 
 
 def test_fields_of_the_wrong_shape_are_refused() -> None:
-    demo = _demo(5)
+    demo = random_demonstration(5, metadata=METADATA)
     with pytest.raises(
         DemonstrationError, match=r"'position': expected shape \(5, 3\), got \(4, 3\)"
     ):
