@@ -28,6 +28,7 @@ from orchestrator.schema.loader import LoadedTask
 from orchestrator.session import package_version
 from orchestrator.sweep.backend import Backend
 from orchestrator.sweep.errors import SweepError
+from orchestrator.sweep.git_state import git_state
 from orchestrator.sweep.seed_range import chunk_size, chunks, format_seeds
 from orchestrator.sweep.worker import ChunkJob, ChunkResult
 from orchestrator.sweep.world_record import WorldRecord
@@ -122,6 +123,8 @@ def run_sweep(options: SweepOptions, progress: ProgressFn | None = None) -> Swee
     loaded = load_task_file(options.task_path, list(options.overrides))
     workers = min(options.workers, len(options.seeds))
     backend = make_backend(options, workers)
+    # before anything is written: the sweep's own outputs may lie in the same work tree
+    git = git_state(Path(options.task_path).resolve().parent)
     started = datetime.now(timezone.utc).isoformat(timespec="seconds")
     out.mkdir(parents=True, exist_ok=True)
     snapshot = snapshot_models(loaded, out / "models")
@@ -169,6 +172,7 @@ def run_sweep(options: SweepOptions, progress: ProgressFn | None = None) -> Swee
     )
     summary["overrides"] = list(options.overrides)
     summary["version"] = package_version()
+    summary["git"] = git
     summary["run"] = {
         "backend": backend.name if options.ray is None else f"ray ({options.ray})",
         "workers": workers,

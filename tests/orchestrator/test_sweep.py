@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import json
 import os
+import shutil
 import signal
 import subprocess
 import sys
@@ -19,6 +20,7 @@ from orchestrator.schema.loader import load_task_file
 from orchestrator.session import run_task
 from orchestrator.sweep import SweepOptions, SweepResult, parse_seeds, run_sweep
 from orchestrator.sweep.errors import SweepError
+from orchestrator.sweep.git_state import git_state
 from orchestrator.sweep.seed_range import chunk_size, chunks
 
 from .conftest import cli, cli_env
@@ -84,8 +86,12 @@ def test_sweep_matches_in_process_runs_seed_by_seed(
     assert s["run"]["backend"] == "process" and s["run"]["workers"] == 2
 
 
-def test_summary_has_the_figures_the_report_renders(two_workers: SweepResult) -> None:
+def test_summary_has_the_figures_the_report_renders(
+    two_workers: SweepResult, pour_task: Path
+) -> None:
     s = json.loads(two_workers.summary_path.read_text())
+    # the task file's repository (null here unless the temporary folder lies in a work tree)
+    assert s["git"] == git_state(pour_task.parent)
     assert s == json.loads(json.dumps(two_workers.summary))
     assert set(s["time_per_state_s"]) >= {
         f"{state}.{stat}"
@@ -132,6 +138,56 @@ def test_a_world_that_raises_is_an_error_record_and_the_sweep_goes_on(
     assert all("cannot reach the glass offset" in e["error"] for e in s["errors"])
     errored = [r for r in res.records if r.errored]
     assert all(not r.success and r.glass_xy is None for r in errored)
+
+
+# -- the commit ---------------------------------------------------------------------------
+def _git(cwd: Path, *args: str) -> str:
+    """Run git hermetically (no user config needed, no hooks) in ``cwd``."""
+    config = ["-c", "user.name=test", "-c", "user.email=test@example.com",
+              "-c", "commit.gpgsign=false", "-c", "core.hooksPath=/dev/null"]
+    out = subprocess.run(["git", *config, *args], cwd=cwd, check=True, capture_output=True,
+                         text=True)
+    return out.stdout.strip()
+
+
+@pytest.mark.skipif(shutil.which("git") is None, reason="git is not installed")
+def test_git_state_is_the_commit_and_whether_the_tree_has_changes(tmp_path: Path) -> None:
+    (tmp_path / "tasks").mkdir()
+    task = tmp_path / "tasks" / "pour.yaml"
+    task.write_text("version: 1\n")
+    _git(tmp_path, "init", "-q")
+    _git(tmp_path, "add", ".")
+    _git(tmp_path, "commit", "-q", "-m", "first")
+    head = _git(tmp_path, "rev-parse", "HEAD")
+    assert git_state(task.parent) == {"commit": head, "dirty": False}
+    task.write_text("version: 2\n")
+    assert git_state(task.parent) == {"commit": head, "dirty": True}
+
+
+def test_git_state_is_null_without_git_or_a_repository(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    null = {"commit": None, "dirty": None}
+    monkeypatch.setenv("GIT_CEILING_DIRECTORIES", str(tmp_path))  # no repository above
+    plain = tmp_path / "plain"
+    plain.mkdir()
+    assert git_state(plain) == null
+    assert git_state(tmp_path / "missing") == null
+    if shutil.which("git") is not None:  # a repository without a commit
+        _git(plain, "init", "-q")
+        assert git_state(plain) == null
+    sleep = shutil.which("sleep")
+    monkeypatch.setenv("PATH", str(tmp_path / "nothing"))
+    assert git_state(plain) == null  # git not found
+    if os.name == "posix" and sleep is not None:  # a git that hangs is given up on
+        bin_dir = tmp_path / "bin"
+        bin_dir.mkdir()
+        (bin_dir / "git").write_text(f"#!/bin/sh\nexec {sleep} 30\n")
+        (bin_dir / "git").chmod(0o755)
+        monkeypatch.setenv("PATH", str(bin_dir))
+        t0 = time.perf_counter()
+        assert git_state(plain, timeout_s=0.2) == null
+        assert 0.2 <= time.perf_counter() - t0 < 5
 
 
 # -- the command line ---------------------------------------------------------------------
