@@ -5,10 +5,13 @@ MCAP logging) and the realtime factor of the whole pour job with full logging.
                                       [--compression none|lz4|zstd]
 
 Prints JSON: ``tick_us_median``, ``tick_us_p90``, ``realtime_factor`` (simulated seconds
-per wall second of the whole job, logging included: from the logger's start, which forks
-the writer process, to its close, which waits for the finished file; the median of the
+per wall second of the whole job, logging included: from the control loop's construction
+(the skills prepared for the control period), the logger's start, which forks the writer
+process, to its close, which waits for the finished file; the median of the
 runs, each in ``realtime_factor_runs``, so that one run slowed by another process on a
-shared machine does not decide it), the same with the in-process writer (``_inline``, the
+shared machine does not decide it; ``realtime_factor_aggregate`` is all runs' simulated
+time over all their wall time, ``realtime_factor_min`` the slowest run), the same with
+the in-process writer (``_inline``, the
 runs interleaved with the others; ``realtime_factor_ratio`` is process over inline) and
 the no-logging figures. Each run writes a new log file, as ``run-task`` does. When the
 task's demonstrations are missing, synthetic ones (minimum-jerk) are used and the JSON
@@ -70,11 +73,12 @@ def one_run(
     included), success and CPU time of the loop [s] of one run (``timers``: add the time
     spent in each part of the tick, in s)."""
     robot = build_robot(loaded.task.robot)
-    loop = ControlLoop(loaded, robot, train_runners(loaded))
+    runners = train_runners(loaded)  # loaded from the model cache (trained in the warm-up)
     logger = None
     clock = time.perf_counter
     cpu_start = time.thread_time()
     start = clock()
+    loop = ControlLoop(loaded, robot, runners)  # timed: it prepares the skills' tables
     if log is not None:
         info = {"task": loaded.task.name, "benchmark": True}
         logger = McapLogger.from_task(log, loop, info, loaded.task.logging, compression, writer)
@@ -173,6 +177,7 @@ def main() -> None:
         ticks: dict[str, list[float]] = defaultdict(list)
         factors: dict[str, list[float]] = defaultdict(list)
         sims: dict[str, float] = defaultdict(float)
+        walls: dict[str, float] = defaultdict(float)
         oks: dict[str, bool] = defaultdict(lambda: True)
         cpus: dict[str, list[float]] = defaultdict(list)
         writer_cpu = 0.0
@@ -190,6 +195,7 @@ def main() -> None:
                 ticks[label] += t
                 factors[label].append(s / w)
                 sims[label] += s
+                walls[label] += w
                 oks[label] = oks[label] and success
                 cpus[label].append(cpu / s)  # CPU s per simulated s
         for label, _, _ in variants:
@@ -198,6 +204,9 @@ def main() -> None:
             out[f"tick_us_p90{label}"] = round(times[int(0.9 * len(times))] * 1e6, 1)
             out[f"realtime_factor{label}"] = round(statistics.median(factors[label]), 1)
             out[f"realtime_factor_runs{label}"] = [round(f, 1) for f in factors[label]]
+            # all runs' simulated time over all their wall time, and the slowest run
+            out[f"realtime_factor_aggregate{label}"] = round(sims[label] / walls[label], 1)
+            out[f"realtime_factor_min{label}"] = round(min(factors[label]), 1)
             out[f"success{label}"] = oks[label]
             # on a shared machine the wall clock also counts the time other processes
             # hold the CPU: the best run's thread CPU time is the load-independent figure

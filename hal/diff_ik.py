@@ -111,8 +111,11 @@ class DifferentialIK:
         room_up = arm.upper - q
         near = np.minimum(room_low, room_up)
         margin = self.limit_margin
-        # min/max of 7 numbers: on a list, in a third of an array reduction's time
-        nearest = min(near.tolist())
+        # min/max of 7 numbers: on a list, in a third of an array reduction's time; a NaN
+        # (a broken measurement) must not be skipped by min(): it makes nearest NaN, so
+        # the result is NaN and the arm refuses it, as with numpy's reductions
+        nears = near.tolist()
+        nearest = min(nears) if math.isfinite(sum(nears)) else math.nan
         if nearest < margin:
             penalty = np.minimum(np.maximum((margin - near) / margin, 0.0), 1.0)
             w_inv = 1.0 / (self._w * (1.0 + 50.0 * penalty**2))
@@ -131,8 +134,10 @@ class DifferentialIK:
         qdot = JW.T @ _solve(A, twist)
         # hard limits: speed, then position within one period
         speed = np.abs(qdot)
-        ratio = max((speed / arm.velocity_limit).tolist())
-        fastest = max(speed.tolist())
+        ratios, speeds = (speed / arm.velocity_limit).tolist(), speed.tolist()
+        ratio, fastest = max(ratios), max(speeds)
+        if not math.isfinite(sum(speeds)):  # a NaN twist or Jacobian: NaN out, refused
+            return qdot * math.nan
         if ratio > 1.0:
             qdot = qdot / ratio
             fastest /= ratio

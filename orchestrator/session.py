@@ -111,18 +111,18 @@ def run_task(
         logger = McapLogger.from_task(
             path, loop, info, task.logging, writer="inline" if in_worker else "process"
         )
-        logger.attach(f"task/{loaded.path.name}", "application/yaml", loaded.text.encode())
-        for name, runner in runners.items():
-            logger.attach(
-                f"skills/{name}.json", "application/json", json.dumps(runner.params()).encode()
-            )
-        logger.flush()
-    if on_loop is not None:
-        on_loop(loop)
     stop = _StopFlag()
     stop.install()
     result: RunResult | None = None
     try:
+        if logger is not None:  # in the try: a failure here still finishes the log
+            logger.attach(f"task/{loaded.path.name}", "application/yaml", loaded.text.encode())
+            for name, runner in runners.items():
+                params = json.dumps(runner.params()).encode()
+                logger.attach(f"skills/{name}.json", "application/json", params)
+            logger.flush()
+        if on_loop is not None:
+            on_loop(loop)
         result = loop.run(realtime=realtime, should_stop=stop)
         return result, path
     except BaseException as err:

@@ -76,7 +76,8 @@ class StateRunner:
         self._dt = robot.dt
         self._max_track = spec.monitors.max_tracking_error_m
         self._holding = spec.monitors.holding
-        self._gripper = robot.gripper(spec.arm)
+        # looked up once, and only for a holding monitor (an arm may have no gripper)
+        self._gripper = robot.gripper(spec.arm) if self._holding is not None else None
         self._follow = spec.goal is not None and spec.goal.follow
         self.phase = "enter"
         self.phase_started = self.started
@@ -236,7 +237,7 @@ class StateRunner:
             self.arm.stop()
             return Ending("collision", f"the {self.spec.arm} arm's motion was refused (collision)")
         held = self._holding
-        if held is not None and self._gripper.holding != held:
+        if held is not None and self._gripper is not None and self._gripper.holding != held:
             self.arm.stop()
             return Ending("dropped", f"the {self.spec.arm} gripper no longer holds {held!r}")
         return None

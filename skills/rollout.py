@@ -102,11 +102,13 @@ class RolloutMixin:
         from its start until the schedule ends it (modulated geodesic pose skills, the
         control loop's case; others are left as they are).
 
-        Each tick of such a motion then looks its term up instead of querying the mixture:
-        the same numbers (:meth:`GMR.predict_one` at the same phases, the times summed in
-        the same order as :meth:`step` sums them), about 8 us less a tick. A step at any
-        other phase (another ``dt``, a motion past its schedule) queries the mixture.
-        ``dt`` is the robot's fixed control period, known before the first motion.
+        Each tick of such a motion then looks its term up instead of querying the mixture
+        (about 8 us less a tick); the table itself is one batch query of the mixture
+        (:meth:`GMR.predict`, ~0.1 ms for a 5 s motion at 100 Hz), whose numbers are those
+        of the per-tick query to ~1e-15 (a different summation order). The phases are the
+        times summed in the order :meth:`step` sums them, so every tick finds its own; a
+        step at any other phase (another ``dt``, a motion past its schedule) queries the
+        mixture. ``dt`` is the robot's fixed control period, known before the first motion.
         """
         if self._terms_model is self.model_ and self._terms_dt == dt:
             return  # ready
@@ -123,14 +125,16 @@ class RolloutMixin:
         steps = int(tau / dt) + 2
         if steps > 100_000:  # a period far below the skill's timescale: not worth a table
             return
-        predict = self.model_.predict_one
+        phases = []
         t = 0.0
         for _ in range(steps):
             if self._gamma(t / tau) <= 0.0:
                 break
-            z = (t + dt) / tau
-            terms[z] = predict(z).tolist()
+            phases.append((t + dt) / tau)
             t += dt
+        if phases:
+            values = self.model_.predict(np.array(phases)).tolist()
+            terms.update(zip(phases, values))
 
     def set_goal(self, goal: Any) -> None:
         """Change the goal, at any time (also during a motion); same layout as ``configure``."""

@@ -89,8 +89,11 @@ class PourModel:
         # most steps: the bottle is tilted less than the smallest threshold of any fill
         # level (less a margin for the rounding of the threshold's formula), so nothing
         # flows; the same answer as flow_rate's, without its calls
+        # (a fill level in [0, 1]: a bottle holding more than initial_ml has a threshold
+        # outside the two, and takes the full computation)
         tilt = math.acos(max(-1.0, min(1.0, float(bottle_pose[2, 2]))))
-        if tilt < math.radians(min(self.threshold_full_deg, self.threshold_empty_deg)) - 1e-9:
+        lowest = math.radians(min(self.threshold_full_deg, self.threshold_empty_deg)) - 1e-9
+        if tilt < lowest and 0.0 <= self.in_bottle <= self.initial_ml:
             return 0.0, False
         rate = self.flow_rate(bottle_pose)
         if rate <= 0.0:

@@ -60,7 +60,33 @@ def encode_batch(records: bytes | bytearray, items: list[Any]) -> bytes:
         raise TypeError(f"cannot send {type(obj).__name__} to the log writer")
 
     body = json.dumps(items, default=value, separators=(",", ":")).encode()
+    if b'"$' in body and _looks_like_ours(items):  # rare: data with our keys, escaped
+        raw.clear()
+        body = json.dumps(_escape(items), default=value, separators=(",", ":")).encode()
     return _LENGTHS.pack(len(records), len(raw)) + bytes(records) + bytes(raw) + body
+
+
+_OURS = ({"$b"}, {"$a", "shape"}, {"$d"})
+
+
+def _looks_like_ours(value: Any) -> bool:
+    """Whether a plain dict in ``value`` has exactly the keys the batch format uses."""
+    if isinstance(value, dict):
+        return value.keys() in _OURS or any(_looks_like_ours(v) for v in value.values())
+    if isinstance(value, (list, tuple)):
+        return any(_looks_like_ours(v) for v in value)
+    return False
+
+
+def _escape(value: Any) -> Any:
+    """``value`` with each such dict sent as ``{"$d": [[key, value], ...]}``."""
+    if isinstance(value, dict):
+        if value.keys() in _OURS:
+            return {"$d": [[k, _escape(v)] for k, v in value.items()]}
+        return {k: _escape(v) for k, v in value.items()}
+    if isinstance(value, (list, tuple)):
+        return [_escape(v) for v in value]
+    return value
 
 
 def decode_batch(data: bytes) -> tuple[bytes, list[Any]]:
@@ -71,13 +97,24 @@ def decode_batch(data: bytes) -> tuple[bytes, list[Any]]:
     base = start + n_records
     raw = memoryview(data)[base : base + n_raw]
 
+    def span(ref: Any, width: int) -> tuple[int, int]:
+        at, n = ref
+        if not (type(at) is int and type(n) is int and 0 <= at and 0 <= n):
+            raise ValueError(f"bad reference {ref!r} in a log batch")
+        if at + n * width > n_raw:
+            raise ValueError(f"reference {ref!r} past the batch's {n_raw} raw bytes")
+        return at, n
+
     def value(obj: dict[str, Any]) -> Any:
-        if "$b" in obj:
-            at, n = obj["$b"]
+        keys = obj.keys()
+        if keys == {"$b"}:
+            at, n = span(obj["$b"], 1)
             return bytes(raw[at : at + n])
-        if "$a" in obj:
-            at, n = obj["$a"]
+        if keys == {"$a", "shape"}:
+            at, n = span(obj["$a"], 8)
             return np.frombuffer(raw, dtype=np.float64, count=n, offset=at).reshape(obj["shape"])
+        if keys == {"$d"}:  # an escaped dict of the data
+            return dict(obj["$d"])
         return obj
 
     items = json.loads(data[base + n_raw :], object_hook=value)

@@ -353,8 +353,14 @@ class ProcessWriter:
         self._send()
 
     def reap(self, timeout: float) -> None:
-        """Wait up to ``timeout`` s for the process to exit (after :meth:`close`)."""
+        """Wait up to ``timeout`` s for the process to exit (after :meth:`close`); an exit
+        other than 0 after a finished file is logged (the file is complete)."""
         self.process.join(timeout)
+        code = self.process.exitcode
+        if code is None:
+            log.warning("the log writer process is still running %.0f s after the close", timeout)
+        elif code != 0:
+            log.warning("the log writer process exited with code %d after the file", code)
 
     def close(self, result: dict[str, Any] | None, quiet: bool = False) -> None:
         """Send the rest and the ``result`` metadata, wait for the finished file.

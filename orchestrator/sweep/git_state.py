@@ -15,6 +15,8 @@ from pathlib import Path
 
 log = logging.getLogger(__name__)
 
+#: variables that would point git at another repository than the folder's
+_REDIRECTS = ("GIT_DIR", "GIT_WORK_TREE", "GIT_INDEX_FILE")
 #: seconds each git command may take
 TIMEOUT_S = 5.0
 _SHA = re.compile(r"[0-9a-f]{40}([0-9a-f]{24})?")  # SHA-1 or SHA-256 object names
@@ -22,11 +24,10 @@ _SHA = re.compile(r"[0-9a-f]{40}([0-9a-f]{24})?")  # SHA-1 or SHA-256 object nam
 
 def _git(folder: Path, *args: str, timeout_s: float) -> str | None:
     """``git ARGS`` run in ``folder``: its standard output, or None if it did not succeed."""
-    env = {
-        **os.environ,
-        "GIT_OPTIONAL_LOCKS": "0",  # `git status` must not take the index lock of a busy tree
-        "GIT_TERMINAL_PROMPT": "0",
-    }
+    # the folder's own repository, whatever GIT_DIR or GIT_WORK_TREE say
+    env = {k: v for k, v in os.environ.items() if k not in _REDIRECTS}
+    env["GIT_OPTIONAL_LOCKS"] = "0"  # `git status` must not take the index lock of a busy tree
+    env["GIT_TERMINAL_PROMPT"] = "0"
     try:
         out = subprocess.run(
             ["git", *args],

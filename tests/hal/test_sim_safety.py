@@ -9,7 +9,7 @@ from hypothesis import strategies as st
 
 from hal.diff_ik import DifferentialIK
 from hal.events import EventKind
-from hal.exceptions import HalError
+from hal.exceptions import CommandError, HalError
 from hal.sim import SimBaxter, SimBaxterConfig
 from hal.testing.contract import collect, run
 
@@ -138,3 +138,48 @@ def test_broad_phase_gives_the_same_answers_as_the_pairwise_check() -> None:
         answers.append((checker.in_collision(q), checker.in_collision_pairwise(q)))
     assert all(a == b for a, b in answers)
     assert 50 < sum(a for a, _ in answers) < 390  # both outcomes are exercised
+
+
+@pytest.mark.parametrize("joint", range(7))
+def test_a_nan_joint_position_gives_a_velocity_the_arm_refuses(joint: int) -> None:
+    robot = SimBaxter()
+    arm = robot.arm("right")
+    ik = DifferentialIK(arm)
+    q = arm.positions()
+    J = arm.jacobian()  # as the control loop passes it: from the last good state
+    q[joint] = np.nan  # a broken measurement, wherever it sits in the vector
+    twist = np.array([0.1, 0.0, 0.0, 0.0, 0.0, 0.0])
+    qdot = ik.joint_velocities(twist, robot.dt, q=q, jacobian=J)
+    assert not np.isfinite(qdot).all()  # never a finite command that skipped a limit
+    with pytest.raises(CommandError):
+        arm.set_joint_velocities(qdot)
+
+
+def test_broad_phase_agrees_near_contact_and_on_the_table() -> None:
+    """Configurations on both sides of first contact (halving the way from a free
+    configuration to a colliding one), and arm links against the table only."""
+    robot = SimBaxter(SimBaxterConfig(glass_in_left=False))
+    checker = robot.collisions
+    assert checker is not None
+    rng = np.random.default_rng(5)
+    arms = [robot.sim_arm("left"), robot.sim_arm("right")]
+    free, hit = robot.q.copy(), None
+    table_only = near = 0
+    while near < 60:
+        q = robot.q.copy()
+        for arm in arms:
+            q[arm.sl] = rng.uniform(arm.lower, arm.upper)
+        if not checker.in_collision_pairwise(q):
+            free = q
+            continue
+        hit = q
+        a, b = free, hit
+        for _ in range(12):  # bisect toward the first contact
+            mid = 0.5 * (a + b)
+            pairwise = checker.in_collision_pairwise(mid)
+            assert checker.in_collision(mid) == pairwise
+            a, b = (a, mid) if pairwise else (mid, b)
+        near += 1
+        pairs = checker.colliding_pairs(b)
+        table_only += bool(pairs) and all("table" in (x, y) for x, y in pairs)
+    assert table_only > 0  # the table's box is among what the broad phase sees alone

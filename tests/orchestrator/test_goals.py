@@ -48,6 +48,30 @@ def test_offset_in_the_source_frame_uses_its_axes() -> None:
     assert np.allclose(goal[:3, 3], [0.1, 0, 0])
 
 
+def test_a_resolved_goal_is_reused_until_its_sources_move_and_is_read_only() -> None:
+    robot = SimBaxter()
+    resolver = GoalResolver(robot)
+    spec = GoalSpec.model_validate(
+        {"from": "bottle", "offset": [0, 0, 0.03], "orientation_from": "left_gripper"}
+    )
+    first = resolver.resolve(spec, np.eye(4))
+    assert resolver.resolve(spec, np.eye(4)) is first  # nothing moved: the same array
+    assert not first.flags.writeable
+    moved = robot.world.pose("bottle")
+    moved[:3, 3] += [0.02, -0.01, 0.0]
+    robot.world.set_pose("bottle", moved)  # someone moves the bottle
+    second = resolver.resolve(spec, np.eye(4))
+    assert np.allclose(second[:3, 3] - first[:3, 3], [0.02, -0.01, 0.0])
+    other = GoalSpec.model_validate({"from": "bottle", "offset": [0, 0, 0.10]})
+    assert resolver.resolve(other, np.eye(4))[2, 3] != second[2, 3]  # per spec
+    entry = np.eye(4)
+    relative = GoalSpec.model_validate({"from": "entry", "offset": [0.1, 0, 0]})
+    a = resolver.resolve(relative, entry)
+    entry2 = entry.copy()
+    entry2[0, 3] = 0.5  # another state entry
+    assert resolver.resolve(relative, entry2)[0, 3] == a[0, 3] + 0.5
+
+
 @settings(max_examples=50, deadline=None)
 @given(
     st.lists(st.floats(-1, 1), min_size=4, max_size=4).filter(

@@ -21,7 +21,7 @@ from orchestrator.control_loop import ControlLoop
 from orchestrator.logging.log_reader import read_log
 from orchestrator.logging.mcap_logger import McapLogger
 from orchestrator.logging.recover import recover_log
-from orchestrator.logging.writer_process import ProcessWriter
+from orchestrator.logging.writer_process import LogWriterError, ProcessWriter
 from orchestrator.schema.loader import load_task_file
 from orchestrator.session import run_task
 from orchestrator.skill_runner import train_runners
@@ -265,6 +265,30 @@ def test_a_writer_whose_control_process_vanishes_keeps_what_it_received(
     assert not recover_log(log, tmp_path / "fixed.mcap").complete
 
 
+def test_a_killed_writer_process_is_reported_when_the_log_closes(
+    pour_task: Path, tmp_path: Path
+) -> None:
+    loaded = load_task_file(pour_task)
+    loop = ControlLoop(loaded, build_robot(loaded.task.robot), train_runners(loaded))
+    log = tmp_path / "killed.mcap"
+    logger = McapLogger(log, loop, {"task": "pour"}, writer="process")
+    assert logger._process is not None
+    for _ in range(120):
+        loop.tick()
+    logger.flush()
+    deadline = time.monotonic() + 10.0
+    while log.stat().st_size < 10_000 and time.monotonic() < deadline:  # the chunk is out
+        time.sleep(0.01)
+    process = logger._process.process
+    os.kill(process.pid, signal.SIGKILL)  # the writer dies; the control loop goes on
+    process.join(10.0)
+    started = time.monotonic()
+    with pytest.raises(LogWriterError, match=r"died|failed"):
+        logger.close(loop.result())
+    assert time.monotonic() - started < 5.0  # reported, not waited out
+    assert len(read_log(log).topic("/robot/joint_states")) > 0  # what it wrote is kept
+
+
 def test_the_writer_process_falls_back_to_inline_when_threads_run(
     pour_task: Path, tmp_path: Path
 ) -> None:
@@ -333,3 +357,11 @@ def test_writer_pipe_batches_round_trip_bytes_arrays_and_every_float_bit() -> No
     np.testing.assert_array_equal(got[2][2][1], placements)
     with pytest.raises(TypeError, match="cannot send set"):
         encode_batch(b"", [{1, 2}])
+    # data that happens to use the format's own keys comes back as it was sent
+    odd = [[0, 3, {"x": {"$b": 1}, "y": b"raw", "z": {"$d": [1]}, "w": [{"$a": 5, "shape": 2}]}]]
+    assert decode_batch(encode_batch(b"", odd))[1] == odd[0:1] and odd[0][2]["y"] == b"raw"
+    # a reference outside the batch's raw bytes is refused, not read
+    batch = encode_batch(b"", [[0, 3, [b"abc"]]])
+    for bad in (b'"$b":[-3,2]', b'"$b":[0,99]', b'"$b":[0.5,1]'):
+        with pytest.raises(ValueError, match="reference"):
+            decode_batch(batch.replace(b'"$b":[0,3]', bad))

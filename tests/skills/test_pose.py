@@ -120,7 +120,7 @@ def test_the_float_step_of_a_pose_skill_gives_the_array_steps_numbers_bit_for_bi
         assert (a.phase, a.done) == (b.phase, b.done)
 
 
-def test_a_prepared_skill_steps_the_same_numbers_from_its_table(demos_pose) -> None:
+def test_a_prepared_skill_steps_the_numbers_of_the_mixture_from_its_table(demos_pose) -> None:
     T, Y = demos_pose
     plain = GMRDMP(formulation="modulated", orientation="geodesic").imitate(T, Y)
     tabled = GMRDMP(formulation="modulated", orientation="geodesic").imitate(T, Y)
@@ -143,7 +143,9 @@ def test_a_prepared_skill_steps_the_same_numbers_from_its_table(demos_pose) -> N
             plain.set_goal(Y[1, -1])
             tabled.set_goal(Y[1, -1])
         a, b = plain.step(dt=0.01), tabled.step(dt=0.01)
-        assert np.array_equal(a.pose, b.pose) and np.array_equal(a.twist, b.twist)
+        # the table is one batch query: the per-tick query's numbers but for rounding
+        np.testing.assert_allclose(b.pose, a.pose, rtol=0.0, atol=1e-12)
+        np.testing.assert_allclose(b.twist, a.twist, rtol=0.0, atol=1e-12)
     assert queries == []  # every term came from the table
     tabled.configure(start=Y[0, 0], goal=Y[0, -1])
     tabled.step(dt=0.013)  # another period: a phase not in the table, the mixture answers
