@@ -60,9 +60,6 @@ def encode_batch(records: bytes | bytearray, items: list[Any]) -> bytes:
         raise TypeError(f"cannot send {type(obj).__name__} to the log writer")
 
     body = json.dumps(items, default=value, separators=(",", ":")).encode()
-    if b'"$' in body and _looks_like_ours(items):  # rare: data with our keys, escaped
-        raw.clear()
-        body = json.dumps(_escape(items), default=value, separators=(",", ":")).encode()
     return _LENGTHS.pack(len(records), len(raw)) + bytes(records) + bytes(raw) + body
 
 
@@ -78,15 +75,21 @@ def _looks_like_ours(value: Any) -> bool:
     return False
 
 
-def _escape(value: Any) -> Any:
-    """``value`` with each such dict sent as ``{"$d": [[key, value], ...]}``."""
+def _escaped(value: Any) -> Any:
     if isinstance(value, dict):
         if value.keys() in _OURS:
-            return {"$d": [[k, _escape(v)] for k, v in value.items()]}
-        return {k: _escape(v) for k, v in value.items()}
+            return {"$d": [[k, _escaped(v)] for k, v in value.items()]}
+        return {k: _escaped(v) for k, v in value.items()}
     if isinstance(value, (list, tuple)):
-        return [_escape(v) for v in value]
+        return [_escaped(v) for v in value]
     return value
+
+
+def escape(value: Any) -> Any:
+    """Free-form data (a HAL event's ``data``) made safe for a batch: a dict with exactly
+    the keys the format uses for its references is sent as ``{"$d": [[key, value], ...]}``
+    and comes back as it was. The framework's own items never need it."""
+    return _escaped(value) if _looks_like_ours(value) else value
 
 
 def decode_batch(data: bytes) -> tuple[bytes, list[Any]]:

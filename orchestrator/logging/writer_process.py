@@ -65,6 +65,7 @@ from orchestrator.logging.log_formatter import (
     WORLD,
     WriterSetup,
     encode_batch,
+    escape,
     writer_main,
 )
 from orchestrator.machine import TransitionRecord
@@ -258,7 +259,8 @@ class ProcessWriter:
     def on_event(self, event: Event) -> None:
         """Queue a HAL event."""
         text = f"[{event.kind.value}] {event.message}"
-        self._put(EVENT, (event.time, LEVELS.get(event.kind, 2), event.source, text, event.data))
+        data = escape(event.data)  # free-form: it may use the batch format's own keys
+        self._put(EVENT, (event.time, LEVELS.get(event.kind, 2), event.source, text, data))
 
     def on_tick(self, loop: ControlLoop) -> None:
         """Copy the tick's numbers (decimated to the configured rates)."""

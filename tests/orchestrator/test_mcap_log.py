@@ -339,7 +339,7 @@ def test_ctrl_c_on_the_terminal_group_spares_the_writer_process(
 
 
 def test_writer_pipe_batches_round_trip_bytes_arrays_and_every_float_bit() -> None:
-    from orchestrator.logging.log_formatter import decode_batch, encode_batch
+    from orchestrator.logging.log_formatter import decode_batch, encode_batch, escape
 
     records = np.array([0.1, -0.0, 1e-300, np.pi]).tobytes()
     placements = np.arange(32, dtype=np.float64).reshape(2, 4, 4) / 3.0
@@ -357,9 +357,10 @@ def test_writer_pipe_batches_round_trip_bytes_arrays_and_every_float_bit() -> No
     np.testing.assert_array_equal(got[2][2][1], placements)
     with pytest.raises(TypeError, match="cannot send set"):
         encode_batch(b"", [{1, 2}])
-    # data that happens to use the format's own keys comes back as it was sent
-    odd = [[0, 3, {"x": {"$b": 1}, "y": b"raw", "z": {"$d": [1]}, "w": [{"$a": 5, "shape": 2}]}]]
-    assert decode_batch(encode_batch(b"", odd))[1] == odd[0:1] and odd[0][2]["y"] == b"raw"
+    # event data that happens to use the format's own keys comes back as it was sent
+    odd = {"x": {"$b": 1}, "y": b"raw", "z": {"$d": [1]}, "w": [{"$a": 5, "shape": 2}]}
+    assert decode_batch(encode_batch(b"", [[0, 3, escape(odd)]]))[1] == [[0, 3, odd]]
+    assert escape(first) is first  # the framework's own items pass as they are
     # a reference outside the batch's raw bytes is refused, not read
     batch = encode_batch(b"", [[0, 3, [b"abc"]]])
     for bad in (b'"$b":[-3,2]', b'"$b":[0,99]', b'"$b":[0.5,1]'):
