@@ -69,6 +69,7 @@ class LinkFrames:
         self._moving = self._all & self._moving_links()
         self._fmt_all = self._format(pairs, self._all)
         self._fmt_moving = self._format(pairs, self._moving)
+        self._fmt_data: Any = None  # the formatter's own Pinocchio data (see _joint_plan)
         self._fast = self._joint_plan(pairs)
 
     @staticmethod
@@ -127,6 +128,9 @@ class LinkFrames:
         )
         parents_inv = np.linalg.inv(F[[parent[c] for c in moving]])
         joints = [joint[c] for c in moving]
+        # with the configuration at hand, a sample is just that vector: whoever formats
+        # the message (the log's writer process) runs the forward kinematics on its own data
+        self._fmt_data = model.createData() if idx_q is not None else None
         return (data, joints, parents_inv, F[moving], items_all, item_fmts, idx_q)
 
     def _moving_links(self) -> np.ndarray:
@@ -187,11 +191,19 @@ class LinkFrames:
         p = np.einsum("nji,nj->ni", Rp, T[:, :3, 3] - P[:, :3, 3])
         return p, quats_from_matrices(R)
 
-    def _joint_sample(self) -> tuple[list[int], FloatArray | None]:
+    def _joint_sample(self) -> tuple[Any, Any]:
+        """``("q", the configuration)`` when the robot exposes it (the formatter computes
+        the placements), else :meth:`_placements` from the robot's own data."""
+        if self._fmt_data is not None:
+            return ("q", np.array(self.robot.q))  # type: ignore[attr-defined]
+        return self._placements(None, self._fast[0])  # type: ignore[index]
+
+    def _placements(self, q: FloatArray | None, data: Any) -> tuple[list[int], FloatArray | None]:
         """The moving links whose joint value changed since the last sample, and their
-        joints' placements ``liMi`` ((k, 4, 4), None when none changed)."""
-        data, joints, _, _, _, _, idx_q = self._fast  # type: ignore[misc]
-        values = None if idx_q is None else self.robot.q[idx_q].tolist()  # type: ignore[attr-defined]
+        joints' placements ``liMi`` ((k, 4, 4), None when none changed), from ``data``
+        (after the forward kinematics of ``q``, when given)."""
+        _, joints, _, _, _, _, idx_q = self._fast  # type: ignore[misc]
+        values = None if q is None or idx_q is None else q[idx_q].tolist()
         last = self._last_q
         if values is None or last is None:
             changed = list(range(len(joints)))
@@ -204,6 +216,10 @@ class LinkFrames:
         self._last_q = values
         if not changed:
             return changed, None
+        if q is not None:
+            import pinocchio as pin
+
+            pin.forwardKinematics(self._pin[0], data, q)  # type: ignore[index]
         liMi = data.liMi
         return changed, np.array([liMi[joints[n]].homogeneous for n in changed])
 
@@ -235,8 +251,9 @@ class LinkFrames:
 
     def sample(self, everything: bool = True) -> tuple[Any, Any]:
         """The numbers :meth:`format` needs (read from the robot now): with Pinocchio the
-        changed joints and their placements, otherwise the links' relative poses. A
-        process writing the log elsewhere formats them with its copy of this object."""
+        configuration (or, without one, the changed joints and their placements),
+        otherwise the links' relative poses. A process writing the log elsewhere formats
+        them with its copy of this object."""
         if self._fast is not None:
             return self._joint_sample()
         return self.relative(self._all if everything else self._moving)
@@ -244,6 +261,8 @@ class LinkFrames:
     def format(self, ns: int, everything: bool, sample: tuple[Any, Any]) -> bytes:
         """The message of a :meth:`sample` taken with the same ``everything``."""
         if self._fast is not None:
+            if isinstance(sample[0], str):  # ("q", configuration)
+                sample = self._placements(np.asarray(sample[1], dtype=float), self._fmt_data)
             return self._joint_format(ns, everything, *sample)
         p, q = sample
         sec, nsec = stamp(ns)

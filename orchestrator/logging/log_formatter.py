@@ -20,7 +20,7 @@ import os
 import signal
 import struct
 import time as wall
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from multiprocessing.connection import Connection
 from typing import IO, Any
 
@@ -172,6 +172,8 @@ class WriterSetup:
     chunk_size: int
     compression: str
     links: LinkFrames | None
+    #: the robot's grippers, in the order of a world sample
+    grippers: list[str] = field(default_factory=list)
 
     @property
     def record_size(self) -> int:
@@ -256,7 +258,7 @@ class LogFormatter:
         if kind == STRING:
             self._strings.append(payload)
         elif kind == WORLD:
-            self._world(*payload)
+            self._world_sample(*payload)
         elif kind == LINKS:
             t, everything, (first, second) = payload
             self._links(off + round(t * 1e9), everything, (first, second))
@@ -328,6 +330,25 @@ class LogFormatter:
                 reference,
             )
             write("/task/status", "task.Status", ns, status.encode())
+
+    def _world_sample(self, blob: bytes, strings: list[str | None]) -> None:
+        """A world sample (``ProcessWriter._world``): ``blob`` is float64 time, liquid (in
+        the bottle, poured, spilled), each gripper's width and moving flag, then the
+        bottle's and the glass's (4, 4) poses; ``strings``: what each gripper holds, then
+        who holds the bottle and the glass."""
+        sides = self.setup.grippers
+        n = 4 + 2 * len(sides)
+        nums = struct.unpack_from(f"<{n}d", blob)
+        grippers = {
+            side: {"width": w, "holding": strings[i], "moving": moving != 0.0}
+            for i, (side, w, moving) in enumerate(zip(sides, nums[4::2], nums[5::2]))
+        }
+        size = 8 * 16
+        objects = [
+            (blob[8 * n + size * k : 8 * n + size * (k + 1)], strings[len(sides) + k])
+            for k in range(2)
+        ]
+        self._world(nums[0], objects, (nums[1], nums[2], nums[3]), grippers)
 
     def _world(
         self,

@@ -163,7 +163,10 @@ class ProcessWriter:
             chunk_size=chunk_size,
             compression=compression,
             links=links,
+            grippers=list(robot.grippers),
         )
+        self._gripper_views = [robot.grippers[side] for side in self.setup.grippers]
+        self._world_fmt = f"<{4 + 2 * len(self._gripper_views)}d"
         self._sliced = sliced
         self._record_bytes = 8 * self.setup.record_size
         self._zeros = [bytes(8 * n) for n in n_joints]
@@ -321,18 +324,21 @@ class ProcessWriter:
         self._n += 1
 
     def _world(self) -> None:
+        """The world sample as one float64 blob and its strings (see the formatter's
+        ``_world_sample``): one raw region entry a sample instead of a dozen JSON values."""
         robot = self.robot
         world = robot.world
         liquid = world.liquid()
-        grippers = {
-            side: {"width": g.width, "holding": g.holding, "moving": g.is_moving}
-            for side, g in robot.grippers.items()
-        }
-        objects = [(world.pose(n).tobytes(), world.attached_to(n)) for n in ("bottle", "glass")]
-        self._put(
-            WORLD,
-            (robot.time, objects, (liquid.in_bottle, liquid.poured, liquid.spilled), grippers),
-        )
+        nums = [robot.time, liquid.in_bottle, liquid.poured, liquid.spilled]
+        strings: list[str | None] = []
+        for g in self._gripper_views:
+            nums += (g.width, 1.0 if g.is_moving else 0.0)
+            strings.append(g.holding)
+        blob = struct.pack(self._world_fmt, *nums)
+        for name in ("bottle", "glass"):
+            blob += world.pose(name).tobytes()
+            strings.append(world.attached_to(name))
+        self._put(WORLD, (blob, strings))
 
     def _link_sample(self) -> None:
         if self._links is not None:
