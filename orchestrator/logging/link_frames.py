@@ -7,7 +7,11 @@ Foxglove animates a URDF from a transform tree: each link relative to its parent
 Computing 57 relative poses one by one costs about 1.5 ms; this module does it batched in
 numpy (one ``einsum`` for the rotations, a vectorised matrix-to-quaternion) and formats the
 whole message with one precompiled ``%`` string. With a Pinocchio-backed robot (the
-simulator's ``model``/``data``) the link poses are read straight from Pinocchio.
+simulator's ``model``/``data``) the link poses come from Pinocchio: when the robot exposes
+its configuration ``q``, a sample is a copy of it and the formatter runs the forward
+kinematics on its own data (in the log's writer process, off the control thread), so
+``/tf`` is that of ``robot.q``; otherwise the joint placements are read from the robot's
+data.
 """
 
 from __future__ import annotations
@@ -84,7 +88,8 @@ class LinkFrames:
         constant, formatted once into the message templates. A moving link sits one joint
         below its parent link, so its transform is ``F_p^-1 liMi[j] F_c`` (``F``: the links'
         constant placements on their joints, ``liMi[j]``: the joint's placement in its
-        parent joint, which the robot's forward kinematics keeps up to date). None (use
+        parent joint, from the forward kinematics of the sampled ``q``, or the robot's own
+        data when it has no ``q``). None (use
         the link poses) without Pinocchio or when a moving link is not one joint below its
         parent.
         """

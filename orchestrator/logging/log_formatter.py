@@ -20,7 +20,7 @@ import os
 import signal
 import struct
 import time as wall
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from multiprocessing.connection import Connection
 from typing import IO, Any
 
@@ -42,7 +42,9 @@ _LENGTHS = struct.Struct("<QQ")
 
 def encode_batch(records: bytes | bytearray, items: list[Any]) -> bytes:
     """One batch for the pipe: ``records`` (float64 rows) and ``items`` (JSON values,
-    bytes, float64 arrays, numpy scalars; tuples arrive as lists)."""
+    bytes, float64 arrays, numpy scalars; tuples arrive as lists). A dict whose keys are
+    exactly the format's own (``$b``, ``$a`` and ``shape``, ``$d``) must go through
+    :func:`escape` first: the framework's items have none, a HAL event's data may."""
     raw = bytearray()
 
     def value(obj: Any) -> Any:
@@ -173,7 +175,7 @@ class WriterSetup:
     compression: str
     links: LinkFrames | None
     #: the robot's grippers, in the order of a world sample
-    grippers: list[str] = field(default_factory=list)
+    grippers: list[str]
 
     @property
     def record_size(self) -> int:

@@ -316,8 +316,8 @@ class McapLogger:
             b'"poured_ml":%.4f,"spilled_ml":%.4f}'
             % (t, liquid.in_bottle, liquid.poured, liquid.spilled),
         )
-        grippers = {
-            side: {"width": g.width, "holding": g.holding, "moving": g.is_moving}
+        grippers = {  # as numbers and flags (the writer process sends them so)
+            side: {"width": float(g.width), "holding": g.holding, "moving": bool(g.is_moving)}
             for side, g in robot.grippers.items()
         }
         self._write(

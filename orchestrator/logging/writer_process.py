@@ -165,8 +165,8 @@ class ProcessWriter:
             links=links,
             grippers=list(robot.grippers),
         )
-        self._gripper_views = [robot.grippers[side] for side in self.setup.grippers]
-        self._world_fmt = f"<{4 + 2 * len(self._gripper_views)}d"
+        self._gripper_sides = self.setup.grippers
+        self._world_fmt = f"<{4 + 2 * len(self._gripper_sides)}d"
         self._sliced = sliced
         self._record_bytes = 8 * self.setup.record_size
         self._zeros = [bytes(8 * n) for n in n_joints]
@@ -331,12 +331,14 @@ class ProcessWriter:
         liquid = world.liquid()
         nums = [robot.time, liquid.in_bottle, liquid.poured, liquid.spilled]
         strings: list[str | None] = []
-        for g in self._gripper_views:
-            nums += (g.width, 1.0 if g.is_moving else 0.0)
+        grippers = robot.grippers
+        for side in self._gripper_sides:
+            g = grippers[side]
+            nums += (float(g.width), 1.0 if g.is_moving else 0.0)
             strings.append(g.holding)
         blob = struct.pack(self._world_fmt, *nums)
         for name in ("bottle", "glass"):
-            blob += world.pose(name).tobytes()
+            blob += np.asarray(world.pose(name), dtype=np.float64).tobytes()
             strings.append(world.attached_to(name))
         self._put(WORLD, (blob, strings))
 

@@ -78,3 +78,20 @@ def test_links_recomputed_only_when_their_joint_moved_are_still_exact(
     assert [t["child_frame_id"] for t in full] == [
         t["child_frame_id"] for t in _transforms(frames, True, fast=False)
     ]
+
+
+def test_a_sample_formatted_by_another_copy_matches_a_fresh_message() -> None:
+    """The writer process formats the control side's samples with its own copy (its own
+    last joint values and cached texts); after the joints move, the result is still what
+    a fresh builder writes."""
+    robot = SimBaxter()
+    control_side, writer_side = LinkFrames(robot), LinkFrames(robot)
+    ns = 1_700_000_000_000_000_000
+    first = writer_side.format(ns, True, control_side.sample(True))
+    assert first == LinkFrames(robot).message(ns, True)
+    right = robot.arm("right")
+    for k in range(1, 4):
+        right.set_joint_velocities(np.array([0.2, 0.0, -0.1, 0.3, 0.0, 0.0, 0.0]) * k)
+        robot.step()
+        got = writer_side.format(ns + k, False, control_side.sample(False))
+        assert got == LinkFrames(robot).message(ns + k, False)
