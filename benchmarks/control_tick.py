@@ -1,7 +1,7 @@
 """Benchmark of the control loop: one tick (both arms: skill step, IK, sim step, checks,
 MCAP logging) and the realtime factor of the whole pour job with full logging.
 
-    python benchmarks/control_tick.py [--task tasks/pour.yaml] [--runs 5] [--set KEY=VALUE]
+    python benchmarks/control_tick.py [--task tasks/pour.yaml] [--runs 9] [--set KEY=VALUE]
                                       [--compression none|lz4|zstd]
 
 Prints JSON: ``tick_us_median``, ``tick_us_p90``, ``realtime_factor`` (simulated seconds
@@ -159,7 +159,7 @@ def breakdown(
 def main() -> None:
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     p.add_argument("--task", type=Path, default=ROOT / "tasks" / "pour.yaml")
-    p.add_argument("--runs", type=int, default=5)
+    p.add_argument("--runs", type=int, default=9)
     p.add_argument("--set", dest="overrides", action="append", default=[])
     p.add_argument("--compression", choices=["none", "lz4", "zstd"], default="none")
     args = p.parse_args()
