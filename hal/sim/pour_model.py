@@ -58,9 +58,13 @@ class PourModel:
 
     def flow_rate(self, bottle_pose: FloatArray) -> float:
         """Outflow in ml/s at this pose (0 below the threshold or when empty)."""
+        return self._rate_at(self.tilt(bottle_pose))
+
+    def _rate_at(self, tilt: float) -> float:
+        """:meth:`flow_rate` at a tilt of ``tilt`` rad."""
         if self.in_bottle <= 0.0:
             return 0.0
-        excess = self.tilt(bottle_pose) - self.threshold()
+        excess = tilt - self.threshold()
         return self.rate_ml_per_s_rad * excess if excess > 0.0 else 0.0
 
     def lands_in_glass(
@@ -86,16 +90,14 @@ class PourModel:
         glass_height: float,
     ) -> tuple[float, bool]:
         """Advance ``dt`` s. Returns (ml that left the bottle, whether it went in the glass)."""
+        tilt = self.tilt(bottle_pose)
         # most steps: the bottle is tilted less than the smallest threshold of any fill
-        # level (less a margin for the rounding of the threshold's formula), so nothing
-        # flows; the same answer as flow_rate's, without its calls
-        # (a fill level in [0, 1]: a bottle holding more than initial_ml has a threshold
-        # outside the two, and takes the full computation)
-        tilt = math.acos(max(-1.0, min(1.0, float(bottle_pose[2, 2]))))
+        # level in [0, 1] (less a margin for the rounding of the threshold's formula), so
+        # nothing flows: the same answer as the threshold's, without computing it
         lowest = math.radians(min(self.threshold_full_deg, self.threshold_empty_deg)) - 1e-9
         if tilt < lowest and 0.0 <= self.in_bottle <= self.initial_ml:
             return 0.0, False
-        rate = self.flow_rate(bottle_pose)
+        rate = self._rate_at(tilt)
         if rate <= 0.0:
             return 0.0, False
         out = min(self.in_bottle, rate * dt)

@@ -136,6 +136,9 @@ class LinkFrames:
         # with the configuration at hand, a sample is just that vector: whoever formats
         # the message (the log's writer process) runs the forward kinematics on its own data
         self._fmt_data = model.createData() if idx_q is not None else None
+        import pinocchio as pin  # importable: _pinocchio_ids found it
+
+        self._forward_kinematics = pin.forwardKinematics
         return (data, joints, parents_inv, F[moving], items_all, item_fmts, idx_q)
 
     def _moving_links(self) -> np.ndarray:
@@ -222,9 +225,7 @@ class LinkFrames:
         if not changed:
             return changed, None
         if q is not None:
-            import pinocchio as pin
-
-            pin.forwardKinematics(self._pin[0], data, q)  # type: ignore[index]
+            self._forward_kinematics(self._pin[0], data, q)  # type: ignore[index]
         liMi = data.liMi
         return changed, np.array([liMi[joints[n]].homogeneous for n in changed])
 
