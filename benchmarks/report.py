@@ -21,7 +21,6 @@ import argparse
 import os
 import platform
 import shutil
-import subprocess
 import sys
 import time
 from datetime import datetime, timezone
@@ -40,6 +39,7 @@ from benchmarks.report_sections.common import (  # noqa: E402
     scrub,
     shrink_pngs,
 )
+from orchestrator.sweep.git_state import run_git  # noqa: E402
 
 
 def git_commit() -> str:
@@ -48,9 +48,7 @@ def git_commit() -> str:
     sections run."""
 
     def git(*args: str) -> str:
-        out = subprocess.run(["git", *args], cwd=REPO, capture_output=True, text=True,
-                             check=False)
-        return out.stdout.strip()
+        return (run_git(REPO, *args) or "").strip()
 
     sha = git("rev-parse", "--short=12", "HEAD") or "unknown"
     branch = git("rev-parse", "--abbrev-ref", "HEAD")

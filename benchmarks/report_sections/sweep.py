@@ -16,12 +16,12 @@ from __future__ import annotations
 
 import json
 import shutil
-import subprocess
 from datetime import datetime, timezone
 from pathlib import Path
 from typing import Any
 
 from benchmarks.report_sections.common import REPO, Context, Section, fmt, scrub, table
+from orchestrator.sweep.git_state import run_git
 
 TITLE = "6. Sweep at scale (run-task sweep)"
 #: where ``run-task sweep`` saves the summary the report reads by default
@@ -61,8 +61,7 @@ def _find(flat: dict[str, Any], names: tuple[str, ...]) -> tuple[str, Any] | Non
 
 
 def _git(*args: str) -> str:
-    out = subprocess.run(["git", *args], cwd=REPO, capture_output=True, text=True, check=False)
-    return out.stdout.strip() if out.returncode == 0 else ""
+    return (run_git(REPO, *args) or "").strip()
 
 
 def provenance(summary: dict[str, Any], path: Path) -> str:

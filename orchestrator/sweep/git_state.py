@@ -22,8 +22,9 @@ TIMEOUT_S = 5.0
 _SHA = re.compile(r"[0-9a-f]{40}([0-9a-f]{24})?")  # SHA-1 or SHA-256 object names
 
 
-def _git(folder: Path, *args: str, timeout_s: float) -> str | None:
-    """``git ARGS`` run in ``folder``: its standard output, or None if it did not succeed."""
+def run_git(folder: str | Path, *args: str, timeout_s: float = TIMEOUT_S) -> str | None:
+    """``git ARGS`` run in ``folder``: its standard output, or None if it did not succeed
+    (no git, no repository, an error, a timeout; the report's provenance uses it too)."""
     # the folder's own repository, whatever GIT_DIR or GIT_WORK_TREE say
     env = {k: v for k, v in os.environ.items() if k not in _REDIRECTS}
     env["GIT_OPTIONAL_LOCKS"] = "0"  # `git status` must not take the index lock of a busy tree
@@ -61,9 +62,9 @@ def git_state(folder: str | Path, timeout_s: float = TIMEOUT_S) -> dict[str, str
     status cannot be read.
     """
     folder = Path(folder)
-    head = _git(folder, "rev-parse", "HEAD", timeout_s=timeout_s)
+    head = run_git(folder, "rev-parse", "HEAD", timeout_s=timeout_s)
     commit = head.strip() if head is not None else None
     if commit is None or not _SHA.fullmatch(commit):
         return {"commit": None, "dirty": None}
-    status = _git(folder, "status", "--porcelain", timeout_s=timeout_s)
+    status = run_git(folder, "status", "--porcelain", timeout_s=timeout_s)
     return {"commit": commit, "dirty": None if status is None else bool(status.strip())}
