@@ -63,6 +63,17 @@ def _one_line(err: str, path: Path) -> None:
     assert lines[0].startswith(f"run-task: {path}") or lines[0].startswith(str(path)), err
 
 
+def _validate(args: list[str], path: Path, capsys: pytest.CaptureFixture[str]) -> int:
+    """``run-task ARGS``: exit 0 (valid) or 2 (one line naming ``path``), no traceback."""
+    code = main(args)
+    err = capsys.readouterr().err
+    assert "Traceback" not in err
+    assert code in (0, 2), err
+    if code == 2:
+        _one_line(err, path)
+    return code
+
+
 @examples(60)
 @given(raw=task_bytes())
 def test_validate_never_prints_a_traceback(
@@ -71,12 +82,7 @@ def test_validate_never_prints_a_traceback(
     capsys.readouterr()
     path = folder / "task.yaml"
     path.write_bytes(raw)
-    code = main([str(path), "--validate", "--quiet"])
-    err = capsys.readouterr().err
-    assert "Traceback" not in err
-    assert code in (0, 2), err
-    if code == 2:
-        _one_line(err, path)
+    _validate([str(path), "--validate", "--quiet"], path, capsys)
 
 
 @examples(60)
@@ -87,13 +93,8 @@ def test_bad_numbers_in_a_well_formed_file_are_invalid_input_or_valid(
     capsys.readouterr()
     path = folder / "numbers.yaml"
     path.write_text(yaml.safe_dump(data))
-    code = main([str(path), "--validate", "--quiet"])
-    err = capsys.readouterr().err
-    assert "Traceback" not in err
-    assert code in (0, 2), err
+    code = _validate([str(path), "--validate", "--quiet"], path, capsys)
     event("valid" if code == 0 else "invalid")
-    if code == 2:
-        _one_line(err, path)
 
 
 @examples(60)
@@ -112,12 +113,7 @@ def test_overrides_are_applied_or_refused_with_the_field(
         load_task_file(path, sets)
     except TaskFileError as err:
         assert str(err).startswith(str(path))
-    code = main(args)
-    err = capsys.readouterr().err
-    assert "Traceback" not in err
-    assert code in (0, 2), err
-    if code == 2:
-        _one_line(err, path)
+    _validate(args, path, capsys)
 
 
 @examples(3)

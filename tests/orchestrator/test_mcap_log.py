@@ -245,17 +245,24 @@ def test_run_task_logs_through_a_writer_process_that_is_gone_afterwards(
     assert path is not None and read_log(path).result["outcome"] == result.outcome
 
 
+def _process_log_after(pour_task: Path, log: Path, ticks: int) -> tuple[ControlLoop, McapLogger]:
+    """The pour job's loop after ``ticks`` ticks logged by a writer process, flushed."""
+    loaded = load_task_file(pour_task)
+    loop = ControlLoop(loaded, build_robot(loaded.task.robot), train_runners(loaded))
+    logger = McapLogger(log, loop, {"task": "pour"}, writer="process")
+    assert logger._process is not None
+    for _ in range(ticks):
+        loop.tick()
+    logger.flush()  # everything sent
+    return loop, logger
+
+
 def test_a_writer_whose_control_process_vanishes_keeps_what_it_received(
     pour_task: Path, tmp_path: Path
 ) -> None:
-    loaded = load_task_file(pour_task)
-    loop = ControlLoop(loaded, build_robot(loaded.task.robot), train_runners(loaded))
     log = tmp_path / "orphaned.mcap"
-    logger = McapLogger(log, loop, {"task": "pour"}, writer="process")
+    _, logger = _process_log_after(pour_task, log, 150)
     assert logger._process is not None
-    for _ in range(150):
-        loop.tick()
-    logger.flush()  # everything sent
     logger._process._conn.close()  # as when the control process dies: the pipe ends
     logger._process.process.join(10.0)
     assert logger._process.process.exitcode == 0
@@ -268,14 +275,9 @@ def test_a_writer_whose_control_process_vanishes_keeps_what_it_received(
 def test_a_killed_writer_process_is_reported_when_the_log_closes(
     pour_task: Path, tmp_path: Path
 ) -> None:
-    loaded = load_task_file(pour_task)
-    loop = ControlLoop(loaded, build_robot(loaded.task.robot), train_runners(loaded))
     log = tmp_path / "killed.mcap"
-    logger = McapLogger(log, loop, {"task": "pour"}, writer="process")
+    loop, logger = _process_log_after(pour_task, log, 120)
     assert logger._process is not None
-    for _ in range(120):
-        loop.tick()
-    logger.flush()
     deadline = time.monotonic() + 10.0
     while log.stat().st_size < 10_000 and time.monotonic() < deadline:  # the chunk is out
         time.sleep(0.01)
