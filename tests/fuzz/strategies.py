@@ -29,7 +29,7 @@ from typing import Any
 
 import numpy as np
 import yaml
-from hypothesis import HealthCheck, Phase, settings
+from hypothesis import HealthCheck, Phase, event, settings
 from hypothesis import strategies as st
 from scipy.spatial.transform import Rotation
 
@@ -61,6 +61,23 @@ FUZZ = settings(
 def examples(n: int) -> settings:
     """:data:`FUZZ` with ``n`` examples (times ``FUZZ_SCALE``)."""
     return settings(FUZZ, max_examples=max(1, round(n * SCALE)))
+
+
+def read_or_refused(
+    path: Path, raw: bytes, read: Callable[[Path], Any], error: type[Exception]
+) -> Any:
+    """``raw`` written to ``path`` and read back with ``read``: what it returns, or None
+    when it raised ``error`` with a message that starts with the path (the only failure
+    a reader may have); a hypothesis event names the outcome."""
+    path.write_bytes(raw)
+    try:
+        result = read(path)
+    except error as err:
+        assert str(err).startswith(str(path)), err
+        event(f"{error.__name__}: {str(err)[len(str(path)) + 2 :][:30]}")
+        return None
+    event("read")
+    return result
 
 
 # -- values ------------------------------------------------------------------------------
@@ -658,11 +675,18 @@ def demo_messages(demo: Demonstration) -> dict[str, list[dict[str, Any]]]:
 
 
 def _set_in(body: Any, path: tuple[Any, ...], value: Any) -> Any:
+    """``body`` with ``value`` at ``path``; unchanged when an earlier fault already made the
+    path impossible (the message replaced by raw bytes, a field on it by a scalar)."""
     body = copy.deepcopy(body)
     node = body
-    for p in path[:-1]:
-        node = node[p]
-    node[path[-1]] = value
+    try:
+        for p in path[:-1]:
+            node = node[p]
+        if not isinstance(node, (dict, list)):
+            return body
+        node[path[-1]] = value
+    except (KeyError, IndexError, TypeError):
+        return body
     return body
 
 

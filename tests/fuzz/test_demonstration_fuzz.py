@@ -6,12 +6,12 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from hypothesis import event, given
+from hypothesis import given
 
 from hal.demonstration import read_demonstration
 from hal.exceptions import DemonstrationError
 
-from .strategies import demonstration_bytes, examples
+from .strategies import demonstration_bytes, examples, read_or_refused
 
 
 @pytest.fixture(scope="module")
@@ -22,15 +22,9 @@ def folder(tmp_path_factory: pytest.TempPathFactory) -> Path:
 @examples(200)
 @given(raw=demonstration_bytes())
 def test_demonstrations_read_or_raise_demonstration_error(folder: Path, raw: bytes) -> None:
-    path = folder / "demo.mcap"
-    path.write_bytes(raw)
-    try:
-        demo = read_demonstration(path)
-    except DemonstrationError as err:
-        assert str(err).startswith(str(path)), err
-        event(f"DemonstrationError: {str(err)[len(str(path)) + 2 :][:30]}")
+    demo = read_or_refused(folder / "demo.mcap", raw, read_demonstration, DemonstrationError)
+    if demo is None:
         return
-    event("read")
     n = len(demo)
     assert n >= 1 and demo.t[0] == 0.0 and np.all(np.diff(demo.t) >= 0)
     assert demo.pose.shape == (n, 7) and demo.q.shape == (n, len(demo.joint_names))

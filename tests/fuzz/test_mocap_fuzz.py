@@ -18,6 +18,7 @@ from orchestrator.logging.log_reader import read_log
 from .strategies import (
     examples,
     mocap_mcap_bytes,
+    read_or_refused,
     session_arrays,
     shipped_session_faults,
     vicon_csv_bytes,
@@ -49,15 +50,9 @@ def _usable(session: MocapSession) -> None:
 
 
 def _read(path: Path, raw: bytes) -> None:
-    path.write_bytes(raw)
-    try:
-        session = read_session(path)
-    except MocapError as err:
-        assert str(err).startswith(str(path)), err
-        event(f"MocapError: {str(err)[len(str(path)) + 2 :][:30]}")
-        return
-    event("read")
-    _usable(session)
+    session = read_or_refused(path, raw, read_session, MocapError)
+    if session is not None:
+        _usable(session)
 
 
 @examples(200)
