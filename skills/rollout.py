@@ -104,7 +104,7 @@ class RolloutMixin:
 
         Each tick of such a motion then looks its term up instead of querying the mixture
         (about 8 us less a tick); the table itself is one batch query of the mixture
-        (:meth:`GMR.predict`, ~0.1 ms for a 5 s motion at 100 Hz), whose numbers are those
+        (:meth:`GMR.predict`, ~0.5 ms for a 5 s motion at 100 Hz), whose numbers are those
         of the per-tick query to ~1e-15 (a different summation order). The phases are the
         times summed in the order :meth:`step` sums them, so every tick finds its own; a
         step at any other phase (another ``dt``, a motion past its schedule) queries the
