@@ -19,6 +19,7 @@ from numpy.typing import NDArray
 from scipy.linalg import get_lapack_funcs
 
 from hal.arm import Arm
+from hal.pose import pose_error
 
 FloatArray = NDArray[np.float64]
 
@@ -31,30 +32,6 @@ try:  # numpy.linalg.solve's own kernel without its wrapper (5 us less, the same
     _solve = _umath_linalg.solve1
 except (ImportError, AttributeError):  # pragma: no cover - other numpy layouts
     _solve = np.linalg.solve  # type: ignore[assignment]
-
-
-def rotation_error(R_current: FloatArray, R_target: FloatArray) -> FloatArray:
-    """(3,) rotation vector of ``R_target R_current^T`` (base frame axes), in rad."""
-    R = R_target @ R_current.T
-    cos = max(-1.0, min(1.0, (R[0, 0] + R[1, 1] + R[2, 2] - 1.0) / 2.0))
-    angle = math.acos(cos)
-    axis = np.array([R[2, 1] - R[1, 2], R[0, 2] - R[2, 0], R[1, 0] - R[0, 1]])
-    if angle < 1e-9:
-        return 0.5 * axis
-    if math.pi - angle < 1e-6:  # near pi: axis from the symmetric part
-        B = (R + np.eye(3)) / 2.0
-        k = int(np.argmax(np.diag(B)))
-        v = B[:, k] / math.sqrt(max(B[k, k], 1e-12))
-        return v * angle
-    return axis * (angle / (2.0 * math.sin(angle)))
-
-
-def pose_error(current: FloatArray, target: FloatArray) -> FloatArray:
-    """(6,) ``[position error (m), rotation vector (rad)]`` from ``current`` to ``target``."""
-    out = np.empty(6)
-    out[:3] = target[:3, 3] - current[:3, 3]
-    out[3:] = rotation_error(current[:3, :3], target[:3, :3])
-    return out
 
 
 @dataclass

@@ -12,6 +12,7 @@ import logging
 from collections.abc import Callable
 from dataclasses import dataclass, field
 from enum import Enum
+from typing import Generic, TypeVar
 
 logger = logging.getLogger(__name__)
 
@@ -27,7 +28,6 @@ class EventKind(str, Enum):
     GRIPPER = "gripper"
     GRASP = "grasp"
     RELEASE = "release"
-    POUR = "pour"
 
 
 @dataclass(frozen=True)
@@ -59,18 +59,19 @@ class Event:
         }
 
 
-Subscriber = Callable[[Event], None]
+T = TypeVar("T")
 
 
-class EventBus:
-    """Synchronous publish/subscribe for :class:`Event` objects."""
+class Signal(Generic[T]):
+    """Synchronous publish/subscribe: the framework's one observer mechanism (robot
+    events, state transitions, control ticks)."""
 
     def __init__(self) -> None:
-        self._subscribers: list[Subscriber] = []
-        self.counts: dict[EventKind, int] = {}
+        self._subscribers: list[Callable[[T], None]] = []
 
-    def subscribe(self, callback: Subscriber) -> Callable[[], None]:
-        """Call ``callback(event)`` for every event; returns a function that unsubscribes."""
+    def subscribe(self, callback: Callable[[T], None]) -> Callable[[], None]:
+        """Call ``callback(value)`` for every emitted value; returns a function that
+        unsubscribes."""
         self._subscribers.append(callback)
 
         def unsubscribe() -> None:
@@ -79,9 +80,21 @@ class EventBus:
 
         return unsubscribe
 
+    def emit(self, value: T) -> None:
+        """Deliver ``value`` to every subscriber, in subscription order."""
+        for callback in list(self._subscribers):
+            callback(value)
+
+
+class EventBus(Signal[Event]):
+    """The robot's :class:`Event` signal, counting the events of each kind."""
+
+    def __init__(self) -> None:
+        super().__init__()
+        self.counts: dict[EventKind, int] = {}
+
     def emit(self, event: Event) -> None:
         """Deliver ``event`` to every subscriber, in subscription order."""
         self.counts[event.kind] = self.counts.get(event.kind, 0) + 1
         logger.debug("%s %s: %s", event.kind.value, event.source, event.message)
-        for callback in list(self._subscribers):
-            callback(event)
+        super().emit(event)

@@ -8,7 +8,19 @@ package area has its own root below it (``HalError`` here, ``SkillError`` in ``s
 
 from __future__ import annotations
 
+import difflib
 from collections.abc import Iterable
+
+
+def did_you_mean(name: object, allowed: Iterable[str]) -> str:
+    """``"; did you mean 'x'?"`` when one of ``allowed`` is close to ``name``, else ``""``.
+
+    Close means :func:`difflib.get_close_matches` with ``cutoff=0.6``; ``name`` itself is
+    never suggested. Meant to follow a list of the allowed names in a message.
+    """
+    candidates = [a for a in allowed if a != str(name)]
+    close = difflib.get_close_matches(str(name), candidates, n=1, cutoff=0.6)
+    return f"; did you mean {close[0]!r}?" if close else ""
 
 
 class FrameworkError(Exception):
@@ -23,14 +35,18 @@ class UnknownNameError(HalError, KeyError):
     """A name (arm, joint, frame, object, topic) that does not exist.
 
     The message lists the valid names, e.g.
-    ``unknown arm 'middle'; valid arms: left, right``.
+    ``unknown arm 'middle'; valid arms: left, right``, followed by a suggestion when a
+    valid name is close (``; did you mean 'left'?``).
     """
 
     def __init__(self, kind: str, name: object, valid: Iterable[str]) -> None:
         self.kind = kind
         self.name = name
         self.valid = sorted(valid)
-        super().__init__(f"unknown {kind} {name!r}; valid {kind}s: {', '.join(self.valid)}")
+        listed = ", ".join(self.valid) or "none"
+        super().__init__(
+            f"unknown {kind} {name!r}; valid {kind}s: {listed}{did_you_mean(name, self.valid)}"
+        )
 
     def __str__(self) -> str:  # KeyError would otherwise quote the message
         return str(self.args[0])

@@ -1,37 +1,35 @@
-"""The world interface: named objects with poses, and what the robot can know of them."""
+"""The world interface: named objects with poses, shapes and properties.
+
+What a world holds is data (:mod:`hal.scene`): a table, a cup, a coaster, whatever a
+task's scene declares. Object behaviour beyond rigid motion (what flows between containers, ...)
+comes from world plug-ins, which publish per-object ``properties`` and world-wide
+``figures``; the interface itself knows no particular object.
+"""
 
 from __future__ import annotations
 
 from abc import ABC, abstractmethod
-from dataclasses import dataclass
+from collections.abc import Mapping
 
 import numpy as np
 from numpy.typing import NDArray
 
+from hal.scene import ObjectSpec
+
 FloatArray = NDArray[np.float64]
 
 
-@dataclass(frozen=True)
-class LiquidState:
-    """Liquid volumes in ml. ``in_bottle + poured + spilled == initial`` always."""
-
-    initial: float
-    in_bottle: float
-    poured: float
-    spilled: float
-
-
 class World(ABC):
-    """Objects (``table``, ``bottle``, ``glass``) with poses in the robot base frame.
+    """Objects with poses in the robot base frame.
 
-    Poses are 4x4 homogeneous transforms, metres. An object attached to a gripper
-    follows it rigidly until released.
+    Poses are 4x4 homogeneous transforms, metres. An object held by grippers follows
+    them rigidly until every one of them has let go.
     """
 
     @property
     @abstractmethod
     def object_names(self) -> tuple[str, ...]:
-        """Names of the objects in the world."""
+        """Names of the objects in the world, in the scene's order."""
 
     @abstractmethod
     def pose(self, name: str) -> FloatArray:
@@ -42,29 +40,33 @@ class World(ABC):
         """
 
     @abstractmethod
+    def spec(self, name: str) -> ObjectSpec:
+        """The scene's description of object ``name`` (shape, sizes, graspable, ...)."""
+
     def dimensions(self, name: str) -> dict[str, float]:
-        """Size of object ``name`` in m (e.g. ``radius``, ``height``; a box's ``size_x`` ...)."""
+        """Sizes of object ``name`` in m (``radius``, ``height``; a box's ``size_x`` ...)."""
+        return self.spec(name).dimensions()
 
     @abstractmethod
-    def attached_to(self, name: str) -> str | None:
-        """The gripper holding object ``name``, or None."""
+    def held_by(self, name: str) -> tuple[str, ...]:
+        """The grippers (by arm name) holding object ``name``; empty when it is free."""
 
-    @abstractmethod
-    def liquid(self) -> LiquidState:
-        """Volumes of liquid in the bottle, poured into the glass and spilled."""
+    def properties(self, name: str) -> Mapping[str, float]:
+        """What world plug-ins say of object ``name`` (e.g. a container's content)."""
+        return {}
+
+    def figures(self) -> Mapping[str, float]:
+        """World-wide figures of the world plug-ins (e.g. ``spilled_ml``)."""
+        return {}
 
     @abstractmethod
     def attach(self, name: str, gripper: str, gripper_pose: FloatArray) -> None:
-        """Fix object ``name`` rigidly to ``gripper``, whose pose is ``gripper_pose`` (4, 4)."""
+        """``gripper`` (whose pose is ``gripper_pose`` (4, 4)) takes hold of ``name``."""
 
     @abstractmethod
-    def release(self, name: str) -> None:
-        """Let go of object ``name``; it stays where it is."""
+    def release(self, name: str, gripper: str) -> None:
+        """``gripper`` lets go of object ``name``."""
 
     def locate(self, name: str) -> FloatArray:
-        """(3,) position of object ``name``: the query the thesis relies on (the bottle)."""
+        """(3,) position of object ``name``'s centre, m."""
         return np.array(self.pose(name)[:3, 3])
-
-    def bottle_position(self) -> FloatArray:
-        """(3,) position of the bottle's centre, in m."""
-        return self.locate("bottle")

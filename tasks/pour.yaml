@@ -3,7 +3,7 @@
 # ../models) from the teleoperated demonstrations in demos/.
 #
 #   run-task tasks/pour.yaml                 # nominal world
-#   run-task tasks/pour.yaml --seed 7        # bottle +-10 cm, glass +-5 cm
+#   run-task tasks/pour.yaml --seed 7        # bottle +-10 cm, glass +-5 cm (scenes/pour.yaml)
 #   run-task --schema                        # JSON Schema of this file
 version: 1
 name: pour
@@ -13,11 +13,9 @@ robot:
   type: sim_baxter
   rate_hz: 100
   check_collisions: true
-  world:
-    bottle: {xy: [0.75, -0.40], range: [0.10, 0.10]}   # m, drawn with --seed
-    glass: {range: [0.05, 0.05, 0.0]}                  # left gripper moved, m
-    liquid_ml: 200
   workspace: {min: [0.25, -0.95, -0.30], max: [1.20, 0.95, 0.80]}
+
+scene: scenes/pour.yaml               # table, bottle (200 ml) on it, glass in the left gripper
 
 models_dir: ../models
 skills:
@@ -64,7 +62,7 @@ states:
       follow: true
     tolerances: {position_m: 0.01, orientation_deg: 3, speed_m_s: 0.03}
     timeout: 15
-    monitors: {holding: bottle}
+    monitors: {holding: {object: bottle}}
     on: {succeeded: pour}
 
   pour:
@@ -79,9 +77,9 @@ states:
     tolerances: {position_m: 0.01, orientation_deg: 3, speed_m_s: 0.03}
     timeout: 20
     dwell: 3.0                        # s at the goal while the liquid flows
-    monitors: {holding: bottle}
+    monitors: {holding: {object: bottle}}
     checks:
-      - {check: poured, min_ml: 100}
+      - {check: poured, into: glass, min_ml: 100}
       - {check: spilled, max_fraction: 0.05}
     on: {succeeded: done}
 

@@ -21,6 +21,8 @@ robot:
     session: sessions/pour.mcap
     scene_from_session: true        # bottle, glass and arm where the operator had them
 
+scene: scenes/pour.yaml             # the objects (placed as the session says)
+
 initial: teach
 states:
   teach:

@@ -1,19 +1,26 @@
 """The simulated Baxter and its world."""
 
-from hal.sim.pour_model import PourModel
 from hal.sim.sim_arm import SimArm
-from hal.sim.sim_baxter import LEFT_GLASS, RIGHT_START, SimBaxter, SimBaxterConfig
+from hal.sim.sim_baxter import (
+    LEFT_START,
+    RIGHT_START,
+    SimBaxter,
+    SimBaxterConfig,
+    SimBaxterParams,
+)
 from hal.sim.sim_gripper import SimGripper
-from hal.sim.sim_world import SimWorld, WorldConfig
+from hal.sim.sim_world import SimWorld
+from hal.sim.world_plugin import WORLD_PLUGINS, WorldPlugin
 
 __all__ = [
-    "LEFT_GLASS",
+    "LEFT_START",
     "RIGHT_START",
-    "PourModel",
+    "WORLD_PLUGINS",
     "SimArm",
     "SimBaxter",
     "SimBaxterConfig",
+    "SimBaxterParams",
     "SimGripper",
     "SimWorld",
-    "WorldConfig",
+    "WorldPlugin",
 ]

@@ -1,6 +1,9 @@
-"""Self- and table-collision checking on Baxter's URDF collision geometry (coal)."""
+"""Self- and object-collision checking on the robot's URDF collision geometry (coal)."""
 
 from __future__ import annotations
+
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass
 
 import coal
 import numpy as np
@@ -21,58 +24,110 @@ def _pair_indices(geom: pin.GeometryModel) -> list[tuple[int, int]]:
     return [(pair.first, pair.second) for pair in geom.collisionPairs]
 
 
-class CollisionChecker:
-    """Checks a full configuration of Baxter for collisions between the arms, the torso,
-    the head, the pedestal and the table.
+#: object-object pairs count as colliding only past this penetration (m): an object
+#: resting on another touches it without colliding
+CONTACT_SLACK = 1e-3
 
-    Pairs come from every geometry pair of the URDF, minus those the package's SRDF
-    disables (adjacent links), minus pairs fixed to the same body (they can never change),
-    plus each arm link against the table box.
 
-    Args:
-        model: Baxter's Pinocchio model.
-        table_pose: (4, 4) pose of the table top's centre in the base frame, or None.
-        table_size: (3,) size of the table box in m (its top face is at the pose).
+@dataclass(frozen=True)
+class CollisionObject:
+    """A scene object in the collision model.
+
+    Attributes:
+        name: the object's name; shape: its coal geometry (centred on the object's frame);
+        pose: (4, 4) pose in the base frame (free objects) or in the holder's joint frame;
+        joint: the Pinocchio joint it is fixed to (0: the world);
+        touch: robot geometry names it may touch (a graspable object: the grippers).
     """
 
-    def __init__(
-        self,
-        model: pin.Model,
-        table_pose: FloatArray | None = None,
-        table_size: tuple[float, float, float] = (0.8, 1.4, 0.05),
-    ) -> None:
+    name: str
+    shape: coal.CollisionGeometry
+    pose: FloatArray
+    joint: int = 0
+    touch: frozenset[str] = frozenset()
+
+
+class CollisionChecker:
+    """Checks a full configuration of the robot for collisions between its links and
+    with the scene's objects.
+
+    Robot pairs come from every geometry pair of the URDF, minus those the package's SRDF
+    disables (adjacent links), minus pairs fixed to the same body (they can never change).
+    Each object is checked against every robot geometry but those it may ``touch``, and
+    against the other objects when one of the two is held (free objects do not move in a
+    kinematic world); an object held by a joint is never checked against that arm's
+    hand and fingers. Object pairs allow :data:`CONTACT_SLACK` of contact.
+
+    Args:
+        model: the robot's Pinocchio model.
+        objects: the scene's objects (:meth:`set_objects` replaces them).
+    """
+
+    def __init__(self, model: pin.Model, objects: Sequence[CollisionObject] = ()) -> None:
         self.model = model
-        geom = load_collision_model(model)
-        if table_pose is not None:
-            placement = np.array(table_pose, dtype=float)
-            placement[:3, 3] -= placement[:3, 2] * table_size[2] / 2.0
+        self._robot_geom = load_collision_model(model)
+        self.n_robot = len(self._robot_geom.geometryObjects)
+        self.set_objects(objects)
+
+    def set_objects(
+        self,
+        objects: Sequence[CollisionObject],
+        slack: Mapping[frozenset[str], float] | None = None,
+    ) -> None:
+        """Rebuild the collision model with ``objects`` where they are now (after a grasp,
+        a release, an object moved by hand); ``slack``: the contact slack (m) of particular
+        object pairs (by their names), instead of :data:`CONTACT_SLACK`."""
+        model = self.model
+        geom = self._robot_geom.copy()
+        for obj in objects:
             geom.addGeometryObject(
-                pin.GeometryObject("table", 0, pin.SE3(placement), coal.Box(*table_size))
+                pin.GeometryObject(obj.name, obj.joint, pin.SE3(np.array(obj.pose)), obj.shape)
             )
         geom.addAllCollisionPairs()
         remove_disabled_pairs(model, geom)
-        # pairs on the same joint never move relative to each other
+        n_robot = self.n_robot
+        by_name = {o.name: o for o in objects}
+        names = [g.name for g in geom.geometryObjects]
         for i, j in _pair_indices(geom):
             first, second = geom.geometryObjects[i], geom.geometryObjects[j]
             same_body = first.parentJoint == second.parentJoint
             # pairs among the torso, head and pedestal (joints 0 and head_pan) are static
-            # relative to the arms' concerns: the head pan is never commanded here.
+            # relative to the arms' concerns: the head pan is never commanded here; so are
+            # pairs of two free objects
             static = {first.parentJoint, second.parentJoint} <= {0, 1}
-            if same_body or static:
+            touch = False
+            if i >= n_robot or j >= n_robot:
+                obj_i, obj_j = by_name.get(names[i]), by_name.get(names[j])
+                touch = (obj_i is not None and names[j] in obj_i.touch) or (
+                    obj_j is not None and names[i] in obj_j.touch
+                )
+            if same_body or static or touch:
                 geom.removeCollisionPair(pin.CollisionPair(i, j))
         self.geom = geom
         self.data = model.createData()
         self.geom_data = pin.GeometryData(geom)
-        self.names = [g.name for g in geom.geometryObjects]
+        self.names = names
         # Broad phase in front of the narrow phase: only pairs whose bounding boxes overlap
         # reach coal's exact test; the active pairs above still filter what counts. Same
         # answers as the pair-by-pair loop. Of coal's managers the naive one (every pair
-        # of the 42 boxes, nothing to rebuild when they move) is the fastest here: about
+        # of the boxes, nothing to rebuild when they move) is the fastest here: about
         # 8 us on the pour job's configurations, where the dynamic AABB tree (updated each
         # step) takes 15 and the pair-by-pair loop 105 (benchmarks/hal_step.py).
         self._broad_data = model.createData()
         self._broad_geom_data = pin.GeometryData(geom)
+        slack = slack or {}
+        for gd in (self.geom_data, self._broad_geom_data):
+            for k, pair in enumerate(geom.collisionPairs):
+                if pair.first >= n_robot and pair.second >= n_robot:
+                    key = frozenset((names[pair.first], names[pair.second]))
+                    gd.collisionRequests[k].security_margin = -slack.get(key, CONTACT_SLACK)
         self._broad = BROAD_PHASE(model, geom, self._broad_geom_data)
+
+    def geometry_names_on(self, joints: set[int]) -> frozenset[str]:
+        """Names of the robot geometries fixed to any of ``joints``."""
+        return frozenset(
+            g.name for g in self._robot_geom.geometryObjects if g.parentJoint in joints
+        )
 
     @property
     def n_pairs(self) -> int:

@@ -4,32 +4,39 @@ from __future__ import annotations
 
 import logging
 from collections.abc import Mapping, Sequence
-from dataclasses import dataclass, field
+from dataclasses import dataclass
+from functools import lru_cache
+from types import MappingProxyType
+from typing import Literal
 
+import coal
 import numpy as np
 import pinocchio as pin
+from pydantic import Field
 
 from hal.arm import Arm, FloatArray
 from hal.diff_ik import solve_ik
-from hal.events import EventBus
-from hal.exceptions import CommandError, HalError
+from hal.events import Event, EventBus
+from hal.exceptions import CommandError, HalError, UnknownNameError
 from hal.gripper import Gripper
-from hal.robot import Robot
+from hal.robot import ROBOTS, LinkTree, Robot, RobotDescription, RobotParams
+from hal.scene import ResolvedScene, SceneError, load_mesh
 from hal.sim.baxter_model import load_model
-from hal.sim.collision_checker import CollisionChecker
+from hal.sim.collision_checker import CollisionChecker, CollisionObject
 from hal.sim.motor_controller import MotorController
 from hal.sim.sim_arm import SimArm
 from hal.sim.sim_gripper import SimGripper
-from hal.sim.sim_world import SimWorld, WorldConfig
+from hal.sim.sim_world import SimWorld
+from hal.snapshot import ArmSnapshot, GripperSnapshot, Snapshot
 
 logger = logging.getLogger(__name__)
 
 #: Start pose of the right arm: gripper 0.2 m above the table, pointing forward, ready to
 #: grasp a bottle from above (gripper frame at about (0.62, -0.45, 0.12) m).
 RIGHT_START = (-0.513, -0.224, 0.319, 2.39, 2.028, 1.517, -0.65)
-#: The left arm's pose holding the glass upright in front of the robot: gripper pointing
-#: forward (its z along base x, its x along base y), frame at about (0.78, 0.08, 0.05) m.
-LEFT_GLASS = (-0.422, 0.189, -0.731, 1.942, -2.738, 1.807, -0.683)
+#: Start pose of the left arm: gripper in front of the robot, pointing forward (its z along
+#: base x, its x along base y), frame at about (0.78, 0.08, 0.05) m (holds a glass upright).
+LEFT_START = (-0.422, 0.189, -0.731, 1.942, -2.738, 1.807, -0.683)
 
 
 @dataclass(frozen=True)
@@ -40,23 +47,37 @@ class SimBaxterConfig:
         rate_hz: control rate; one :meth:`SimBaxter.step` advances ``1 / rate_hz`` s.
         velocity_timeout: a velocity command not renewed within this many s decays to 0
             (Baxter's motor controller does the same; 0.2 s on the real robot).
-        check_collisions: refuse motions that collide (arms, torso, head, pedestal, table).
+        check_collisions: refuse motions that collide (arms, torso, head, pedestal and
+            the scene's objects).
         collision_every: check every n-th step (1: every step).
         q_left, q_right: initial joint positions in rad.
-        glass_in_left: the left gripper starts holding the glass.
-        world: where the table, bottle and glass are.
     """
 
     rate_hz: float = 100.0
     velocity_timeout: float = 0.2
     check_collisions: bool = True
     collision_every: int = 1
-    q_left: Sequence[float] = LEFT_GLASS
+    q_left: Sequence[float] = LEFT_START
     q_right: Sequence[float] = RIGHT_START
-    glass_in_left: bool = True
-    world: WorldConfig = field(default_factory=WorldConfig)
 
 
+Joints7 = tuple[float, float, float, float, float, float, float]
+
+
+class SimBaxterParams(RobotParams):
+    """The simulated Baxter's parameters (``robot:`` in a task file)."""
+
+    velocity_timeout: float = Field(
+        0.2, gt=0.0, le=5.0, description="s after which an unrenewed velocity command stops"
+    )
+    check_collisions: bool = Field(True, description="refuse motions that collide")
+    collision_every: int = Field(1, ge=1, le=10, description="check every n-th control step")
+    initial: dict[Literal["left", "right"], Joints7] = Field(
+        {}, description="start joint positions per arm, rad (default: the framework's)"
+    )
+
+
+@ROBOTS.register("sim_baxter")
 class SimBaxter(Robot):
     """Baxter simulated kinematically, as its motor controller would execute commands.
 
@@ -71,10 +92,18 @@ class SimBaxter(Robot):
     4. if the new configuration collides, the offending arm's motion is refused and it
        holds still (``collision_refused`` event naming the geometry pairs).
 
-    Then the grippers move and the world follows (attached objects, liquid).
+    Then the grippers move and the world follows (held objects, world plug-ins).
+
+    Args:
+        config: the robot's settings.
+        scene: its world (None: no objects); objects held ``in`` a gripper start there.
     """
 
-    def __init__(self, config: SimBaxterConfig | None = None) -> None:
+    Params = SimBaxterParams
+
+    def __init__(
+        self, config: SimBaxterConfig | None = None, scene: ResolvedScene | None = None
+    ) -> None:
         self.config = config or SimBaxterConfig()
         c = self.config
         if not c.rate_hz > 0:
@@ -83,10 +112,12 @@ class SimBaxter(Robot):
         self.data = self.model.createData()
         self.scratch_data = self.model.createData()
         self.events = EventBus()
+        self._step_events: list[Event] = []
+        self.events.subscribe(self._step_events.append)
         self.q = pin.neutral(self.model)
         self._time = 0.0
         self._step_count = 0
-        self._world = SimWorld(c.world)
+        self._world = SimWorld(scene)
         self._gripper_poses: dict[str, FloatArray] = {}
         self._arms: dict[str, SimArm] = {}
         for side, q0 in (("left", c.q_left), ("right", c.q_right)):
@@ -98,8 +129,6 @@ class SimBaxter(Robot):
             arm.target = vec.copy()
             self._arms[side] = arm
         self._grippers = {side: SimGripper(self, side) for side in ("left", "right")}
-        if any(c.world.glass_offset):
-            self._move_left_for_glass(np.asarray(c.world.glass_offset, dtype=float))
         self._arm_list = [self._arms["left"], self._arms["right"]]
         self._dt = 1.0 / c.rate_hz
         self._gripper_fids = {
@@ -125,38 +154,81 @@ class SimBaxter(Robot):
         self._gripper_keys: dict[str, bytes] = {}
         self._collision_every = c.collision_every
         self._gripper_list = list(self._grippers.values())
-        table = np.eye(4)
-        table[:3, 3] = c.world.table_center
+        self._gripper_state: list[tuple[float, str | None, bool]] = []
+        self._grippers_snapshot: Mapping[str, GripperSnapshot] = MappingProxyType({})
+        self._frames = _frame_names(self.model)
+        self._tf_data = self.model.createData()
+        self._collision_shapes = {
+            name: object_shape(self._world, name) for name in self._world.object_names
+        }
         self.collisions: CollisionChecker | None = (
-            CollisionChecker(self.model, table, c.world.table_size) if c.check_collisions else None
+            CollisionChecker(self.model) if c.check_collisions else None
         )
         self.controller = MotorController(
             self._arm_list, self.model.nq, self.events, c.velocity_timeout, self.collisions
         )
         self._update_kinematics()
+        if scene is not None:
+            for name, (gripper, _) in scene.held.items():
+                side = self._holder_arm(name, gripper)
+                self._world.place_in_gripper(name, side, self.gripper_pose(side))
+                self._grippers[side].hold(name, self._world.grasp_width(name))
+        self._world_version = -1
+        self._sync_collision_objects()
         if self.collisions is not None:
             pairs = self.collisions.colliding_pairs(self.q)
             if pairs:
                 raise HalError(f"initial configuration collides: {pairs}")
-        if c.glass_in_left:
-            self._world.place_in_gripper("glass", "left", self.gripper_pose("left"))
-            self._grippers["left"].hold("glass", 2 * c.world.glass_radius)
         self._update_kinematics()
         self._world.update(0.0, self._gripper_poses)
+        self._snapshot = self._take_snapshot()
 
-    def _move_left_for_glass(self, offset: FloatArray) -> None:
-        """Solve the left arm's joints so that its gripper (and glass) moves by ``offset``."""
-        arm = self._arms["left"]
-        target = arm.forward_kinematics(q=arm.q)
-        target[:3, 3] += offset
-        q, residual = solve_ik(arm, target, arm.q, iterations=600)
-        if residual > 1e-3:
+    # -- the plug-in side ------------------------------------------------------------
+    @classmethod
+    def describe(cls, params: RobotParams) -> RobotDescription:
+        return RobotDescription(("left", "right"), ("left", "right"), _frame_names(load_model()))
+
+    @classmethod
+    def from_scene(cls, params: RobotParams, scene: ResolvedScene) -> SimBaxter:
+        """The simulated Baxter in ``scene``; an object held in a gripper whose position is
+        drawn moves that gripper (its arm's inverse kinematics)."""
+        p = (
+            params
+            if isinstance(params, SimBaxterParams)
+            else SimBaxterParams.model_validate(params.model_dump())
+        )
+        config = SimBaxterConfig(
+            rate_hz=p.rate_hz,
+            velocity_timeout=p.velocity_timeout,
+            check_collisions=p.check_collisions,
+            collision_every=p.collision_every,
+            q_left=p.initial.get("left", LEFT_START),
+            q_right=p.initial.get("right", RIGHT_START),
+        )
+        robot = cls(config, scene)
+        for name, (gripper, shift) in scene.held.items():
+            if not np.any(shift):
+                continue
+            side = robot._holder_arm(name, gripper)
+            target = np.array(robot.gripper_pose(side))
+            target[:3, 3] += shift
+            q, residual = solve_ik(robot.arm(side), target)
+            if residual > 1e-3:
+                raise HalError(
+                    f"object {name!r}: the {side} gripper cannot reach the drawn shift "
+                    f"{[round(float(v), 4) for v in shift]} m (IK residual {residual:.3g})"
+                )
+            robot.teleport(side, q.tolist())
+        return robot
+
+    def _holder_arm(self, name: str, gripper: str) -> str:
+        side = gripper.removesuffix("_gripper")
+        if side not in self._grippers:
             raise HalError(
-                f"glass offset {offset.tolist()} m is out of the left arm's reach "
-                f"(inverse kinematics residual {residual:.3g})"
+                f"object {name!r}: in {gripper!r}: no such gripper; grippers: "
+                + ", ".join(f"{s}_gripper" for s in self._grippers)
             )
-        self.q[arm.sl] = q
-        arm.target = q.copy()
+        return side
 
     # -- Robot interface -----------------------------------------------------------------
     @property
@@ -213,25 +285,105 @@ class SimBaxter(Robot):
         """(4, 4) pose of the ``side`` gripper frame (cheap: updated every step; read-only)."""
         return self._gripper_poses[side]
 
-    def link_transforms(self) -> dict[str, FloatArray]:
-        pin.updateFramePlacements(self.model, self.data)
-        out = {}
-        for fid, frame in enumerate(self.model.frames):
-            if frame.type == pin.FrameType.BODY:
-                out[frame.name] = self.data.oMf[fid].homogeneous.copy()
-        return out
+    @property
+    def frames(self) -> tuple[str, ...]:
+        return self._frames
 
-    def parent_links(self) -> dict[str, str]:
-        """Each body frame's parent body frame (for a transform tree), by name."""
-        out = {}
-        for frame in self.model.frames:
-            if frame.type != pin.FrameType.BODY:
-                continue
-            parent = frame.parentFrame
-            while parent > 0 and self.model.frames[parent].type != pin.FrameType.BODY:
-                parent = self.model.frames[parent].parentFrame
-            out[frame.name] = self.model.frames[parent].name if parent > 0 else "world"
-        return out
+    def frame_pose(self, name: str, snapshot: Snapshot | None = None) -> FloatArray:
+        side = name.removesuffix("_gripper")
+        if side in self._gripper_fids and name.endswith("_gripper"):
+            snap = snapshot or self._snapshot
+            return snap.arms[side].gripper_pose
+        if name not in self._frames:
+            raise UnknownNameError("frame", name, self._frames)
+        q = (snapshot or self._snapshot).configuration
+        data = self.scratch_data
+        pin.forwardKinematics(self.model, data, q)
+        return np.array(
+            pin.updateFramePlacement(self.model, data, self.model.getFrameId(name)).homogeneous
+        )
+
+    def link_tree(self) -> LinkTree:
+        return _link_tree(self.model)
+
+    def moving_link_transforms(self, configuration: FloatArray) -> FloatArray:
+        model = self.model
+        data = self._tf_data
+        pin.forwardKinematics(model, data, np.asarray(configuration, dtype=float))
+        pin.updateFramePlacements(model, data)
+        oMf = data.oMf
+        parents, children = _moving_ids(model)
+        P = np.array([oMf[i].homogeneous for i in parents])
+        C = np.array([oMf[i].homogeneous for i in children])
+        return np.linalg.inv(P) @ C
+
+    # -- the world in the collision model --------------------------------------------
+    def _hand_geometry(self, side: str) -> frozenset[str]:
+        assert self.collisions is not None
+        ids = {self.model.getJointId(f"{side}_w2")} | {
+            self.model.getJointId(f"{side[0]}_gripper_{f}_finger_joint") for f in ("l", "r")
+        }
+        return self.collisions.geometry_names_on(ids)
+
+    def _sync_collision_objects(self) -> None:
+        """Put the world's objects into the collision model as they are now."""
+        world = self._world
+        self._world_version = world.version
+        if self.collisions is None:
+            return
+        hands = {side: self._hand_geometry(side) for side in self._arms}
+        all_hands = frozenset().union(*hands.values())
+        objects = []
+        for name in world.object_names:
+            spec = world.spec(name)
+            holders = world.held_by(name)
+            touch = (all_hands if spec.graspable else frozenset()) | world.scene.spec.allowed(name)
+            pose = world.pose(name)
+            joint = 0
+            if holders:
+                side = holders[0]
+                joint = self.model.frames[self._gripper_fids[side]].parentJoint
+                pose = np.linalg.inv(self.data.oMi[joint].homogeneous) @ pose
+                touch = touch.union(*(hands[h] for h in holders))
+            objects.append(CollisionObject(name, self._collision_shapes[name], pose, joint, touch))
+        scene = world.scene.spec
+        slack = {
+            frozenset((name, spec.on)): scene.support_slack_m
+            for name, spec in scene.objects.items()
+            if spec.on is not None and world.held_by(name)
+        }
+        self.collisions.set_objects(objects, slack)
+
+    # -- snapshots ---------------------------------------------------------------------
+    def _take_snapshot(self) -> Snapshot:
+        q = self.q
+        q.flags.writeable = False
+        poses = self._gripper_poses
+        arms = {}
+        for side, arm in self._arms.items():
+            arms[side] = ArmSnapshot(q[arm.sl], arm.dq, poses[side])
+        # the grippers' mapping is kept while no gripper changed (most steps)
+        state = [(g.width, g.holding, g.is_moving) for g in self._gripper_list]
+        if state != self._gripper_state:
+            self._gripper_state = state
+            self._grippers_snapshot = MappingProxyType(
+                {g.name: GripperSnapshot(*st) for g, st in zip(self._gripper_list, state)}
+            )
+        events = tuple(self._step_events) if self._step_events else ()
+        self._step_events.clear()
+        world = self._world
+        return Snapshot(
+            self._time,
+            MappingProxyType(arms),
+            self._grippers_snapshot,
+            world.snapshot(),
+            world.figures(),
+            events,
+            q,
+        )
+
+    def snapshot(self) -> Snapshot:
+        return self._snapshot
 
     # -- simulation-only helpers -------------------------------------------------------
     def teleport(self, side: str, q: Sequence[float]) -> None:
@@ -240,19 +392,26 @@ class SimBaxter(Robot):
         vec = arm.as_joint_vector(q, "joint positions", arm.q)
         if np.any(vec < arm.lower) or np.any(vec > arm.upper):
             raise CommandError(f"{side} arm: teleport target outside the joint limits")
+        self.q = self.q.copy()  # snapshots keep the old vector
         self.q[arm.idx_q] = vec
         arm.target = vec.copy()
-        arm.dq[:] = 0.0
+        arm.dq = np.zeros(7)
         self._update_kinematics()
         self._world.update(0.0, self._gripper_poses)
+        if self._world.version != self._world_version:
+            self._sync_collision_objects()
+        self._snapshot = self._take_snapshot()
 
-    def step(self) -> None:
+    def step(self) -> Snapshot:
         dt = self._dt
         q_old = self.q
         self._step_count += 1
         check = self._step_count % self._collision_every == 0
         q_new = self.controller.next_configuration(q_old, dt, self._time, check)
+        if q_new is q_old:
+            q_new = q_old.copy()
         vel = (q_new - q_old) * (1.0 / dt)
+        vel.flags.writeable = False
         for arm in self._arm_list:
             arm.dq = vel[arm.sl]
         self.q = q_new
@@ -261,4 +420,89 @@ class SimBaxter(Robot):
         for gripper in self._gripper_list:
             if gripper.is_moving:
                 gripper.step(dt)
-        self._world.update(dt, self._gripper_poses)
+        world = self._world
+        world.update(dt, self._gripper_poses)
+        if world.version != self._world_version:
+            self._sync_collision_objects()
+        snap = self._snapshot = self._take_snapshot()
+        return snap
+
+
+def object_shape(world: SimWorld, name: str) -> coal.CollisionGeometry:
+    """The coal geometry of a scene object (centred on its frame; meshes from their file).
+
+    Raises:
+        HalError: a mesh file is missing or unreadable (naming the object).
+    """
+    spec = world.spec(name)
+    if spec.shape == "box":
+        assert spec.size is not None
+        return coal.Box(*spec.size)
+    if spec.shape == "cylinder":
+        assert spec.radius is not None and spec.height is not None
+        return coal.Cylinder(spec.radius, spec.height)
+    if spec.shape == "sphere":
+        assert spec.radius is not None
+        return coal.Sphere(spec.radius)
+    try:
+        return load_mesh(world.scene.mesh_path(name), spec.scale)
+    except SceneError as err:
+        raise HalError(f"object {name!r}: {err}") from err
+
+
+@lru_cache(maxsize=4)
+def _frame_names(model: pin.Model) -> tuple[str, ...]:
+    """The frames goals may name: each gripper and every link."""
+    links = [f.name for f in model.frames if f.type == pin.FrameType.BODY]
+    return tuple(sorted({"left_gripper", "right_gripper", *links}))
+
+
+@lru_cache(maxsize=4)
+def _body_parents(model: pin.Model) -> tuple[tuple[int, int], ...]:
+    """(frame id, parent body frame id or -1) of every body frame."""
+    out = []
+    for fid, frame in enumerate(model.frames):
+        if frame.type != pin.FrameType.BODY:
+            continue
+        parent = frame.parentFrame
+        while parent > 0 and model.frames[parent].type != pin.FrameType.BODY:
+            parent = model.frames[parent].parentFrame
+        out.append((fid, parent if parent > 0 else -1))
+    return tuple(out)
+
+
+@lru_cache(maxsize=4)
+def _moving_ids(model: pin.Model) -> tuple[list[int], list[int]]:
+    """Frame ids of (parent, child) of every link a joint moves in its parent."""
+    parents, children = [], []
+    for fid, parent in _body_parents(model):
+        if parent >= 0 and model.frames[fid].parentJoint != model.frames[parent].parentJoint:
+            parents.append(parent)
+            children.append(fid)
+    return parents, children
+
+
+@lru_cache(maxsize=4)
+def _link_tree(model: pin.Model) -> LinkTree:
+    names, parents, fixed = [], [], {}
+    _, moving_children = _moving_ids(model)
+    moving = set(moving_children)
+    for fid, parent in _body_parents(model):
+        frame = model.frames[fid]
+        names.append(frame.name)
+        parents.append(model.frames[parent].name if parent >= 0 else "base")
+        if fid in moving:
+            continue
+        placement = frame.placement.homogeneous
+        if parent >= 0:
+            rel = np.linalg.inv(model.frames[parent].placement.homogeneous) @ placement
+        else:
+            rel = placement
+        rel.flags.writeable = False
+        fixed[frame.name] = rel
+    return LinkTree(
+        tuple(names),
+        tuple(parents),
+        MappingProxyType(fixed),
+        tuple(model.frames[i].name for i in moving_children),
+    )

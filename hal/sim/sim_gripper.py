@@ -14,8 +14,9 @@ if TYPE_CHECKING:
 class SimGripper(Gripper):
     """Fingers travel at ``speed`` m/s; closing stops on a graspable object and grasps it.
 
-    An object is graspable when its axis passes within ``radial_tolerance`` of the gripper
-    frame's origin and it is no wider than the open gripper.
+    An object is grasped when the scene marks it graspable, it lies between the fingers
+    (:meth:`~hal.sim.sim_world.SimWorld.graspable_at`, within ``radial_tolerance`` of the
+    gripper frame's origin) and it is no wider than the open gripper.
 
     Args:
         robot: the robot it belongs to.
@@ -40,7 +41,6 @@ class SimGripper(Gripper):
         self._width = max_width
         self._target = max_width
         self._holding: str | None = None
-        self._closing_on: str | None = None
 
     @property
     def width(self) -> float:
@@ -65,7 +65,7 @@ class SimGripper(Gripper):
         self._target = self._max_width
         if self._holding is not None:
             name = self._holding
-            self._robot.world.release(name)
+            self._robot.world.release(name, self.name)
             self._holding = None
             self._emit(EventKind.RELEASE, f"{self.name} gripper released {name}", object=name)
         self._emit(EventKind.GRIPPER, f"{self.name} gripper opening", action="open")
@@ -95,7 +95,7 @@ class SimGripper(Gripper):
         grasp_point = self._robot.gripper_pose(self.name)[:3, 3]
         name = world.graspable_at(grasp_point, self.radial_tolerance)
         if name is not None:
-            diameter = 2.0 * world.dimensions(name)["radius"]
+            diameter = world.grasp_width(name)
             if diameter <= self._width and new_width <= diameter:
                 self._width = self._target = diameter
                 world.attach(name, self.name, self._robot.gripper_pose(self.name))

@@ -1,100 +1,74 @@
-"""The simulated world: a table, a bottle on it, a glass in the left gripper, liquid."""
+"""The simulated world: the objects of a scene, moved by grippers, acted on by plug-ins."""
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field, replace
+import math
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass, field
+from types import MappingProxyType
 
 import numpy as np
-from scipy.spatial.transform import Rotation
 
 from hal.exceptions import HalError, UnknownNameError
-from hal.sim.pour_model import PourModel
-from hal.world import FloatArray, LiquidState, World
+from hal.scene import ObjectSpec, ResolvedScene, SceneSpec, mesh_half_extents
+from hal.sim.world_plugin import WORLD_PLUGINS, WorldPlugin
+from hal.snapshot import ObjectSnapshot
+from hal.world import FloatArray, World
 
-
-@dataclass(frozen=True)
-class WorldConfig:
-    """Where things are at the start, in the robot base frame (m, ml).
-
-    Attributes:
-        table_center: (3,) centre of the table's top face.
-        table_size: (x, y, thickness) of the table in m.
-        bottle_xy: (2,) the bottle's position on the table.
-        bottle_yaw_deg: the bottle's rotation about the vertical.
-        bottle_radius, bottle_height: the bottle's cylinder in m.
-        glass_radius, glass_height: the glass's cylinder in m.
-        glass_in_gripper: (3,) glass centre relative to the left gripper frame origin,
-            in base-frame axes at the start (the glass is upright at the start).
-        glass_offset: (3,) displacement in m of the glass (and the left gripper holding it)
-            from where the left arm's configured pose puts it; the simulated robot finds
-            the left arm's joint positions by inverse kinematics.
-        liquid_ml: liquid in the bottle at the start.
-        glass_capacity_ml: what the glass holds.
-    """
-
-    table_center: tuple[float, float, float] = (0.80, 0.0, -0.20)
-    table_size: tuple[float, float, float] = (0.70, 1.40, 0.05)
-    bottle_xy: tuple[float, float] = (0.75, -0.40)
-    bottle_yaw_deg: float = 0.0
-    bottle_radius: float = 0.035
-    bottle_height: float = 0.22
-    glass_radius: float = 0.045
-    glass_height: float = 0.10
-    glass_in_gripper: tuple[float, float, float] = (0.0, 0.0, 0.0)
-    glass_offset: tuple[float, float, float] = (0.0, 0.0, 0.0)
-    liquid_ml: float = 200.0
-    glass_capacity_ml: float = 300.0
-
-    def sampled(
-        self,
-        seed: int,
-        bottle_range: tuple[float, float] = (0.10, 0.10),
-        glass_range: tuple[float, float, float] = (0.05, 0.05, 0.05),
-    ) -> WorldConfig:
-        """A copy with the bottle moved uniformly within ``±bottle_range`` (m) in x and y
-        and the glass within ``±glass_range`` (m) in x, y and z, both drawn from
-        ``numpy.random.default_rng(seed)`` (same seed, same world)."""
-        rng = np.random.default_rng(seed)
-        dx, dy = rng.uniform(-1.0, 1.0, size=2) * np.asarray(bottle_range, dtype=float)
-        glass = rng.uniform(-1.0, 1.0, size=3) * np.asarray(glass_range, dtype=float)
-        return replace(
-            self,
-            bottle_xy=(self.bottle_xy[0] + float(dx), self.bottle_xy[1] + float(dy)),
-            glass_offset=tuple(float(o + g) for o, g in zip(self.glass_offset, glass)),  # type: ignore[arg-type]
-        )
+_EMPTY: Mapping[str, float] = MappingProxyType({})
 
 
 @dataclass
 class _Object:
+    spec: ObjectSpec
     pose: FloatArray
-    dims: dict[str, float]
-    attached_to: str | None = None
-    in_gripper: FloatArray = field(default_factory=lambda: np.eye(4))
-    #: (gripper pose, in_gripper) arrays ``pose`` was last computed from
+    #: grippers holding it, in the order they took hold (the first one carries it)
+    holders: list[str] = field(default_factory=list)
+    #: its pose in each holder's gripper frame, taken when that gripper took hold
+    grips: dict[str, FloatArray] = field(default_factory=dict)
+    #: (gripper pose, grip) arrays ``pose`` was last computed from
     follows: tuple[FloatArray, FloatArray] | None = None
+    snapshot: ObjectSnapshot | None = None
 
 
 class SimWorld(World):
-    """Kinematic world. Deterministic: nothing random happens after construction."""
+    """Kinematic world of a scene. Deterministic: nothing random happens after
+    construction (the scene's random parts were drawn before).
 
-    def __init__(self, config: WorldConfig) -> None:
-        self.config = config
-        c = config
-        table = np.eye(4)
-        table[:3, 3] = c.table_center
-        bottle = np.eye(4)
-        bottle[:3, :3] = Rotation.from_euler("z", c.bottle_yaw_deg, degrees=True).as_matrix()
-        bottle[:3, 3] = (c.bottle_xy[0], c.bottle_xy[1], c.table_center[2] + c.bottle_height / 2)
-        self._objects: dict[str, _Object] = {
-            "table": _Object(
-                table,
-                {"size_x": c.table_size[0], "size_y": c.table_size[1], "size_z": c.table_size[2]},
-            ),
-            "bottle": _Object(bottle, {"radius": c.bottle_radius, "height": c.bottle_height}),
-            "glass": _Object(np.eye(4), {"radius": c.glass_radius, "height": c.glass_height}),
-        }
-        self.pour = PourModel(initial_ml=c.liquid_ml, glass_capacity_ml=c.glass_capacity_ml)
-        self.last_outflow_ml = 0.0
+    Args:
+        scene: the scene with its start poses (objects held in grippers are put there by
+            the robot with :meth:`place_in_gripper`).
+        plugins: override the scene's plug-in list (None: the scene's own).
+    """
+
+    def __init__(
+        self, scene: ResolvedScene | None = None, plugins: Sequence[WorldPlugin] | None = None
+    ) -> None:
+        if scene is None:
+            scene = SceneSpec().draw(None)
+        self.scene = scene
+        #: counts changes of who holds what and of free objects' poses (the robot then
+        #: updates its collision model)
+        self.version = 0
+        self._objects: dict[str, _Object] = {}
+        for name, spec in scene.spec.objects.items():
+            pose = np.array(scene.poses[name], dtype=float)
+            pose.flags.writeable = False
+            self._objects[name] = _Object(spec, pose)
+        self.plugins: list[WorldPlugin] = (
+            list(plugins)
+            if plugins is not None
+            else [
+                WORLD_PLUGINS.get(p.plugin)(
+                    WORLD_PLUGINS.get(p.plugin).Params.model_validate(p.model_extra or {}), self
+                )
+                for p in scene.spec.plugins
+            ]
+        )
+        self._figures: Mapping[str, float] = _EMPTY
+        self._properties: dict[str, Mapping[str, float]] = {}
+        self._snapshot: Mapping[str, ObjectSnapshot] | None = None
+        self._take_plugin_state()
 
     # -- queries -------------------------------------------------------------------------
     @property
@@ -110,78 +84,184 @@ class SimWorld(World):
     def pose(self, name: str) -> FloatArray:
         return self._get(name).pose.copy()
 
-    def dimensions(self, name: str) -> dict[str, float]:
-        return dict(self._get(name).dims)
+    def pose_view(self, name: str) -> FloatArray:
+        """(4, 4) pose of ``name`` without a copy: read-only, replaced (never changed in
+        place) when the object moves."""
+        return self._get(name).pose
 
-    def attached_to(self, name: str) -> str | None:
-        return self._get(name).attached_to
+    def spec(self, name: str) -> ObjectSpec:
+        return self._get(name).spec
 
-    def liquid(self) -> LiquidState:
-        p = self.pour
-        return LiquidState(p.initial_ml, p.in_bottle, p.poured, p.spilled)
+    def held_by(self, name: str) -> tuple[str, ...]:
+        return tuple(self._get(name).holders)
+
+    def properties(self, name: str) -> Mapping[str, float]:
+        self._get(name)
+        return self._properties.get(name, _EMPTY)
+
+    def figures(self) -> Mapping[str, float]:
+        return self._figures
+
+    def _take_plugin_state(self) -> None:
+        props: dict[str, dict[str, float]] = {}
+        figures: dict[str, float] = {}
+        for plugin in self.plugins:
+            for name in self._objects:
+                values = plugin.properties(name)
+                if values:
+                    props.setdefault(name, {}).update(values)
+            figures.update(plugin.figures())
+        self._properties = {k: MappingProxyType(v) for k, v in props.items()}
+        self._figures = MappingProxyType(figures)
+        for obj in self._objects.values():
+            self._changed(obj)
+
+    def _changed(self, obj: _Object) -> None:
+        """``obj`` moved, or who holds it or what plug-ins say of it changed."""
+        obj.snapshot = None
+        self._snapshot = None
+
+    def snapshot(self) -> Mapping[str, ObjectSnapshot]:
+        """Every object's :class:`ObjectSnapshot` (the same mapping while nothing changed;
+        an unchanged object keeps its own)."""
+        if self._snapshot is not None:
+            return self._snapshot
+        out = {}
+        props = self._properties
+        for name, obj in self._objects.items():
+            snap = obj.snapshot
+            if snap is None:
+                snap = ObjectSnapshot(obj.pose, tuple(obj.holders), props.get(name, _EMPTY))
+                obj.snapshot = snap
+            out[name] = snap
+        snapshot: Mapping[str, ObjectSnapshot] = MappingProxyType(out)
+        self._snapshot = snapshot
+        return snapshot
 
     # -- changes (used by the simulated robot and by tests) ------------------------------
     def set_pose(self, name: str, pose: FloatArray) -> None:
         """Move a free object (e.g. someone moves the bottle during a grasp)."""
         obj = self._get(name)
-        if obj.attached_to is not None:
-            raise HalError(f"object {name!r} is held by the {obj.attached_to} gripper")
+        if obj.holders:
+            raise HalError(f"object {name!r} is held by the {obj.holders[0]} gripper")
         obj.pose = np.array(pose, dtype=float)
+        obj.pose.flags.writeable = False
+        self._changed(obj)
+        self.version += 1
 
     def attach(self, name: str, gripper: str, gripper_pose: FloatArray) -> None:
-        """Fix object ``name`` rigidly to ``gripper`` (whose pose is ``gripper_pose``)."""
         obj = self._get(name)
-        obj.attached_to = gripper
-        obj.in_gripper = np.linalg.inv(gripper_pose) @ obj.pose
+        if gripper in obj.holders:
+            return
+        grip = np.linalg.inv(gripper_pose) @ obj.pose
+        grip.flags.writeable = False
+        obj.grips[gripper] = grip
+        obj.holders.append(gripper)
+        self._changed(obj)
+        self.version += 1
 
     def place_in_gripper(self, name: str, gripper: str, gripper_pose: FloatArray) -> None:
-        """Put object ``name`` upright at the gripper, offset by ``glass_in_gripper``."""
+        """Put object ``name`` upright at the gripper frame's origin plus the scene's
+        ``offset`` (base axes), held by ``gripper``."""
         obj = self._get(name)
         pose = np.eye(4)
-        pose[:3, 3] = gripper_pose[:3, 3] + np.asarray(self.config.glass_in_gripper)
+        pose[:3, 3] = gripper_pose[:3, 3] + np.asarray(obj.spec.offset)
         obj.pose = pose
         self.attach(name, gripper, gripper_pose)
 
-    def release(self, name: str) -> None:
-        """Let go of object ``name``; it stays where it is (kinematic world)."""
-        self._get(name).attached_to = None
+    def release(self, name: str, gripper: str) -> None:
+        """``gripper`` lets go of ``name``; with no holder left it stays where it is
+        (a kinematic world)."""
+        obj = self._get(name)
+        if gripper not in obj.holders:
+            return
+        obj.holders.remove(gripper)  # the next holder, if any, carries it from now on
+        del obj.grips[gripper]
+        self._changed(obj)
+        self.version += 1
 
     def graspable_at(self, grasp_point: FloatArray, radial_tolerance: float = 0.025) -> str | None:
-        """A free object whose axis passes within ``radial_tolerance`` of ``grasp_point``
-        (3,) and whose height spans it; None if there is none."""
+        """A graspable object that a gripper closing at ``grasp_point`` (3,) takes: a
+        cylinder whose axis passes within ``radial_tolerance`` of it and whose height spans
+        it, a sphere whose centre is within the tolerance, a box containing the point
+        (its x-y extent widened by the tolerance); None if there is none."""
         for name, obj in self._objects.items():
-            if name == "table" or obj.attached_to is not None:
+            spec = obj.spec
+            if not spec.graspable:
                 continue
             rel = grasp_point - obj.pose[:3, 3]
-            axis = obj.pose[:3, 2]
-            along = float(rel @ axis)
-            radial = float(np.linalg.norm(rel - along * axis))
-            if radial <= radial_tolerance and abs(along) <= obj.dims["height"] / 2.0:
-                return name
+            if spec.shape == "cylinder":
+                axis = obj.pose[:3, 2]
+                along = float(rel @ axis)
+                radial = float(np.linalg.norm(rel - along * axis))
+                assert spec.height is not None
+                if radial <= radial_tolerance and abs(along) <= spec.height / 2.0:
+                    return name
+            elif spec.shape == "sphere":
+                if float(np.linalg.norm(rel)) <= radial_tolerance:
+                    return name
+            else:  # box or mesh: the bounding box in the object's frame
+                local = obj.pose[:3, :3].T @ rel
+                half = np.asarray(self.half_extents(name))
+                if (
+                    np.all(np.abs(local[:2]) <= half[:2] + radial_tolerance)
+                    and abs(local[2]) <= half[2]
+                ):
+                    return name
         return None
 
+    def half_extents(self, name: str) -> tuple[float, float, float]:
+        """Half sizes of ``name``'s bounding box in its own frame, m."""
+        spec = self._get(name).spec
+        if spec.shape == "box":
+            assert spec.size is not None
+            return (spec.size[0] / 2, spec.size[1] / 2, spec.size[2] / 2)
+        if spec.shape == "cylinder":
+            assert spec.radius is not None and spec.height is not None
+            return (spec.radius, spec.radius, spec.height / 2)
+        if spec.shape == "sphere":
+            assert spec.radius is not None
+            return (spec.radius, spec.radius, spec.radius)
+        assert spec.mesh is not None
+        return mesh_half_extents(self.scene.mesh_path(name), spec.scale)
+
+    def grasp_width(self, name: str) -> float:
+        """Finger distance in m when closed on ``name`` (its diameter, a box's smaller
+        horizontal side)."""
+        hx, hy, _ = self.half_extents(name)
+        return 2.0 * min(hx, hy)
+
     def update(self, dt: float, gripper_poses: dict[str, FloatArray]) -> None:
-        """Move attached objects with their grippers, then let liquid flow for ``dt`` s."""
+        """Move held objects with their (first) gripper, then run the plug-ins for
+        ``dt`` s."""
         for obj in self._objects.values():
-            if obj.attached_to is not None:
-                gripper = gripper_poses[obj.attached_to]
+            if obj.holders:
+                carrier = obj.holders[0]
+                gripper = gripper_poses[carrier]
+                grip = obj.grips[carrier]
                 # a read-only pose array (the simulator's) is replaced, never changed, when
                 # the gripper moves: the same arrays give the same pose
                 last = obj.follows
                 if (
                     last is None
                     or last[0] is not gripper
-                    or last[1] is not obj.in_gripper
+                    or last[1] is not grip
                     or gripper.flags.writeable
                 ):
-                    obj.pose = gripper @ obj.in_gripper
-                    obj.follows = (gripper, obj.in_gripper)
-        bottle, glass = self._objects["bottle"], self._objects["glass"]
-        self.last_outflow_ml, _ = self.pour.update(
-            dt,
-            bottle.pose,
-            bottle.dims["height"],
-            glass.pose,
-            glass.dims["radius"],
-            glass.dims["height"],
-        )
+                    pose = gripper @ grip
+                    pose.flags.writeable = False
+                    obj.pose = pose
+                    obj.follows = (gripper, grip)
+                    self._changed(obj)
+        if dt <= 0.0:  # set-up (teleports): nothing flows
+            return
+        changed = False
+        for plugin in self.plugins:
+            changed = plugin.update(dt) or changed
+        if changed:
+            self._take_plugin_state()
+
+
+def tilt(pose: FloatArray) -> float:
+    """Angle in rad between an object's z axis and the vertical."""
+    return math.acos(max(-1.0, min(1.0, float(pose[2, 2]))))

@@ -27,6 +27,7 @@ from scipy.spatial.transform import Rotation
 
 from hal.exceptions import MocapError
 from hal.mocap.session import MocapSession
+from hal.pose import average_quat, relative_pose
 from hal.teleop.body_frame import SIDES, FloatArray, elbow_object, wrist_object
 from hal.teleop.filters import filter_array
 
@@ -88,21 +89,6 @@ def _window(session: MocapSession, key: str, given: Sequence[float] | None) -> t
         )
     t0, t1 = phases[key]
     return float(t0), float(t1)
-
-
-def _relative(base: FloatArray, other: FloatArray) -> tuple[FloatArray, FloatArray]:
-    """Positions (T, 3) and quaternions (T, 4) of ``other`` in ``base`` (both (T, 7))."""
-    rb = Rotation.from_quat(base[:, 3:])
-    p = rb.inv().apply(other[:, :3] - base[:, :3])
-    q = (rb.inv() * Rotation.from_quat(other[:, 3:])).as_quat()
-    return p, q
-
-
-def average_quaternion(q: FloatArray) -> FloatArray:
-    """(4,) normalised mean of quaternions (N, 4), each flipped into the first's hemisphere."""
-    signs = np.where(q @ q[0] < 0.0, -1.0, 1.0)
-    m = (q * signs[:, None]).mean(axis=0)
-    return m / np.linalg.norm(m)
 
 
 def _statistic(values: FloatArray, rule: str) -> float:
@@ -168,7 +154,7 @@ def calibrate(
                     f"{sw if label == 'shoulder' else tw} s]; need {100 * min_visible:.0f}%"
                 )
         ms, mt = in_s & ok, in_t & ok
-        pe, _ = _relative(filtered["body"][ms], filtered[e_name][ms])
+        pe = relative_pose(filtered["body"][ms], filtered[e_name][ms])[:, :3]
         travel = float(pe[:, 2].max() - pe[:, 2].min())
         if travel < min_elbow_travel:
             raise CalibrationError(
@@ -177,9 +163,9 @@ def calibrate(
                 f"horizontal, forward' and 'upper limb down' (>= {100 * min_elbow_travel:.0f} cm)"
             )
         shoulder = np.array([_statistic(pe[:, i], rule[i]) for i in range(3)])
-        p_w, _ = _relative(filtered["body"][mt], filtered[w_name][mt])
-        _, q_we = _relative(filtered[e_name][mt], filtered[w_name][mt])
-        mis = average_quaternion(q_we)
+        p_w = relative_pose(filtered["body"][mt], filtered[w_name][mt])[:, :3]
+        q_we = relative_pose(filtered[e_name][mt], filtered[w_name][mt])[:, 3:]
+        mis = average_quat(q_we)
         spread = np.degrees((Rotation.from_quat(mis).inv() * Rotation.from_quat(q_we)).magnitude())
         if spread.max() > max_straight_spread_deg:
             raise CalibrationError(

@@ -29,8 +29,17 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from hal.arm import Arm
-from hal.diff_ik import DifferentialIK, rotation_error
+from hal.diff_ik import DifferentialIK
 from hal.mocap_source import MocapFrame
+from hal.pose import (
+    conjugate_s,
+    error_rotvec_s,
+    from_pose7,
+    multiply_s,
+    quat_to_matrix,
+    relative_pose_s,
+    rotation_error,
+)
 from hal.robot import Robot
 from hal.teleop.body_frame import (
     BODY_TO_BASE,
@@ -43,7 +52,6 @@ from hal.teleop.body_frame import (
 )
 from hal.teleop.calibration import Calibration
 from hal.teleop.filters import FilterBank
-from hal.teleop.quat import qconj, qmul, quat_to_matrix, relative_pose
 
 Box = tuple[tuple[float, float], tuple[float, float], tuple[float, float]]
 
@@ -111,25 +119,6 @@ class RobotShoulder:
 _A: list[list[float]] = BODY_TO_BASE.tolist()
 
 
-def _matrix(pq: Sequence[float]) -> FloatArray:
-    T = np.eye(4)
-    T[:3, :3] = quat_to_matrix(pq[3:])
-    T[:3, 3] = pq[:3]
-    return T
-
-
-def _rotvec(q: Sequence[float]) -> list[float]:
-    """Rotation vector (rad) of unit quaternion ``q`` (the shorter way round)."""
-    x, y, z, w = q[0], q[1], q[2], q[3]
-    if w < 0.0:
-        x, y, z, w = -x, -y, -z, -w
-    n = math.sqrt(x * x + y * y + z * z)
-    if n < 1e-12:
-        return [2.0 * x, 2.0 * y, 2.0 * z]
-    k = 2.0 * math.atan2(n, w) / n
-    return [k * x, k * y, k * z]
-
-
 class CartesianTeleop:
     """Both arms (or ``sides``) of ``robot`` follow the operator's wrists.
 
@@ -160,7 +149,9 @@ class CartesianTeleop:
         }
         names = ["body"] + [n for s in self.sides for n in (elbow_object(s), wrist_object(s))]
         self.filters = FilterBank(names)
-        self._mis_inv = {s: qconj(calibration[s].misalignment.tolist()) for s in self.sides}
+        self._mis_inv = {
+            s: conjugate_s(calibration[s].misalignment.tolist()) for s in self.sides
+        }
         self._scale = {
             s: self.shoulders[s].arm_length / calibration[s].arm_length for s in self.sides
         }
@@ -189,7 +180,7 @@ class CartesianTeleop:
     def target(self, side: str) -> FloatArray | None:
         """(4, 4) gripper target in the base frame from the filtered poses, or None."""
         pq = self._target(side)
-        return None if pq is None else _matrix(pq)
+        return None if pq is None else from_pose7(pq)
 
     def _target(self, side: str) -> list[float] | None:
         """The target as ``[x, y, z, qx, qy, qz, qw]`` (plain floats: the hot path)."""
@@ -197,13 +188,14 @@ class CartesianTeleop:
         wrist = self.filters.value(wrist_object(side))
         if body is None or wrist is None:
             return None
-        w = relative_pose(body, wrist)
+        w = relative_pose_s(body, wrist)
         q = w[3:]
         if self.config.correct_misalignment:
             elbow = self.filters.value(elbow_object(side))
             if elbow is not None:
-                qe = relative_pose(body, elbow)[3:]
-                q = qmul(qe, qmul(self._mis_inv[side], qmul(qconj(qe), q)))
+                qe = relative_pose_s(body, elbow)[3:]
+                q_mis = multiply_s(self._mis_inv[side], multiply_s(conjugate_s(qe), q))
+                q = multiply_s(qe, q_mis)
         return self._map(side, w[:3], q)
 
     def _map(self, side: str, p_body: Sequence[float], q_body: Sequence[float]) -> list[float]:
@@ -214,13 +206,13 @@ class CartesianTeleop:
             min(max(o0 + m0[0] * x + m0[1] * y + m0[2] * z, lo[0]), hi[0]),
             min(max(o1 + m1[0] * x + m1[1] * y + m1[2] * z, lo[1]), hi[1]),
             min(max(o2 + m2[0] * x + m2[1] * y + m2[2] * z, lo[2]), hi[2]),
-            *qmul(BODY_TO_BASE_QUAT, qmul(q_body, HAND_TO_GRIPPER_QUAT)),
+            *multiply_s(BODY_TO_BASE_QUAT, multiply_s(q_body, HAND_TO_GRIPPER_QUAT)),
         ]
 
     def map_to_robot(self, side: str, p_body: FloatArray, q_body: Sequence[float]) -> FloatArray:
         """(4, 4) gripper pose for a wrist at ``p_body`` (3,) m and ``q_body`` (4,) in the
         body frame: scaling about the shoulders, then workspace saturation."""
-        return _matrix(self._map(side, [float(v) for v in p_body], [float(v) for v in q_body]))
+        return from_pose7(self._map(side, [float(v) for v in p_body], [float(v) for v in q_body]))
 
     def wrist_for(self, side: str, gripper: FloatArray) -> tuple[FloatArray, FloatArray]:
         """Inverse of :meth:`map_to_robot` without saturation: the wrist position (3,) and
@@ -238,7 +230,7 @@ class CartesianTeleop:
     @property
     def last_targets(self) -> dict[str, FloatArray]:
         """(4, 4) gripper target of the last tick per arm (base frame)."""
-        return {side: _matrix(pq) for side, pq in self._last_pq.items()}
+        return {side: from_pose7(pq) for side, pq in self._last_pq.items()}
 
     # -- control -------------------------------------------------------------------------
     def tick(self) -> dict[str, FloatArray]:
@@ -263,7 +255,7 @@ class CartesianTeleop:
             twist = [kp * (pq[0] - cp[0]), kp * (pq[1] - cp[1]), kp * (pq[2] - cp[2])]
             twist += [kr * rot[0], kr * rot[1], kr * rot[2]]
             if c.feedforward and prev is not None:
-                w = _rotvec(qmul(pq[3:], qconj(prev[3:])))
+                w = error_rotvec_s(pq[3:], prev[3:])  # rotation from prev to pq
                 raw = [(pq[i] - prev[i]) / T for i in range(3)] + [v / T for v in w]
                 old = self._ff[side]
                 ff = [a * old[i] + (1.0 - a) * raw[i] for i in range(6)]

@@ -29,11 +29,11 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from hal.mocap_source import MocapFrame
+from hal.pose import conjugate_s, multiply_s, quat_to_matrix, relative_pose_s
 from hal.robot import Robot
 from hal.teleop.body_frame import SIDES, FloatArray, elbow_object, wrist_object
 from hal.teleop.calibration import Calibration
 from hal.teleop.filters import FilterBank
-from hal.teleop.quat import qconj, qmul, quat_to_matrix, relative_pose
 
 W1_RULES = ("coherent", "opposed")
 Interval = tuple[float, float]
@@ -131,9 +131,11 @@ class JointMappingTeleop:
         self.arms = {s: robot.arm(s) for s in self.sides}
         names = ["body"] + [n for s in self.sides for n in (elbow_object(s), wrist_object(s))]
         self.filters = FilterBank(names)
-        self._mis_inv = {s: qconj(calibration[s].misalignment.tolist()) for s in self.sides}
+        self._mis_inv = {
+            s: conjugate_s(calibration[s].misalignment.tolist()) for s in self.sides
+        }
         self._w1 = dict.fromkeys(self.sides, 0.0)
-        self._prev_wrist: dict[str, list[float] | None] = dict.fromkeys(self.sides)
+        self._prev_wrist: dict[str, tuple[float, ...] | None] = dict.fromkeys(self.sides)
         self.last_angles: dict[str, tuple[float, ...]] = {}
 
     def feed(self, frame: MocapFrame) -> None:
@@ -150,10 +152,10 @@ class JointMappingTeleop:
         wrist = self.filters.value(wrist_object(side))
         if body is None or elbow is None or wrist is None:
             return None
-        q_e = relative_pose(body, elbow)[3:]
+        q_e = relative_pose_s(body, elbow)[3:]
         t1, t2, t3 = shoulder_angles(quat_to_matrix(q_e))
-        q_we = relative_pose(elbow, wrist)[3:]
-        t4, t5, _ = xzy_angles(quat_to_matrix(qmul(self._mis_inv[side], q_we)))
+        q_we = relative_pose_s(elbow, wrist)[3:]
+        t4, t5, _ = xzy_angles(quat_to_matrix(multiply_s(self._mis_inv[side], q_we)))
         return t1, t2, t3, t4, t5
 
     def joint_targets(self, side: str) -> FloatArray | None:
@@ -177,7 +179,7 @@ class JointMappingTeleop:
         body = self.filters.value("body")
         wrist = self.filters.value(wrist_object(side))
         assert body is not None and wrist is not None
-        p = relative_pose(body, wrist)[:3]
+        p = relative_pose_s(body, wrist)[:3]
         prev = self._prev_wrist[side]
         self._prev_wrist[side] = p
         if prev is not None:

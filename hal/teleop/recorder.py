@@ -7,6 +7,7 @@ from scipy.spatial.transform import Rotation
 
 from hal.arm import Arm
 from hal.demonstration import Demonstration
+from hal.pose import align_hemisphere
 from hal.teleop.body_frame import FloatArray
 
 
@@ -48,9 +49,7 @@ class DemoRecorder:
         rot = Rotation.from_matrix(T[:, :3, :3])
         quat = rot.as_quat()
         quat[quat[:, 3] < 0] *= -1.0  # one hemisphere, then keep it continuous
-        for k in range(1, n):
-            if quat[k] @ quat[k - 1] < 0:
-                quat[k] *= -1.0
+        quat = align_hemisphere(quat)
         lin = np.zeros((n, 3))
         ang = np.zeros((n, 3))
         if n > 1:

@@ -20,7 +20,7 @@ from hal.mocap.replay import ReplaySource
 from hal.mocap.session import MocapSession
 from hal.robot import Robot
 from hal.sim.human_operator import HumanOperator, OperatorConfig, RobotReference
-from hal.sim.operator.scene import build_robot
+from hal.sim.operator.scene import build_robot, pour_world
 from hal.sim.operator.task_motions import TASKS, GripperPath, Scene, gripper_path
 from hal.sim.sim_baxter import SimBaxter
 from hal.teleop.body_frame import FloatArray
@@ -30,8 +30,9 @@ from hal.teleop.teach import TeachResult, teach
 
 @lru_cache(maxsize=1)
 def robot_reference() -> RobotReference:
-    """What the simulated operator knows of the default simulated Baxter."""
-    return RobotReference.of(SimBaxter())
+    """What the simulated operator knows of the default simulated Baxter in the pour
+    world."""
+    return RobotReference.of(SimBaxter(scene=pour_world().draw(None)))
 
 
 def demo_seed(seed: int, task: str, index: int) -> int:
@@ -93,9 +94,9 @@ def outcome(task: str, scene: Scene, path: GripperPath) -> object:
         else:
             out["holding"] = gripper.holding
         if task == "pour":
-            liquid = robot.world.liquid()
-            out["poured_ml"] = float(liquid.poured)
-            out["spilled_ml"] = float(liquid.spilled)
+            snap = robot.snapshot()
+            out["poured_ml"] = float(snap.objects["glass"].properties["liquid_ml"])
+            out["spilled_ml"] = float(snap.figures["spilled_ml"])
         return out
 
     return check

@@ -65,12 +65,14 @@ def align(
     frames: int = 5,
     timeout_s: float = 10.0,
     tolerance: float = 1e-3,
+    on_step: Callable[[], None] | None = None,
 ) -> None:
     """Bring the arms to where the operator's first pose puts them, before recording.
 
     Feeds the first ``frames`` tracker frames (the operator holds still at the start),
     then moves each arm in joint-position mode to the mapped pose and waits until it is
-    within ``tolerance`` rad. The source is rewound afterwards.
+    within ``tolerance`` rad (``on_step`` is called after every robot step). The source
+    is rewound afterwards.
     """
     for _ in range(frames):
         frame = source.next_frame()
@@ -97,6 +99,8 @@ def align(
         if all(np.max(np.abs(robot.arm(s).state().q - q)) < tolerance for s, q in goals.items()):
             break
         robot.step()
+        if on_step is not None:
+            on_step()
     source.reset()
     teleop.reset()
 
@@ -113,6 +117,7 @@ def teach(
     sides: Sequence[str] = SIDES,
     align_first: bool = True,
     on_finish: Callable[[Robot], dict[str, object]] | None = None,
+    on_step: Callable[[], None] | None = None,
 ) -> TeachResult:
     """Record one demonstration of ``arm`` teleoperated from ``source``.
 
@@ -130,6 +135,8 @@ def teach(
         config: settings of the teleoperation mode.
         align_first: move the arms to the operator's start pose before recording.
         on_finish: called after the last tick; its dict is added to the metadata.
+        on_step: called after every robot step (a log, a stop flag: it may raise to
+            abandon the run, and then nothing is written).
 
     Raises:
         CalibrationError: the calibration recording is unusable (nothing is recorded).
@@ -137,7 +144,7 @@ def teach(
     cal = calibration if isinstance(calibration, Calibration) else calibrate(calibration, sides)
     teleop = make_teleop(robot, cal, mode, sides, config)
     if align_first:
-        align(robot, teleop, source)
+        align(robot, teleop, source, on_step=on_step)
     steps_per_tick = round(robot.rate_hz / teleop.config.rate_hz)
     period = teleop.config.period
     recorder = DemoRecorder(robot.arm(arm), period)
@@ -172,6 +179,8 @@ def teach(
         teleop.tick()
         for _ in range(steps_per_tick):
             robot.step()
+            if on_step is not None:
+                on_step()
         recorder.sample()
     meta: dict[str, object] = dict(metadata or {})
     meta.update(

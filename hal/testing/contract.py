@@ -188,11 +188,64 @@ class RobotContract:
         run(robot, 3.0)
         assert not gripper.is_moving
 
-    def test_world_has_table_bottle_and_glass(self, robot: Robot) -> None:
+    def test_world_names_its_objects_and_refuses_unknown_ones(self, robot: Robot) -> None:
         world = robot.world
-        assert {"table", "bottle", "glass"} <= set(world.object_names)
-        assert world.bottle_position().shape == (3,)
-        with pytest.raises(UnknownNameError, match="valid objects: bottle, glass, table"):
-            world.pose("cup")
-        liquid = world.liquid()
-        assert liquid.in_bottle + liquid.poured + liquid.spilled == pytest.approx(liquid.initial)
+        names = world.object_names
+        with pytest.raises(UnknownNameError, match="valid objects: "):
+            world.pose("no such object")
+        for name in names:
+            pose = world.pose(name)
+            assert pose.shape == (4, 4)
+            assert np.allclose(pose[:3, :3] @ pose[:3, :3].T, np.eye(3))
+            assert world.spec(name).shape in ("box", "cylinder", "sphere", "mesh")
+
+    # -- snapshots -------------------------------------------------------------------
+    def test_step_returns_an_immutable_snapshot_of_the_robot_and_world(self, robot: Robot) -> None:
+        arm = robot.arm("right")
+        arm.set_joint_velocities(np.full(7, 0.05))
+        snap = robot.step()
+        assert snap is robot.snapshot()
+        assert snap.time == pytest.approx(robot.time)
+        assert set(snap.arms) == set(robot.arms)
+        assert set(snap.grippers) == set(robot.grippers)
+        assert set(snap.objects) == set(robot.world.object_names)
+        state = arm.state()
+        assert np.array_equal(snap.arms["right"].q, state.q)
+        assert np.allclose(snap.arms["right"].dq, state.dq)
+        assert np.allclose(snap.gripper_pose("right"), arm.forward_kinematics())
+        for name, obj in snap.objects.items():
+            assert np.array_equal(obj.pose, robot.world.pose(name))
+            assert obj.held_by == robot.world.held_by(name)
+        for array in (snap.arms["right"].q, snap.arms["right"].dq, snap.gripper_pose("right")):
+            with pytest.raises(ValueError):
+                array[0] = 1.0
+        q_before = snap.arms["right"].q.copy()
+        run(robot, 0.2)
+        assert np.array_equal(snap.arms["right"].q, q_before)  # an old snapshot stays
+
+    def test_a_snapshot_carries_the_events_of_its_step(self, robot: Robot) -> None:
+        arm = robot.arm("right")
+        too_fast = arm.velocity_limit * 3.0
+        arm.set_joint_velocities(too_fast)
+        snap = robot.step()
+        assert any(e.kind is EventKind.VELOCITY_CLIPPED for e in snap.events)
+        arm.stop()
+        assert not any(e.kind is EventKind.VELOCITY_CLIPPED for e in robot.step().events)
+
+    def test_frames_include_every_gripper_and_resolve_to_poses(self, robot: Robot) -> None:
+        for side in robot.grippers:
+            assert f"{side}_gripper" in robot.frames
+            assert np.allclose(
+                robot.frame_pose(f"{side}_gripper"), robot.arm(side).forward_kinematics()
+            )
+        with pytest.raises(UnknownNameError, match="valid frames"):
+            robot.frame_pose("no_such_frame")
+
+    def test_link_tree_and_moving_links_give_the_link_poses(self, robot: Robot) -> None:
+        tree = robot.link_tree()
+        assert len(tree.names) == len(tree.parents)
+        assert set(tree.moving) <= set(tree.names)
+        assert set(tree.fixed) | set(tree.moving) == set(tree.names)
+        T = robot.moving_link_transforms(robot.snapshot().configuration)
+        assert T.shape == (len(tree.moving), 4, 4)
+        assert np.allclose(T[:, 3, :], [0.0, 0.0, 0.0, 1.0])

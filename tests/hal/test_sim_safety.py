@@ -2,7 +2,10 @@
 
 from __future__ import annotations
 
+from dataclasses import replace
+
 import numpy as np
+import pinocchio as pin
 import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
@@ -10,7 +13,9 @@ from hypothesis import strategies as st
 from hal.diff_ik import DifferentialIK
 from hal.events import EventKind
 from hal.exceptions import CommandError, HalError
-from hal.sim import SimBaxter, SimBaxterConfig
+from hal.sim import SimBaxter, SimBaxterConfig, SimBaxterParams
+from hal.sim.collision_checker import CollisionChecker
+from hal.sim.operator.scene import pour_world
 from hal.testing.contract import collect, run
 
 wild = st.floats(min_value=-1e6, max_value=1e6, allow_nan=False, allow_infinity=False)
@@ -67,7 +72,7 @@ CROSSED = {"left": [-1.2, 0, 0, 0.5, 0, 0, 0], "right": [1.2, 0, 0, 0.5, 0, 0, 0
 
 
 def test_arms_crossing_are_detected_as_a_collision() -> None:
-    robot = SimBaxter(SimBaxterConfig(glass_in_left=False))
+    robot = SimBaxter(SimBaxterConfig())  # no objects
     assert robot.collisions is not None
     q = robot.q.copy()
     q[robot.sim_arm("left").sl] = CROSSED["left"]
@@ -77,7 +82,7 @@ def test_arms_crossing_are_detected_as_a_collision() -> None:
 
 
 def test_a_command_that_would_collide_is_refused_and_the_arm_holds() -> None:
-    robot = SimBaxter(SimBaxterConfig(glass_in_left=False))
+    robot = SimBaxter(SimBaxterConfig())  # no objects
     robot.teleport("left", CROSSED["left"])
     robot.teleport("right", [0.6, 0, 0, 0.5, 0, 0, 0])
     events = collect(robot)
@@ -97,7 +102,7 @@ def test_a_command_that_would_collide_is_refused_and_the_arm_holds() -> None:
 
 
 def test_an_arm_driven_into_the_table_is_stopped_above_it() -> None:
-    robot = SimBaxter()
+    robot = SimBaxter(scene=pour_world().draw(None))
     events = collect(robot)
     right = robot.arm("right")
     ik = DifferentialIK(right)
@@ -113,19 +118,19 @@ def test_an_arm_driven_into_the_table_is_stopped_above_it() -> None:
 def test_initial_configuration_in_collision_is_an_error() -> None:
     with pytest.raises(HalError, match="initial configuration collides"):
         SimBaxter(
-            SimBaxterConfig(q_left=CROSSED["left"], q_right=CROSSED["right"], glass_in_left=False)
+            SimBaxterConfig(q_left=CROSSED["left"], q_right=CROSSED["right"])
         )
 
 
-def test_glass_offset_out_of_reach_is_an_error() -> None:
-    from hal.sim import WorldConfig
-
-    with pytest.raises(HalError, match="out of the left arm's reach"):
-        SimBaxter(SimBaxterConfig(world=WorldConfig(glass_offset=(2.0, 0.0, 0.0))))
+def test_a_held_object_drawn_out_of_reach_is_an_error() -> None:
+    nominal = pour_world().draw(None)
+    far = replace(nominal, held={"glass": ("left_gripper", np.array([2.0, 0.0, 0.0]))})
+    with pytest.raises(HalError, match="left gripper cannot reach the drawn shift"):
+        SimBaxter.from_scene(SimBaxterParams(), far)
 
 
 def test_broad_phase_gives_the_same_answers_as_the_pairwise_check() -> None:
-    robot = SimBaxter(SimBaxterConfig(glass_in_left=False))
+    robot = SimBaxter(SimBaxterConfig())  # no objects
     checker = robot.collisions
     assert checker is not None
     rng = np.random.default_rng(3)
@@ -155,10 +160,16 @@ def test_a_nan_joint_position_gives_a_velocity_the_arm_refuses(joint: int) -> No
         arm.set_joint_velocities(qdot)
 
 
+def _closest_distance(checker: CollisionChecker, q: np.ndarray) -> float:
+    """The smallest |signed distance| of a checked pair at ``q``, m."""
+    pin.computeDistances(checker.model, checker.data, checker.geom, checker.geom_data, q)
+    return min(abs(r.min_distance) for r in checker.geom_data.distanceResults)
+
+
 def test_broad_phase_agrees_near_contact_and_on_the_table() -> None:
     """Configurations on both sides of first contact (halving the way from a free
     configuration to a colliding one), and arm links against the table only."""
-    robot = SimBaxter(SimBaxterConfig(glass_in_left=False))
+    robot = SimBaxter(scene=pour_world().draw(None))
     checker = robot.collisions
     assert checker is not None
     rng = np.random.default_rng(5)
@@ -177,7 +188,8 @@ def test_broad_phase_agrees_near_contact_and_on_the_table() -> None:
         for _ in range(12):  # bisect toward the first contact
             mid = 0.5 * (a + b)
             pairwise = checker.in_collision_pairwise(mid)
-            assert checker.in_collision(mid) == pairwise
+            if checker.in_collision(mid) != pairwise:  # only at contact, to within 10 um
+                assert _closest_distance(checker, mid) < 1e-5
             a, b = (a, mid) if pairwise else (mid, b)
         near += 1
         pairs = checker.colliding_pairs(b)

@@ -9,7 +9,7 @@ scaling. Every path starts and ends at rest, with a hold before and after.
   centre; orientation constant: gripper z forward (+x), gripper x up.
 * ``reach_glass``: from the grasp pose (bottle in hand) to ``glass + REACH_OFFSET``
   (bottle beside and above the glass), rising first; orientation constant, which equals
-  METHOD §9's ``Rx(90 deg) R_EE_left`` for the glass held by ``LEFT_GLASS``.
+  METHOD §9's ``Rx(90 deg) R_EE_left`` for the glass held by ``LEFT_START``.
 * ``pour``: position held; the gripper turns about its own z by ``POUR_ANGLE_DEG``
   (-90 deg: with gripper x up and z forward, this swings the bottle's mouth toward +y,
   over the glass; +90 would pour away from it).

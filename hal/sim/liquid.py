@@ -1,0 +1,527 @@
+"""Liquid in open cylindrical containers: when it pours, how fast, and where it lands.
+
+Every container (:class:`Vessel`) is an upright cylinder in its own frame: radius ``r``,
+height ``H``, axis ``a`` (the frame's z), origin at its geometric centre, rim at
+``z = H/2``. It holds ``V`` of liquid, a fill height ``h = V / (pi r^2)`` when upright.
+Any vessel can pour into any other; :class:`LiquidModel` advances them all together.
+
+**Fill and tilt.** The free surface is normal to ``n`` (the vertical, or its sloshing
+deviation, below); the tilt is ``theta = angle(a, n)``. A vessel pours once the surface
+reaches the lowest point of the rim. The most a vessel holds at tilt ``theta``, its
+critical volume, is, with ``t = tan(theta)``:
+
+* surface still clear of the bottom (``t <= H / 2r``): ``Vc = pi r^2 (H - r t)``
+  (the surface pivots about the axis: ``h = H - r t``);
+* surface across the bottom (``H / 2r < t``, ``theta < 90 deg``): the liquid is a
+  cylindrical wedge, ``Vc = r^3 t (sin b - sin^3 b / 3 - b cos b)`` with
+  ``cos b = 1 - H / (r t)`` (``b``: half the angle of the wetted bottom segment);
+* ``theta >= 90 deg``: ``Vc = 0``.
+
+The critical tilt ``theta_c(V)`` inverts it: ``atan((H - h) / r)`` for ``h >= H/2``, the
+wedge formula solved numerically below (:func:`critical_tilt`). A full vessel pours at a
+small tilt, an almost empty one near 90 deg (the bottle of the pour job: 78.5 deg at
+250 ml, 80.2 at 200, 88.0 at 20).
+
+**Outflow.** Past ``theta_c`` the surface stands ``s`` above the lip. Tilting by
+``delta = theta - theta_c(V)`` turns the surface about its centroid (the volume is kept
+to first order), so ``s = l sin(min(delta, 90 deg))``, ``l`` the distance from the lip to
+the centroid of the free surface at the critical level (``r / cos(theta_c)`` above the
+bottom; ``(r - xb) / cos(theta_c)`` on it, ``xb = 2 r sin^3 b / (3 (b - sin b cos b))``
+the centroid of the wetted segment). The lip is a weir of width ``w`` (the chord of the
+rim at depth ``s / sin(theta)`` below the surface, at most ``2 r``):
+``Q = Cd (2/3) sqrt(2 g) w s^(3/2)`` (m^3/s), and no step takes the content below
+``Vc(theta)`` nor below zero.
+
+**Sloshing.** The first sloshing mode of a cylinder is a pendulum of length
+``L = g / wn^2``, ``wn^2 = (g k / r) tanh(k h / r)``, ``k = 1.8412``, hung at the centre of
+the free surface; its horizontal displacement ``q`` obeys
+``q'' = -wn^2 q - 2 zeta wn q' - A`` (``A``: the hinge's horizontal acceleration, from
+successive poses) and tilts the surface normal to ``n = normalize(-q / L, 1)``. A tilt
+that starts and stops fast, or a shaking vessel, thus sends a surge over the lip (extra
+outflow, even below the static critical tilt) and a stronger, faster stream.
+
+**The stream.** It leaves the lip (the rim's lowest point) at ``v0 = u e + v_lip``:
+``u = Cd (2/3) sqrt(2 g s)`` the mean weir velocity, ``e`` the horizontal direction of the
+axis (out of the mouth), ``v_lip`` the lip's own velocity as a point of the vessel. It
+falls ballistically to the rim plane of each other vessel,
+``t_f = (v0z + sqrt(v0z^2 + 2 g dz)) / g`` (``dz``: lip height above that rim; a lip
+below it pours into that vessel only from inside it, ``t_f = 0``), lands at
+``x = x_lip + v0xy t_f``, as a disc of radius
+``rho = rho0 + sqrt(Q / (pi |v_land|)) + t_f (c_fan u + c_shake |w_perp| |x_lip - c|)``:
+the compact jet (continuity), a fan growing with the exit speed, and the smear of a
+turning or shaking mouth (``w_perp``: the axis' angular velocity). A receiver catches the
+fraction of that disc inside its opening (a disc of radius ``R sqrt(cos tilt)``, the
+projected opening's area), the circles' overlap: smooth in the offset. A receiver tipped
+more than ``max_receiver_tilt_deg`` catches nothing; higher rims catch first; what no
+receiver catches, and what overflows a receiver's capacity, is spilled.
+
+The model moves volume only between vessels and the spill, so
+``sum(volumes) + spilled == initial`` to float rounding. Simplifications: the sloshing
+pendulum is the upright cylinder's whatever the tilt, and ignores turning about the hinge
+itself; a pose that jumps (a teleport) kicks it, up to ``max_slosh_deg``; no splashing.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass
+
+import numpy as np
+from numpy.typing import NDArray
+
+from hal.exceptions import HalError, UnknownNameError
+from hal.sim.vessel_geometry import ML, TABLE_SIZE, critical_volume, disc_overlap, tables
+
+#: first root of J1' (the first antisymmetric sloshing mode of a cylinder)
+_SLOSH_ROOT = 1.8412
+
+
+@dataclass(frozen=True)
+class LiquidParams:
+    """Constants of the liquid model (SI units, volumes in ml).
+
+    Attributes:
+        gravity: m/s^2.
+        discharge_coefficient: ``Cd`` of the weir law (0.6: a sharp-crested weir).
+        slosh_damping: damping ratio ``zeta`` of the sloshing pendulum.
+        max_slosh_deg: the largest tilt, degrees, of the sloshing surface from the
+            vertical (beyond it the surface breaks up).
+        stream_min_radius: ``rho0`` in m, the radius of the thinnest stream.
+        fan: ``c_fan``, the stream's lateral spread speed per exit speed.
+        shake: ``c_shake``, the stream's spread speed per speed of the turning lip.
+        max_receiver_tilt_deg: a receiver tipped more than this catches nothing.
+    """
+
+    gravity: float = 9.81
+    discharge_coefficient: float = 0.6
+    slosh_damping: float = 0.05
+    max_slosh_deg: float = 30.0
+    stream_min_radius: float = 0.002
+    fan: float = 0.2
+    shake: float = 1.5
+    max_receiver_tilt_deg: float = 30.0
+
+    def __post_init__(self) -> None:
+        for name, value in self.__dict__.items():
+            positive = name in ("gravity", "discharge_coefficient", "max_slosh_deg")
+            top = 90.0 if name.endswith("_deg") else math.inf
+            if not (
+                math.isfinite(value) and value <= top and (value > 0 or not positive) and value >= 0
+            ):
+                allowed = "positive" if positive else "non-negative"
+                allowed += " and at most 90" if top < math.inf else ""
+                raise HalError(f"LiquidParams.{name} must be finite, {allowed}; got {value}")
+
+
+@dataclass
+class Vessel:
+    """A container: an upright cylinder in its own frame (z = axis, origin = geometric centre).
+
+    Attributes:
+        name: its name (unique in a model).
+        radius: m, inner radius of the opening.
+        height: m.
+        capacity_ml: what it holds at most, ml (at most the cylinder's volume).
+        volume_ml: its content when the model starts, ml (the model keeps its own).
+    """
+
+    name: str
+    radius: float
+    height: float
+    capacity_ml: float
+    volume_ml: float
+
+    def __post_init__(self) -> None:
+        self.validate()
+
+    def validate(self) -> None:
+        """Raise :class:`HalError` naming the vessel if a size or volume is impossible."""
+        who = f"vessel {self.name!r}"
+        for field, value in (
+            ("radius", self.radius),
+            ("height", self.height),
+            ("capacity_ml", self.capacity_ml),
+        ):
+            if not (math.isfinite(value) and value > 0.0):
+                raise HalError(f"{who}: {field} must be a positive finite number, got {value}")
+        cylinder = math.pi * self.radius**2 * self.height * ML
+        if self.capacity_ml > cylinder * (1.0 + 1e-9):
+            raise HalError(
+                f"{who}: capacity_ml {self.capacity_ml} is more than its cylinder holds "
+                f"({cylinder:.1f} ml for radius {self.radius} m, height {self.height} m)"
+            )
+        if not (math.isfinite(self.volume_ml) and 0.0 <= self.volume_ml <= self.capacity_ml):
+            raise HalError(
+                f"{who}: volume_ml must be between 0 and capacity_ml ({self.capacity_ml}), "
+                f"got {self.volume_ml}"
+            )
+
+
+class _State:
+    """One vessel's content, motion memory and sloshing state (plain floats)."""
+
+    __slots__ = (
+        "at_rest",
+        "ax",
+        "ay",
+        "az",
+        "cached",
+        "cap",
+        "cos_c",
+        "cx",
+        "cy",
+        "cz",
+        "height",
+        "hvx",
+        "hvy",
+        "hvz",
+        "lever",
+        "n_seen",
+        "name",
+        "nx",
+        "ny",
+        "nz",
+        "omega",
+        "pend",
+        "pose",
+        "prev_c",
+        "prev_rot",
+        "qdx",
+        "qdy",
+        "qx",
+        "qy",
+        "radius",
+        "rate",
+        "received",
+        "rim_dist",
+        "rot",
+        "table_lever",
+        "table_theta",
+        "theta_c",
+        "vmax",
+        "volume",
+        "wn",
+    )  # fmt: skip
+
+    def __init__(self, vessel: Vessel) -> None:
+        self.name = vessel.name
+        self.radius, self.height = float(vessel.radius), float(vessel.height)
+        self.cap, self.volume = float(vessel.capacity_ml), float(vessel.volume_ml)
+        self.vmax = math.pi * self.radius**2 * self.height * ML
+        self.rim_dist = math.hypot(self.radius, 0.5 * self.height)
+        self.table_theta, self.table_lever = tables(self.radius, self.height)
+        self.received = self.rate = 0.0
+        self.n_seen = 0
+        self.qx = self.qy = self.qdx = self.qdy = 0.0
+        self.hvx = self.hvy = self.hvz = 0.0
+        self.ax = self.ay = self.omega = 0.0
+        self.az = self.nz = 1.0
+        self.nx = self.ny = self.cx = self.cy = self.cz = 0.0
+        self.rot: list[float] = [1.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 1.0]
+        self.prev_rot = self.rot
+        self.prev_c = (0.0, 0.0, 0.0)
+        self.cached = math.nan
+        self.cos_c = self.theta_c = self.lever = self.wn = self.pend = 0.0
+        #: the last pose array (a read-only one: it is replaced, never changed, on a move)
+        self.pose: NDArray[np.float64] | None = None
+        self.at_rest = False
+
+    def refresh(self, g: float) -> None:
+        """Critical tilt, lever and sloshing frequency for the current volume."""
+        self.cached = v = self.volume
+        x = (v / self.vmax) ** (2.0 / 3.0) * (TABLE_SIZE - 1)
+        i = min(int(x), TABLE_SIZE - 2)
+        f = x - i
+        th, lv = self.table_theta, self.table_lever
+        self.theta_c = th[i] + f * (th[i + 1] - th[i])
+        self.lever = lv[i] + f * (lv[i + 1] - lv[i])
+        self.cos_c = math.cos(self.theta_c)
+        h = max(v / self.vmax * self.height, 1e-3)
+        k = _SLOSH_ROOT / self.radius
+        self.wn = math.sqrt(g * k * math.tanh(k * h))
+        self.pend = g / (self.wn * self.wn)
+
+
+class LiquidModel:
+    """Liquid flowing between vessels as they move (see the module for the equations).
+
+    Args:
+        vessels: the containers (unique names); their ``volume_ml`` is the start.
+        params: the model's constants.
+
+    Raises:
+        HalError: a duplicate name, or a vessel with an impossible size or volume.
+    """
+
+    def __init__(self, vessels: Sequence[Vessel], params: LiquidParams = LiquidParams()) -> None:
+        self.params = params
+        self._states: list[_State] = []
+        self._by_name: dict[str, _State] = {}
+        for vessel in vessels:
+            vessel.validate()
+            if vessel.name in self._by_name:
+                raise HalError(f"duplicate vessel name {vessel.name!r}")
+            state = _State(vessel)
+            state.refresh(params.gravity)
+            self._states.append(state)
+            self._by_name[vessel.name] = state
+        self._initial = math.fsum(s.volume for s in self._states)
+        self._spilled = 0.0
+        self._cos_receiver = math.cos(math.radians(params.max_receiver_tilt_deg))
+        self._tan_slosh = math.tan(math.radians(params.max_slosh_deg))
+
+    # -- queries ---------------------------------------------------------------------------
+    def _get(self, name: str) -> _State:
+        try:
+            return self._by_name[name]
+        except KeyError:
+            raise UnknownNameError("vessel", name, self._by_name) from None
+
+    def volume(self, name: str) -> float:
+        """ml now in vessel ``name``."""
+        return self._get(name).volume
+
+    def received(self, name: str) -> float:
+        """ml that entered vessel ``name`` from other vessels since the start (and stayed:
+        an overflow counts as spilled)."""
+        return self._get(name).received
+
+    def flow_rate(self, name: str) -> float:
+        """ml/s that left vessel ``name`` in the last update."""
+        return self._get(name).rate
+
+    def tilt(self, name: str) -> float:
+        """Angle, rad, between vessel ``name``'s axis and its liquid's surface normal at the
+        last update (the sloshing included)."""
+        s = self._get(name)
+        return math.acos(max(-1.0, min(1.0, s.ax * s.nx + s.ay * s.ny + s.az * s.nz)))
+
+    def critical_tilt(self, name: str) -> float:
+        """Tilt, rad, past which vessel ``name`` pours with its current content."""
+        s = self._get(name)
+        if s.volume != s.cached:
+            s.refresh(self.params.gravity)
+        return s.theta_c
+
+    @property
+    def spilled_ml(self) -> float:
+        """ml that ended outside every vessel."""
+        return self._spilled
+
+    @property
+    def initial_ml(self) -> float:
+        """Total liquid at the start, ml."""
+        return self._initial
+
+    # -- the step --------------------------------------------------------------------------
+    def update(self, dt: float, poses: Mapping[str, NDArray[np.float64]]) -> bool:
+        """Advance ``dt`` s with every vessel at its (4, 4) pose in ``poses`` (base frame,
+        m): sloshing, outflow, streams, catches and spill. Returns whether any volume
+        changed.
+
+        Raises:
+            HalError: ``dt`` not positive, or a pose missing, of the wrong shape or not
+                finite.
+        """
+        if not (dt > 0.0 and math.isfinite(dt)):
+            raise HalError(f"dt must be a positive finite number of seconds, got {dt}")
+        p = self.params
+        g = p.gravity
+        flowing: list[_State] = []
+        for s in self._states:
+            self._move(s, dt, poses)
+            if s.volume > 0.0 and s.ax * s.nx + s.ay * s.ny + s.az * s.nz < s.cos_c:
+                flowing.append(s)
+        if not flowing:  # most steps: nothing tilted past its critical angle
+            for s in self._states:
+                s.rate = 0.0
+            return False
+        outs: list[tuple[_State, float]] = []
+        deliveries: list[tuple[_State, float]] = []
+        spilled = 0.0
+        for s in self._states:
+            s.rate = 0.0
+        for s in flowing:
+            out, caught = self._pour(s, dt, g)
+            if out <= 0.0:
+                continue
+            outs.append((s, out))
+            s.rate = out / dt
+            kept = 0.0
+            for receiver, amount in caught:
+                deliveries.append((receiver, amount))
+                kept += amount
+            spilled += out - kept
+        for s, out in outs:
+            s.volume = max(s.volume - out, 0.0)
+        for receiver, amount in deliveries:
+            full = receiver.volume + amount
+            if full > receiver.cap:
+                spilled += full - receiver.cap
+                amount -= full - receiver.cap
+                full = receiver.cap
+            receiver.volume = full
+            receiver.received += amount
+        self._spilled += spilled
+        return bool(outs)
+
+    def _move(self, s: _State, dt: float, poses: Mapping[str, NDArray[np.float64]]) -> None:
+        """Take vessel ``s``'s new pose: axis, angular speed, sloshing, surface normal."""
+        try:
+            pose = poses[s.name]
+        except KeyError:
+            raise HalError(
+                f"no pose for vessel {s.name!r}; update needs one for every vessel: "
+                f"{', '.join(self._by_name)}"
+            ) from None
+        if pose is s.pose and s.at_rest and s.volume == s.cached:
+            return  # the same read-only array, nothing swinging, nothing in or out
+        if not isinstance(pose, np.ndarray):
+            pose = np.asarray(pose, dtype=float)
+        if pose.shape != (4, 4):
+            raise HalError(
+                f"pose of vessel {s.name!r}: expected a (4, 4) array, got shape {pose.shape}"
+            )
+        r0, r1, r2 = pose.tolist()[:3]
+        if not math.isfinite(sum(r0) + sum(r1) + sum(r2)):
+            raise HalError(f"pose of vessel {s.name!r} is not finite: {r0}, {r1}, {r2}")
+        if s.volume != s.cached:
+            s.refresh(self.params.gravity)
+        ax, ay, az = r0[2], r1[2], r2[2]
+        cx, cy, cz = r0[3], r1[3], r2[3]
+        depth = min(s.volume / s.vmax, 1.0) * s.height - 0.5 * s.height
+        acc_x = acc_y = 0.0
+        if s.n_seen:  # the velocity of the pendulum's hinge, a point of the vessel
+            vx = (cx - s.cx + (ax - s.ax) * depth) / dt
+            vy = (cy - s.cy + (ay - s.ay) * depth) / dt
+            vz = (cz - s.cz + (az - s.az) * depth) / dt
+            if s.n_seen > 1:
+                acc_x, acc_y = (vx - s.hvx) / dt, (vy - s.hvy) / dt
+            s.hvx, s.hvy, s.hvz = vx, vy, vz
+            wx = s.ay * az - s.az * ay
+            wy = s.az * ax - s.ax * az
+            wz = s.ax * ay - s.ay * ax
+            s.omega = math.sqrt(wx * wx + wy * wy + wz * wz) / dt
+            s.n_seen = 2
+        else:
+            s.n_seen = 1
+        s.pose = pose if not pose.flags.writeable else None
+        s.prev_rot, s.prev_c = s.rot, (s.cx, s.cy, s.cz)
+        s.rot = [r0[0], r0[1], r0[2], r1[0], r1[1], r1[2], r2[0], r2[1], r2[2]]
+        s.ax, s.ay, s.az, s.cx, s.cy, s.cz = ax, ay, az, cx, cy, cz
+        if s.volume <= 0.0:
+            s.qx = s.qy = s.qdx = s.qdy = 0.0
+            s.nx, s.ny, s.nz = 0.0, 0.0, 1.0
+            s.at_rest = s.n_seen == 2 and self._still(s)
+            return
+        # the sloshing pendulum, semi-implicit Euler (sub-steps keep wn h <= 0.25)
+        wn = s.wn
+        n_sub = 1 + int(wn * dt * 4.0)
+        h = dt / n_sub
+        k2, c = wn * wn, 2.0 * self.params.slosh_damping * wn
+        qx, qy, qdx, qdy = s.qx, s.qy, s.qdx, s.qdy
+        for _ in range(n_sub):
+            qdx += h * (-k2 * qx - c * qdx - acc_x)
+            qdy += h * (-k2 * qy - c * qdy - acc_y)
+            qx += h * qdx
+            qy += h * qdy
+        limit = s.pend * self._tan_slosh
+        reach = math.hypot(qx, qy)
+        if reach > limit:  # the surface breaks up: keep the largest tilt, stop the swing
+            qx, qy = qx * limit / reach, qy * limit / reach
+            qdx = qdy = 0.0
+        s.qx, s.qy, s.qdx, s.qdy = qx, qy, qdx, qdy
+        # still and unswung: the next step from the same pose changes nothing
+        s.at_rest = qx == qy == qdx == qdy == 0.0 and s.n_seen == 2 and self._still(s)
+        nx, ny = -qx / s.pend, -qy / s.pend
+        norm = math.sqrt(nx * nx + ny * ny + 1.0)
+        s.nx, s.ny, s.nz = nx / norm, ny / norm, 1.0 / norm
+
+    @staticmethod
+    def _still(s: _State) -> bool:
+        """Whether the last step did not move vessel ``s`` at all."""
+        return (
+            s.hvx == s.hvy == s.hvz == 0.0
+            and s.rot == s.prev_rot
+            and s.prev_c
+            == (
+                s.cx,
+                s.cy,
+                s.cz,
+            )
+        )
+
+    def _pour(self, s: _State, dt: float, g: float) -> tuple[float, list[tuple[_State, float]]]:
+        """ml leaving vessel ``s`` this step and how much of it each receiver catches."""
+        p = self.params
+        r, H = s.radius, s.height
+        cos_t = max(-1.0, min(1.0, s.ax * s.nx + s.ay * s.ny + s.az * s.nz))
+        theta = math.acos(cos_t)
+        sin_t = math.sqrt(max(1.0 - cos_t * cos_t, 0.0))
+        if sin_t < 1e-9:  # a vessel full to the brim, upright: it overflows along its x
+            dx, dy, dz = s.rot[0], s.rot[3], s.rot[6]
+        else:  # down the mouth: the component of -n normal to the axis
+            dx = (cos_t * s.ax - s.nx) / sin_t
+            dy = (cos_t * s.ay - s.ny) / sin_t
+            dz = (cos_t * s.az - s.nz) / sin_t
+        head = s.lever * math.sin(min(theta - s.theta_c, 0.5 * math.pi))
+        depth = head / max(sin_t, 1e-9)
+        width = 2.0 * math.sqrt(depth * (2.0 * r - depth)) if depth < r else 2.0 * r
+        weir = p.discharge_coefficient * (2.0 / 3.0) * math.sqrt(2.0 * g)
+        q = weir * width * head**1.5 * ML  # ml/s
+        out = min(q * dt, s.volume - critical_volume(r, H, theta), s.volume)
+        if out <= 0.0:
+            return 0.0, []
+        # the lip, and its velocity as a point of the vessel
+        lx = s.cx + 0.5 * H * s.ax + r * dx
+        ly = s.cy + 0.5 * H * s.ay + r * dy
+        lz = s.cz + 0.5 * H * s.az + r * dz
+        vlx = vly = vlz = 0.0
+        if s.n_seen > 1:
+            R, P = s.rot, s.prev_rot
+            ex, ey, ez = lx - s.cx, ly - s.cy, lz - s.cz
+            bx = R[0] * ex + R[3] * ey + R[6] * ez  # R^T (lip - c): the lip in the vessel
+            by = R[1] * ex + R[4] * ey + R[7] * ez
+            bz = R[2] * ex + R[5] * ey + R[8] * ez
+            c0 = s.prev_c
+            vlx = (lx - c0[0] - (P[0] * bx + P[1] * by + P[2] * bz)) / dt
+            vly = (ly - c0[1] - (P[3] * bx + P[4] * by + P[5] * bz)) / dt
+            vlz = (lz - c0[2] - (P[6] * bx + P[7] * by + P[8] * bz)) / dt
+        u = p.discharge_coefficient * (2.0 / 3.0) * math.sqrt(2.0 * g * head)
+        horiz = math.hypot(s.ax, s.ay)  # the stream leaves along the axis, out of the mouth
+        if horiz > 1e-9:
+            vx, vy = u * s.ax / horiz + vlx, u * s.ay / horiz + vly
+        else:
+            vx, vy = vlx, vly
+        vz = vlz
+        spread = p.fan * u + p.shake * s.omega * s.rim_dist
+        jet = out / dt / ML / math.pi  # m^3/s / pi
+        hits: list[tuple[float, float, _State]] = []
+        for k in self._states:
+            if k is s or k.az < self._cos_receiver:
+                continue
+            rim_z = k.cz + 0.5 * k.height * k.az
+            drop = lz - rim_z
+            if drop >= 0.0:
+                t_f = (vz + math.sqrt(vz * vz + 2.0 * g * drop)) / g
+            elif drop > -k.height * k.az:
+                t_f = 0.0  # the lip is down inside that vessel's height
+            else:
+                continue
+            dist = math.hypot(
+                lx + vx * t_f - (k.cx + 0.5 * k.height * k.ax),
+                ly + vy * t_f - (k.cy + 0.5 * k.height * k.ay),
+            )
+            v_land = max(math.sqrt(vx * vx + vy * vy + (vz - g * t_f) ** 2), 1e-3)
+            rho = p.stream_min_radius + math.sqrt(jet / v_land) + t_f * spread
+            fraction = disc_overlap(rho, k.radius * math.sqrt(k.az), dist)
+            if fraction > 0.0:
+                hits.append((rim_z, fraction, k))
+        caught: list[tuple[_State, float]] = []
+        left = 1.0
+        for _, fraction, k in sorted(hits, key=lambda hit: -hit[0]):
+            share = min(fraction, left)
+            left -= share
+            caught.append((k, out * share))
+        return out, caught
