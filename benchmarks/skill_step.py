@@ -20,8 +20,8 @@ import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
+from hal.pose import from_rotvec
 from skills import GMRDMP
-from skills.quaternion import from_rotvec
 
 
 def synthetic_pose_demos(n_demos: int = 14, n: int = 200, seed: int = 0):
@@ -58,7 +58,7 @@ def compare_orientation(T: np.ndarray, Y: np.ndarray) -> dict[str, dict[str, flo
     start to its goal; ``final_err_rad_<angle>``: final orientation error for a goal rotated
     by ``angle`` rad about z from the start (3.0 rad is near ``qw = 0``).
     """
-    from skills.quaternion import conjugate, multiply, to_rotvec
+    from hal.pose import conjugate, multiply, to_rotvec
 
     out: dict[str, dict[str, float]] = {}
     for variant in ("geodesic", "quaternion"):

@@ -50,12 +50,12 @@ from typing import Any
 
 import numpy as np
 
-from skills import quaternion as quat
+from hal.pose import align_hemisphere, normalize
 from skills.exceptions import SkillError
 from skills.gmm import fit_gmm
 from skills.gmr import GMR, PerComponentGMR
 from skills.goal_scaling import GOAL_SCALINGS, goal_transform
-from skills.preprocessing import align_quaternions, resample_phase, smooth, validate_demonstrations
+from skills.preprocessing import resample_phase, smooth, validate_demonstrations
 from skills.registry import register_skill
 from skills.rollout import RolloutMixin
 from skills.schedule import Schedule
@@ -92,6 +92,12 @@ class GMRDMP(RolloutMixin, Skill):
         tol_pos: position tolerance of :meth:`converged`; None = 1e-3 of the data's extent.
         tol_rot: orientation tolerance [rad].
     """
+
+
+    @property
+    def duration(self) -> float:
+        """The learned motion's duration in s: the demonstrations' mean."""
+        return float(self.tau_)
 
     def __init__(
         self,
@@ -176,13 +182,13 @@ class GMRDMP(RolloutMixin, Skill):
         lin, rot = [], []
         for t, y in zip(ts, ys):
             if is_pose:
-                qs = align_quaternions(y[:, 3:])
+                qs = normalize(align_hemisphere(y[:, 3:]))  # q and -q: one continuous sign
                 if self.orientation == "quaternion" and qs[0, 3] < 0.0:
                     qs = -qs
                 y = np.hstack([y[:, :3], qs])
             y = resample_phase(t, smooth(y, self.smoothing_sigma), self.n_samples)
             if is_pose:
-                qs = quat.normalize(y[:, 3:])
+                qs = normalize(y[:, 3:])
                 if self.orientation == "quaternion":
                     lin.append(np.hstack([y[:, :3], qs[:, :3]]))
                 else:
@@ -222,8 +228,8 @@ class GMRDMP(RolloutMixin, Skill):
         self.start_ = np.mean([y[0] for y in ys], axis=0)
         self.goal_ = np.mean([y[-1] for y in ys], axis=0)
         if is_pose:
-            self.start_[3:] = quat.normalize(self.start_[3:])
-            self.goal_[3:] = quat.normalize(self.goal_[3:])
+            self.start_[3:] = normalize(self.start_[3:])
+            self.goal_[3:] = normalize(self.goal_[3:])
         self.configure(start=self.start_, goal=self.goal_)
         return self
 

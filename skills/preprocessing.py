@@ -3,7 +3,9 @@
 The pipeline the primitives use, per demonstration ``(t_i, y_i)``:
 
 1. :func:`validate_demonstrations` - shapes, count, finite values, increasing time;
-2. :func:`align_quaternions` on pose data (q and -q are the same rotation);
+2. on pose data, the quaternions sign-flipped into one continuous hemisphere and
+   renormalised (:func:`hal.pose.align_hemisphere`, :func:`hal.pose.normalize`: q and -q
+   are the same rotation);
 3. :func:`smooth` - ``scipy.ndimage.gaussian_filter1d`` along time, sigma in samples;
 4. :func:`resample_phase` - onto the normalised phase ``s in [0, 1]`` with a fixed number
    of samples (thesis: 200), so demonstrations of different lengths line up;
@@ -18,7 +20,6 @@ import numpy as np
 from numpy.typing import NDArray
 from scipy.ndimage import gaussian_filter1d
 
-from skills import quaternion as quat
 from skills.exceptions import SkillError
 
 FloatArray = NDArray[np.float64]
@@ -113,11 +114,6 @@ def finite_difference(y: FloatArray, dt: float, scheme: str = "backward") -> Flo
     v = np.zeros_like(y)
     v[1:] = np.diff(y, axis=0) / dt
     return v
-
-
-def align_quaternions(q: FloatArray, reference: FloatArray | None = None) -> FloatArray:
-    """(n, 4) unit quaternions sign-flipped into one continuous hemisphere, renormalised."""
-    return quat.normalize(quat.align_hemisphere(q, reference))
 
 
 def unwrap_rpy(rpy: FloatArray) -> FloatArray:

@@ -26,23 +26,26 @@ from typing import Any, TypeVar
 
 import numpy as np
 
+from hal.exceptions import UnknownNameError, did_you_mean
+from hal.registry import Registry, RegistryError
 from skills.exceptions import SkillError
 
 log = logging.getLogger(__name__)
 FORMAT_VERSION = 1
-_REGISTRY: dict[str, type] = {}
 S = TypeVar("S", bound=type)
+#: skill types by name: the framework's and those of installed packages' entry points
+#: (group ``baxter_pbd.skills``, :mod:`hal.registry`)
+SKILLS: Registry[type] = Registry("skill type", builtins=("skills.gmr_dmp",))
 
 
 def register_skill(name: str) -> Callable[[S], S]:
     """Class decorator registering a skill type under ``name``; duplicates are refused."""
 
     def decorate(cls: S) -> S:
-        if name in _REGISTRY:
-            raise SkillError(
-                f"skill type {name!r} is already registered (by {_REGISTRY[name].__name__})"
-            )
-        _REGISTRY[name] = cls
+        try:
+            SKILLS.add(name, cls)
+        except RegistryError as err:
+            raise SkillError(str(err)) from None
         return cls
 
     return decorate
@@ -50,17 +53,15 @@ def register_skill(name: str) -> Callable[[S], S]:
 
 def skill_types() -> list[str]:
     """Registered skill type names, sorted."""
-    return sorted(_REGISTRY)
+    return SKILLS.names()
 
 
 def skill_class(skill_type: str) -> type:
     """The class registered as ``skill_type``."""
     try:
-        return _REGISTRY[skill_type]
-    except KeyError:
-        raise SkillError(
-            f"unknown skill type {skill_type!r}; valid skill types: {', '.join(skill_types())}"
-        ) from None
+        return SKILLS.get(skill_type)
+    except UnknownNameError as err:
+        raise SkillError(str(err)) from None
 
 
 def allowed_params(skill_type: str) -> list[str]:
@@ -79,9 +80,10 @@ def create_skill(skill_type: str, params: Mapping[str, Any] | None = None) -> An
     allowed = allowed_params(skill_type)
     unknown = sorted(set(params) - set(allowed))
     if unknown:
+        hint = did_you_mean(unknown[0], allowed) if len(unknown) == 1 else ""
         raise SkillError(
             f"unknown parameter(s) {', '.join(unknown)} for skill type {skill_type!r}; "
-            f"allowed: {', '.join(allowed)}"
+            f"allowed: {', '.join(allowed)}{hint}"
         )
     try:
         return skill_class(skill_type)(**params)

@@ -19,7 +19,7 @@ from typing import Any
 
 import numpy as np
 
-from skills import quaternion as quat
+from hal.pose import Quat, error_rotvec_s, integrate_s
 from skills.exceptions import SkillError
 from skills.gmr import GMR, PerComponentGMR
 from skills.goal_scaling import goal_transform
@@ -52,7 +52,7 @@ class RolloutMixin:
     _terms_model: object = None
     _terms_dt: float = 0.0
 
-    def _split(self, y: Any, what: str) -> tuple[FloatArray, quat.Quat]:
+    def _split(self, y: Any, what: str) -> tuple[FloatArray, Quat]:
         """pose or position -> (linear channel, quaternion); validates the shape."""
         if self.model_ is None:
             raise SkillError("expected a trained skill (call imitate first), got an untrained one")
@@ -225,7 +225,7 @@ class RolloutMixin:
             self._step_rotation(F, nl, dt)
             twist = np.array([*v.tolist(), *self._w])
         elif self.pose_:
-            x, w = self._project_quaternion(x, dt)
+            x, w = self._recover_qw(x, dt)
             twist = np.concatenate([v[:3], w])
         else:
             twist = v.copy()
@@ -261,7 +261,7 @@ class RolloutMixin:
         t += dt
         self._t = t
         # orientation: as _step_rotation (modulated)
-        ex, ey, ez = quat.error_rotvec_s(self._gq, self._q)
+        ex, ey, ez = error_rotvec_s(self._gq, self._q)
         wx, wy, wz = self._w
         gam = gamma((t - dt) / tau)
         wx = wx + dt * (kp * ex - kd * wx)
@@ -271,7 +271,7 @@ class RolloutMixin:
             c = 1.0 - gam
             wx, wy, wz = gam * F[3] + c * wx, gam * F[4] + c * wy, gam * F[5] + c * wz
         self._w = (wx, wy, wz)
-        q = self._q = quat.integrate_s(self._q, wx, wy, wz, dt)
+        q = self._q = integrate_s(self._q, wx, wy, wz, dt)
         self._x = np.array([x0, x1, x2])
         self._v = np.array([v0, v1, v2])
         s_new = t / tau
@@ -281,7 +281,7 @@ class RolloutMixin:
         )
 
     def _step_rotation(self, F: FloatArray | None, nl: int, dt: float) -> None:
-        ex, ey, ez = quat.error_rotvec_s(self._gq, self._q)
+        ex, ey, ez = error_rotvec_s(self._gq, self._q)
         wx, wy, wz = self._w
         if self.formulation == "modulated":
             gam = self._gamma((self._t - dt) / self.tau_)
@@ -307,9 +307,9 @@ class RolloutMixin:
             wy += k * (a * (b * ey - tau * wy) + fy)
             wz += k * (a * (b * ez - tau * wz) + fz)
         self._w = (wx, wy, wz)
-        self._q = quat.integrate_s(self._q, wx, wy, wz, dt)
+        self._q = integrate_s(self._q, wx, wy, wz, dt)
 
-    def _project_quaternion(self, x: FloatArray, dt: float) -> tuple[FloatArray, FloatArray]:
+    def _recover_qw(self, x: FloatArray, dt: float) -> tuple[FloatArray, FloatArray]:
         """Thesis variant: recover ``qw = sqrt(1 - |qv|^2)`` (erratum fixed) after the step."""
         qv = x[3:6]
         n2 = float(qv @ qv)
@@ -320,7 +320,7 @@ class RolloutMixin:
             qw = math.sqrt(1.0 - n2)
         x = np.concatenate([x[:3], qv])
         q_new = (float(qv[0]), float(qv[1]), float(qv[2]), qw)
-        w = np.array(quat.error_rotvec_s(q_new, self._q)) / dt
+        w = np.array(error_rotvec_s(q_new, self._q)) / dt
         self._q = q_new
         return x, w
 
@@ -341,7 +341,7 @@ class RolloutMixin:
             return False
         if not self.pose_:
             return True
-        e = quat.error_rotvec_s(self._gq, self._q)
+        e = error_rotvec_s(self._gq, self._q)
         if math.sqrt(e[0] ** 2 + e[1] ** 2 + e[2] ** 2) > tr:
             return False
         if self._geodesic:

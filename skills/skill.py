@@ -84,3 +84,12 @@ class Skill(ABC):
     @abstractmethod
     def from_arrays(cls, params: dict[str, Any], arrays: dict[str, FloatArray]) -> Skill:
         """Rebuild a trained skill from :meth:`get_params` and :meth:`to_arrays`."""
+
+    def prepare(self, dt: float) -> None:  # noqa: B027 (an optional hook)
+        """Get ready to be stepped every ``dt`` s (a skill may tabulate what its steps at
+        that period need); the default does nothing."""
+
+    @property
+    def duration(self) -> float:
+        """The learned motion's duration in s (0: not known)."""
+        return 0.0

@@ -10,7 +10,7 @@ from __future__ import annotations
 import numpy as np
 from numpy.typing import NDArray
 
-from skills import quaternion as quat
+from hal.pose import angular_velocity, conjugate, multiply, to_rotvec
 from skills.preprocessing import finite_difference
 
 FloatArray = NDArray[np.float64]
@@ -38,7 +38,7 @@ def velocity_targets(
     for i, y in enumerate(lin):
         parts = [s[:, None], finite_difference(y, dt)]
         if rot is not None:
-            parts.append(quat.angular_velocity(rot[i], dt))
+            parts.append(angular_velocity(rot[i], dt))
         rows.append(np.hstack(parts))
     return np.vstack(rows)
 
@@ -73,9 +73,9 @@ def forcing_targets(
         parts = [s[:, None], f]
         if rot is not None:
             q = rot[i]
-            w = quat.angular_velocity(q, dt, "central")
+            w = angular_velocity(q, dt, "central")
             wd = finite_difference(w, dt, "central")
-            err = quat.to_rotvec(quat.multiply(q[-1][None], quat.conjugate(q)))
+            err = to_rotvec(multiply(q[-1][None], conjugate(q)))
             parts.append(tau * tau * wd - alpha_z * (beta_z * err - tau * w))
         rows.append(np.hstack(parts))
     return np.vstack(rows)

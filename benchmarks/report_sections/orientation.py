@@ -17,8 +17,8 @@ import matplotlib.pyplot as plt
 import numpy as np
 
 from benchmarks.report_sections.common import BENCH_DIR, Context, Section, fmt, table, word
+from hal.pose import conjugate, from_rotvec, multiply, to_rotvec
 from skills import GMRDMP
-from skills.quaternion import conjugate, from_rotvec, multiply, to_rotvec
 
 VARIANTS = ("geodesic", "quaternion")
 ANGLES = (0.5, 1.5, 2.5, 3.0, 3.1)  # rad about z, goal relative to the start

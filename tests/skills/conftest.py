@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from skills.quaternion import from_rotvec
+from hal.pose import from_rotvec
 
 
 def minimum_jerk(s: np.ndarray) -> np.ndarray:

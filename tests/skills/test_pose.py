@@ -9,8 +9,8 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
+from hal.pose import conjugate, from_rotvec, multiply, to_rotvec
 from skills import GMRDMP, SkillError
-from skills.quaternion import conjugate, from_rotvec, multiply, to_rotvec
 
 VARIANTS = [
     (f, o) for f in ("modulated", "forcing") for o in ("geodesic", "quaternion")

@@ -1,4 +1,4 @@
-"""Preprocessing: rates, smoothing, phase resampling, quaternions, input validation."""
+"""Preprocessing: rates, smoothing, phase resampling, input validation."""
 
 from __future__ import annotations
 
@@ -7,7 +7,6 @@ import pytest
 
 from skills.exceptions import SkillError
 from skills.preprocessing import (
-    align_quaternions,
     finite_difference,
     resample_phase,
     smooth,
@@ -39,13 +38,6 @@ def test_demonstrations_of_different_lengths_resample_to_the_same_phase_grid() -
     b = resample_phase(np.linspace(0, 3, 300), np.linspace(0, 2, 300)[:, None], 200)
     assert a.shape == b.shape == (200, 1)
     np.testing.assert_allclose(a, b, atol=1e-12)
-
-
-def test_quaternion_signs_are_made_continuous() -> None:
-    q = np.array([[0, 0, 0, 1.0], [0, 0, -0.1, -0.995], [0, 0, 0.2, 0.98]])
-    out = align_quaternions(q)
-    assert (np.sum(out[1:] * out[:-1], axis=1) > 0).all()
-    np.testing.assert_allclose(np.linalg.norm(out, axis=1), 1.0)
 
 
 def test_rpy_jumps_of_two_pi_are_removed() -> None:

@@ -21,9 +21,15 @@ def _write_demos(folder: Path, demos_pose) -> list[Path]:
     for i, y in enumerate(Y[:4]):
         n = len(T)
         demo = Demonstration(
-            t=T, position=y[:, :3], orientation=y[:, 3:], linear_velocity=np.zeros((n, 3)),
-            angular_velocity=np.zeros((n, 3)), joint_names=["j0"], q=np.zeros((n, 1)),
-            dq=np.zeros((n, 1)), metadata={"task": "grasp_bottle"},
+            t=T,
+            position=y[:, :3],
+            orientation=y[:, 3:],
+            linear_velocity=np.zeros((n, 3)),
+            angular_velocity=np.zeros((n, 3)),
+            joint_names=["j0"],
+            q=np.zeros((n, 1)),
+            dq=np.zeros((n, 1)),
+            metadata={"task": "grasp_bottle"},
         )
         paths.append(write_demonstration(folder / f"demo_{i}.mcap", demo))
     return paths
@@ -34,7 +40,9 @@ def test_gmr_dmp_is_registered() -> None:
 
 
 def test_duplicate_skill_names_are_refused() -> None:
-    with pytest.raises(SkillError, match="skill type 'gmr_dmp' is already registered"):
+    with pytest.raises(
+        SkillError, match=r"skill type 'gmr_dmp' is registered twice: skills\.gmr_dmp\.GMRDMP and "
+    ):
 
         @register_skill("gmr_dmp")
         class Other:
@@ -42,8 +50,11 @@ def test_duplicate_skill_names_are_refused() -> None:
 
 
 def test_unknown_parameters_list_the_allowed_ones() -> None:
-    with pytest.raises(SkillError, match=r"unknown parameter\(s\) gain for skill type 'gmr_dmp'; "
-                       r"allowed: n_components, formulation, schedule"):
+    with pytest.raises(
+        SkillError,
+        match=r"unknown parameter\(s\) gain for skill type 'gmr_dmp'; "
+        r"allowed: n_components, formulation, schedule",
+    ):
         create_skill("gmr_dmp", {"gain": 3})
 
 
@@ -60,8 +71,9 @@ def test_bad_parameter_values_are_skill_errors() -> None:
 def test_models_round_trip_exactly(tmp_path: Path, demos_pose) -> None:
     T, Y = demos_pose
     prim = GMRDMP(**PARAMS).imitate(T, Y)
-    save_skill(prim, "gmr_dmp", tmp_path / "m", {"skill_type": "gmr_dmp",
-                                                 "params": prim.get_params()})
+    save_skill(
+        prim, "gmr_dmp", tmp_path / "m", {"skill_type": "gmr_dmp", "params": prim.get_params()}
+    )
     loaded, _ = load_skill(tmp_path / "m")
     for k, v in prim.to_arrays().items():
         np.testing.assert_array_equal(loaded.to_arrays()[k], v)
@@ -121,5 +133,6 @@ def test_corrupt_model_files_are_retrained(tmp_path: Path, demos_pose) -> None:
 
 def test_missing_demonstration_file_is_a_skill_error(tmp_path: Path) -> None:
     with pytest.raises(SkillError, match="demonstration file not found"):
-        get_or_train("s", "gmr_dmp", PARAMS, [tmp_path / "a.mcap", tmp_path / "b.mcap"],
-                     tmp_path / "m")
+        get_or_train(
+            "s", "gmr_dmp", PARAMS, [tmp_path / "a.mcap", tmp_path / "b.mcap"], tmp_path / "m"
+        )
