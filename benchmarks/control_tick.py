@@ -52,14 +52,16 @@ ROOT = Path(__file__).resolve().parents[1]
 
 def _loaded(task: Path, overrides: list[str], scratch: Path) -> tuple[LoadedTask, bool]:
     try:
-        return load_task_file(task, overrides), False
+        return load_task_file(task, overrides, check_world=False), False
     except TaskFileError as err:
         if "no demonstration file matches" not in str(err):
             raise
     copy = scratch / task.name
     shutil.copy(task, copy)
+    if (task.parent / "scenes").is_dir():  # the scene files the task includes
+        shutil.copytree(task.parent / "scenes", scratch / "scenes")
     write_pour_demos(scratch / "demos")
-    return load_task_file(copy, [*overrides, "models_dir=models"]), True
+    return load_task_file(copy, [*overrides, "models_dir=models"], check_world=False), True
 
 
 def one_run(
@@ -72,7 +74,7 @@ def one_run(
     """Tick times [s], simulated time [s], wall time [s] (the logger's start and close
     included), success and CPU time of the loop [s] of one run (``timers``: add the time
     spent in each part of the tick, in s)."""
-    robot = build_robot(loaded.task.robot)
+    robot = build_robot(loaded)
     runners = train_runners(loaded)  # loaded from the model cache (trained in the warm-up)
     logger = None
     clock = time.perf_counter
@@ -135,9 +137,8 @@ def _instrument(loop: ControlLoop, logger: McapLogger | None, timers: dict[str, 
     loop._enter = enter  # type: ignore[method-assign]
     if loop.active is not None:
         loop.active.check = _timed(timers, "check", loop.active.check)  # type: ignore[method-assign]
-    if logger is not None:
-        observers = loop._tick_observers
-        observers[observers.index(logger.on_tick)] = _timed(timers, "logging", logger.on_tick)
+    if logger is not None:  # the logger is the only tick observer here
+        loop.ticks.emit = _timed(timers, "logging", loop.ticks.emit)  # type: ignore[method-assign]
 
 
 def breakdown(

@@ -41,6 +41,19 @@ class Run:
     log: Any | None  # orchestrator.logging.log_reader.RunLog
     label: str
 
+    def figure(self, name: str) -> float:
+        """A check's figure of the run (``poured_ml``, ``spilled_ml``; NaN when that check
+        did not run)."""
+        value = self.result.figures.get(name)
+        return float(value) if isinstance(value, (int, float)) else float("nan")
+
+    def left_in(self, container: str) -> float:
+        """What ``container`` held at the end, ml (the log's last ``/world/liquid``)."""
+        liquid = self.log.topic("/world/liquid") if self.log is not None else []
+        if not liquid:
+            return float("nan")
+        return float(liquid[-1].data["liquid_ml"].get(container, float("nan")))
+
     def path(self, state: str | None = None) -> np.ndarray:
         """(n, 3) right gripper positions [m], optionally during ``state`` only."""
         assert self.log is not None
@@ -108,7 +121,7 @@ def section(ctx: Context) -> Section:
     try:
         from hal.sim.sim_baxter import RIGHT_START
         from orchestrator.logging.plots import plot_run
-        from orchestrator.world_setup import draw_world
+        from orchestrator.world_setup import draw_scene
     except ImportError as err:
         return not_measured(f"the orchestrator cannot be imported ({err})")
     if not any((TASK.parent / "demos").glob("*/*.mcap")):
@@ -125,23 +138,30 @@ def section(ctx: Context) -> Section:
         n_seeds = 2 if ctx.quick else 40
         seeds = range(ctx.seed, ctx.seed + n_seeds)
         sweep = [runner.run([], seed=s, log=False, label=str(s)) for s in seeds]
-        loaded_spec = _spec()
-        draws = [draw_world(loaded_spec, s) for s in seeds]
+        loaded = _loaded()
+        draws = [draw_scene(loaded, s) for s in seeds]
     figs = ["s5_pour_run.png"]
     parts = [_nominal_text(nominal), "![s5_pour_run.png](figures/s5_pour_run.png)"]
     fig = _paths_figure(starts, bottles)
     parts += [_convergence_text(starts, bottles), ctx.save(fig, "s5_starts_bottles.png")]
     figs.append("s5_starts_bottles.png")
-    text, fig = _sweep(sweep, draws)
+    text, fig = _sweep(sweep, draws, _volume_ml(nominal))
     parts += [text, ctx.save(fig, "s5_seeds.png")]
     figs.append("s5_seeds.png")
     return Section("5. The pour job (METHOD §9)", "\n\n".join(parts), figs)
 
 
-def _spec() -> Any:
+def _loaded() -> Any:
     from orchestrator.schema.loader import load_task_file
 
-    return load_task_file(TASK, check_world=False).task.robot
+    return load_task_file(TASK, check_world=False)
+
+
+def _volume_ml(run: Run) -> float:
+    """All the liquid of ``run``'s world (the spill check's reference), ml: the world
+    figure ``liquid_ml`` of its log's ``/world/liquid``."""
+    liquid = run.log.topic("/world/liquid") if run.log is not None else []
+    return float(liquid[0].data["figures"]["liquid_ml"]) if liquid else float("nan")
 
 
 def _starts(runner: PourRunner, q0: tuple[float, ...], n: int) -> list[Run]:
@@ -151,7 +171,7 @@ def _starts(runner: PourRunner, q0: tuple[float, ...], n: int) -> list[Run]:
     for dq in START_OFFSETS:
         q = np.round(np.asarray(q0) + np.asarray(dq), 4).tolist()
         try:
-            runs.append(runner.run([f"robot.q_right={q}"], label=f"q_right + {list(dq)}"))
+            runs.append(runner.run([f"robot.initial.right={q}"], label=f"q_right + {list(dq)}"))
         except OrchestratorError:  # outside the joint limits or in collision: next offset
             continue
         if len(runs) == n:
@@ -160,16 +180,19 @@ def _starts(runner: PourRunner, q0: tuple[float, ...], n: int) -> list[Run]:
 
 
 def _bottles(runner: PourRunner, n: int) -> list[Run]:
-    spec = _spec()
-    x, y = spec.world.bottle.xy
-    dx, dy = (0.8 * r for r in spec.world.bottle.range)
-    return [runner.run([f"robot.world.bottle.xy=[{x + sx * dx:.3f}, {y + sy * dy:.3f}]"],
+    bottle = _loaded().task.scene.objects["bottle"]
+    assert bottle.xy is not None
+    x, y = bottle.xy
+    dx, dy = (0.8 * r for r in bottle.range.position[:2])
+    return [runner.run([f"scene.objects.bottle.xy=[{x + sx * dx:.3f}, {y + sy * dy:.3f}]"],
                        label=f"bottle ({x + sx * dx:.2f}, {y + sy * dy:.2f})")
             for sx, sy in ((-1, -1), (1, 1), (1, -1), (-1, 1))[:n]]
 
 
 def _nominal_text(run: Run) -> str:
     r = run.result
+    poured, spilled = run.figure("poured_ml"), run.figure("spilled_ml")
+    left = run.left_in("bottle")
     trans = run.log.transitions if run.log is not None else []
     rows = [[t["source"], fmt(t["time_in_state"]), t["outcome"],
              fmt(1000 * run.final_distance(t["source"]))] for t in trans]
@@ -179,12 +202,12 @@ def _nominal_text(run: Run) -> str:
         "`orchestrator.session.run_task` and drawn from its MCAP log by `task-log plot`'s "
         f"function: outcome **{r.outcome}** ({r.reason}) after {fmt(r.time)} s of robot time "
         f"({fmt(r.wall_s)} s wall), states {' -> '.join(r.states)}; poured "
-        f"{fmt(r.poured_ml)} ml, spilled {fmt(r.spilled_ml)} ml, {fmt(r.in_bottle_ml)} ml left "
+        f"{fmt(poured)} ml, spilled {fmt(spilled)} ml, {fmt(left)} ml left "
         "in the bottle (thesis Fig. 6.13-6.14: the whole job in 3-D and over time).\n\n"
         + table(["outcome", "reason", "robot time [s]", "wall time [s]", "poured [ml]",
                  "spilled [ml]", "left in the bottle [ml]"],
-                [[r.outcome, r.reason, fmt(r.time), fmt(r.wall_s), fmt(r.poured_ml),
-                  fmt(r.spilled_ml), fmt(r.in_bottle_ml)]])
+                [[r.outcome, r.reason, fmt(r.time), fmt(r.wall_s), fmt(poured),
+                  fmt(spilled), fmt(left)]])
         + "\n\n"
         + table(["state", "time in state [s]", "outcome", "gripper to goal on exit [mm]"],
                 rows)
@@ -222,7 +245,7 @@ def _convergence_text(starts: list[Run], bottles: list[Run]) -> str:
             rows.append([kind, run.label, r.outcome,
                          fmt(1000 * run.start_distance("grasp_bottle")),
                          fmt(1000 * run.final_distance("grasp_bottle")),
-                         fmt(r.time), fmt(r.spilled_ml)])
+                         fmt(r.time), fmt(run.figure("spilled_ml"))])
     runs = [*starts, *bottles]
     ok_s = sum(run.result.success for run in starts)
     ok_b = sum(run.result.success for run in bottles)
@@ -246,28 +269,28 @@ def _convergence_text(starts: list[Run], bottles: list[Run]) -> str:
     )
 
 
-def _sweep(runs: list[Run], draws: list[Any]) -> tuple[str, plt.Figure]:
+def _sweep(runs: list[Run], draws: list[Any], volume_ml: float) -> tuple[str, plt.Figure]:
     n = len(runs)
-    ok = [r.result.success and r.result.spilled_ml <= SPILL_MAX_FRACTION * 200.0 for r in runs]
+    limit = SPILL_MAX_FRACTION * volume_ml
+    spill = np.array([r.figure("spilled_ml") for r in runs])
+    poured = np.array([r.figure("poured_ml") for r in runs])
+    ok = [bool(r.result.success and s <= limit) for r, s in zip(runs, spill.tolist())]
     outcomes = Counter(
         "success" if k else f"{r.result.outcome}: {r.result.reason}" for r, k in zip(runs, ok)
     )
-    spill = np.array([r.result.spilled_ml for r in runs])
-    poured = np.array([r.result.poured_ml for r in runs])
     times = np.array([r.result.time for r in runs])
     wall = np.array([r.result.wall_s for r in runs])
     rate = sum(ok) / n
     fig, axes = plt.subplots(1, 2, figsize=(11, 4))
-    xy = np.array([d.bottle_xy for d in draws])
-    limit = SPILL_MAX_FRACTION * 200.0
+    xy = np.array([d.poses["bottle"][:2, 3] for d in draws])
     sc = axes[0].scatter(xy[:, 0], xy[:, 1], c=spill, cmap="viridis", s=40, vmin=0.0,
-                         vmax=max(limit, float(spill.max())),
+                         vmax=max(limit, float(np.nanmax(spill))),
                          edgecolors=["k" if k else "r" for k in ok])
     fig.colorbar(sc, ax=axes[0], label=f"spilled [ml] (scale up to the {fmt(limit)} ml allowed)")
     axes[0].set_xlabel("bottle x [m]")
     axes[0].set_ylabel("bottle y [m]")
     axes[0].set_title("seeded worlds: bottle position, spill (red edge: failed)", fontsize=9)
-    lo, hi = float(poured.min()), float(poured.max())
+    lo, hi = float(np.nanmin(poured)), float(np.nanmax(poured))
     mid, half = (lo + hi) / 2, max((hi - lo) / 2 * 1.1, 1.0)  # at least 2 ml wide
     axes[1].hist(poured, bins=15, range=(mid - half, mid + half), color="tab:blue")
     axes[1].ticklabel_format(axis="x", useOffset=False)
@@ -275,9 +298,9 @@ def _sweep(runs: list[Run], draws: list[Any]) -> tuple[str, plt.Figure]:
     axes[1].set_ylabel("runs")
     axes[1].set_title(f"poured over {n} seeds (range {fmt(hi - lo)} ml)", fontsize=9)
     fig.tight_layout()
-    world = _spec().world
-    bx, by = (100 * r for r in world.bottle.range)
-    gx, gy, gz = (100 * r for r in world.glass.range)
+    objects = _loaded().task.scene.objects
+    bx, by = (100 * r for r in objects["bottle"].range.position[:2])
+    gx, gy, gz = (100 * r for r in (*objects["glass"].range.position, 0.0, 0.0, 0.0)[:3])
     text = (
         f"Over {n} seeded worlds (seeds {runs[0].label}..{runs[-1].label}, drawn from the task "
         f"file's ranges: bottle within +-{fmt(bx)} cm in x and +-{fmt(by)} cm in y, glass "
@@ -286,8 +309,8 @@ def _sweep(runs: list[Run], draws: list[Any]) -> tuple[str, plt.Figure]:
         f"most {fmt(100 * SPILL_MAX_FRACTION)} % spilled), "
         + word(rate >= 0.95, "meeting", "missing")
         + " issue 5's 95 %. Spill: mean "
-        f"{fmt(float(spill.mean()))} ml, max {fmt(float(spill.max()))} ml; poured: mean "
-        f"{fmt(float(poured.mean()))} ml, min {fmt(float(poured.min()))} ml; job time "
+        f"{fmt(float(np.nanmean(spill)))} ml, max {fmt(float(np.nanmax(spill)))} ml; poured: "
+        f"mean {fmt(float(np.nanmean(poured)))} ml, min {fmt(lo)} ml; job time "
         f"{fmt(float(times.min()))}-{fmt(float(times.max()))} s of robot time, "
         f"{fmt(float(wall.mean()))} s wall per run without a log.\n\n"
         + table(["outcome", "runs"], outcomes.most_common())

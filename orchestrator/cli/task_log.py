@@ -2,7 +2,8 @@
 
 Subcommands: ``summary`` (default), ``transitions [--json]``, ``export --topics ...
 --format csv|json -o OUT``, ``plot -o PNG``, ``recover -o FIXED`` (exit 0 if nothing was
-lost, 3 if the tail was lost). Exit 2 for a missing or unreadable file.
+lost, 3 if the tail was lost), as ``task-log COMMAND LOG ...`` or ``task-log LOG COMMAND
+...``. Exit 2 for a missing or unreadable file.
 """
 
 from __future__ import annotations
@@ -39,7 +40,7 @@ def build_parser() -> argparse.ArgumentParser:
     pl = sub.add_parser("plot", help="3-D path by state and pose over time (PNG)")
     pl.add_argument("log")
     pl.add_argument("-o", "--output", required=True)
-    pl.add_argument("--arm", choices=("left", "right"))
+    pl.add_argument("--arm", help="the arm whose gripper to plot (default: the states' arm)")
     r = sub.add_parser("recover", help="rebuild a valid file from a truncated one")
     r.add_argument("log")
     r.add_argument("-o", "--output", required=True)
@@ -51,12 +52,23 @@ def _flatten(data: Any, prefix: str = "") -> dict[str, Any]:
     if isinstance(data, dict):
         for k, v in data.items():
             out.update(_flatten(v, f"{prefix}{k}."))
+    elif isinstance(data, list) and all(isinstance(v, str) for v in data):
+        out[prefix[:-1]] = ",".join(data)  # names (who holds an object, a state's arms)
     elif isinstance(data, list) and all(not isinstance(v, (dict, list)) for v in data):
         for i, v in enumerate(data):
             out[f"{prefix}{i}"] = v
     else:
         out[prefix[:-1]] = json.dumps(data) if isinstance(data, (dict, list)) else data
     return out
+
+
+#: the result's own keys; every other one is a check's figure (``poured_ml``, ...)
+RESULT_KEYS = ("outcome", "success", "reason", "time", "states", "wall_s", "checks", "error")
+
+
+def _figures(result: dict[str, Any]) -> dict[str, Any]:
+    """The checks' figures of a ``result`` metadata (those of the checks that ran)."""
+    return {k: v for k, v in result.items() if k not in RESULT_KEYS}
 
 
 def _summary(log: Any, as_json: bool) -> dict[str, Any]:
@@ -71,6 +83,7 @@ def _summary(log: Any, as_json: bool) -> dict[str, Any]:
         "seed": run.get("seed"),
         "version": run.get("version"),
         "result": log.result or None,
+        "figures": _figures(log.result),
         "time_per_state": per_state,
         "topics": dict(sorted(log.counts().items())),
         "attachments": sorted(log.attachments),
@@ -80,11 +93,24 @@ def _summary(log: Any, as_json: bool) -> dict[str, Any]:
         print(f"file:     {log.path}{'' if log.complete else '  (TRUNCATED)'}")
         print(f"task:     {run.get('task')}  seed {run.get('seed')}  version {run.get('version')}")
         if res:
-            print(
-                f"outcome:  {res.get('outcome')} ({'success' if res.get('success') else 'failure'})"
-                f"  poured {res.get('poured_ml')} ml, spilled {res.get('spilled_ml')} ml,"
-                f" {res.get('time')} s"
-            )
+            verdict = "success" if res.get("success") else "failure"
+            print(f"outcome:  {res.get('outcome')} ({verdict})  {res.get('time')} s")
+            if res.get("reason"):
+                print(f"reason:   {res['reason']}")
+            if res.get("error"):
+                print(f"error:    {res['error']}")
+            figures = _figures(res)
+            if figures:
+                print("figures:  " + ", ".join(f"{k} {v}" for k, v in figures.items()))
+            checks = res.get("checks") or []
+            if checks:
+                print("checks:")
+                for c in checks:
+                    mark = "passed" if c.get("passed") else "FAILED"
+                    print(
+                        f"  {c.get('state', ''):<20} {c.get('check', ''):<10} {mark}  "
+                        f"{c.get('reason', '')}"
+                    )
         else:
             print("outcome:  none recorded (the run did not finish)")
         print("time per state:")
@@ -130,7 +156,10 @@ def main(argv: list[str] | None = None) -> int:
     argv = list(sys.argv[1:] if argv is None else argv)
     commands = {"summary", "transitions", "export", "plot", "recover"}
     if argv and argv[0] not in commands and not argv[0].startswith("-"):
-        argv = ["summary", *argv]
+        # ``task-log LOG [COMMAND ...]``: the log first, the command (default summary) after
+        rest = argv[1:]
+        command = rest.pop(0) if rest and rest[0] in commands else "summary"
+        argv = [command, argv[0], *rest]
     args = build_parser().parse_args(argv)
     if args.command is None:
         build_parser().print_help()

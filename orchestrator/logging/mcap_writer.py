@@ -46,7 +46,12 @@ _MESSAGE = struct.Struct("<BQHIQQ")
 _MESSAGE_OVERHEAD = _MESSAGE.size - 9
 
 
-def _compressor(name: str) -> Callable[[bytes], bytes] | None:
+def compressor(name: str) -> Callable[[bytes], bytes] | None:
+    """The chunk compressor called ``name`` (None: ``""``, no compression).
+
+    Raises:
+        ValueError: an unknown name (the message lists the valid ones).
+    """
     if name == "":
         return None
     if name == "lz4":
@@ -75,7 +80,7 @@ class McapWriter:
         self._stream = stream
         self._chunk_size = chunk_size
         self._compression = compression
-        self._compress = _compressor(compression)
+        self._compress = compressor(compression)
         self._records = bytearray()  # the open chunk's records
         self._index: dict[int, list[int]] = {}  # channel -> [log_time, offset, ...]
         self._offset = 0  # bytes written to the stream

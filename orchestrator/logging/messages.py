@@ -1,9 +1,11 @@
-"""Fast JSON serialisation of the telemetry messages, and their JSON Schemas.
+"""Fast JSON serialisation of the log's messages, and their JSON Schemas.
 
-The control loop logs several messages every tick; ``json.dumps`` of a dict costs about
-10 us each, a precompiled ``%`` format string with every number in it about 2 us. Each
-``*_message`` function returns UTF-8 JSON bytes of a fixed layout; :data:`SCHEMAS` holds
-the JSON Schema of every schema name (Foxglove's well-known names where one fits).
+The log holds several messages per control tick; ``json.dumps`` of a dict costs about
+10 us each, a precompiled ``%`` format string with every number in it about 2 us. The
+``*_template`` functions build such format strings for a run's layout (its joints, its
+objects, its containers), the ``*_message`` functions return UTF-8 JSON bytes of the rarer
+messages; :data:`SCHEMAS` holds the JSON Schema of every schema name (Foxglove's
+well-known names where one fits).
 """
 
 from __future__ import annotations
@@ -12,9 +14,6 @@ import json
 from collections.abc import Sequence
 
 import numpy as np
-from numpy.typing import NDArray
-
-FloatArray = NDArray[np.float64]
 
 
 def _nums(n: int, fmt: str = "%.6f") -> str:
@@ -46,7 +45,7 @@ def joint_state_template(names: Sequence[str], n_groups: int) -> str:
 
 class NumbersText:
     """The text of a fixed-size group of numbers (``%.6f``, comma-separated), formatted
-    again only when their bits change (an arm holding still costs nothing).
+    again only when they change (an arm holding still costs nothing).
 
     Args:
         n: how many numbers.
@@ -56,31 +55,25 @@ class NumbersText:
 
     def __init__(self, n: int) -> None:
         self._fmt = _nums(n)
-        self._key = b""
+        self._key: list[float] | None = None
         self._text = ""
 
-    def __call__(self, values: FloatArray) -> str:
-        """Text of the (n,) float64 array ``values``."""
-        key = values.tobytes()
-        if key != self._key:
-            self._text = self._fmt % tuple(values.tolist())
-            self._key = key
+    def __call__(self, values: list[float]) -> str:
+        """Text of ``values`` (n floats)."""
+        if values != self._key:
+            self._text = self._fmt % tuple(values)
+            self._key = values
         return self._text
-
-
-_STATUS = (
-    '{"t":%.4f,"state":"%s","phase":"%s","arm":"%s","distance":%.5f,"goal":['
-    + _nums(7)
-    + '],"reference":%s}'
-)
 
 
 #: seven ``%.6f`` numbers, comma-separated (a pose7 in a status message)
 POSE7_NUMS = _nums(7)
-#: ``task.Status`` JSON (state, phase, distance to the goal [m], goal and reference) with
-#: the goal's numbers as one ``%s`` (a :class:`NumbersText`):
-#: ``% (t, state, phase, arm, distance, goal_text, reference_text)``
-STATUS_TEMPLATE = _STATUS.replace(POSE7_NUMS, "%s", 1)
+#: ``task.Status`` JSON: ``% (t, state, phase, arms, distance, goal, reference)``, the
+#: state, phase and arms as JSON texts, distance in m, goal and reference as JSON texts
+#: (``[x, y, z, qx, qy, qz, qw]`` or ``null``)
+STATUS_TEMPLATE = (
+    '{"t":%.4f,"state":%s,"phase":%s,"arms":%s,"distance":%.5f,"goal":%s,"reference":%s}'
+)
 
 
 _POSE = (
@@ -98,6 +91,31 @@ def pose_formatter(frame_id: str) -> str:
     )
 
 
+def _key(name: str) -> str:
+    """``name`` as a JSON object key, safe inside a ``%`` template."""
+    return json.dumps(name).replace("%", "%%")
+
+
+def objects_template(names: Sequence[str]) -> str:
+    """Format string of a ``world.Objects`` message of these objects:
+    ``% (t, *[*pose7, held_by_json] for each object)``."""
+    body = ",".join(f'{_key(n)}:{{"pose":[{_nums(7)}],"held_by":%s}}' for n in names)
+    return '{"t":%.4f,"objects":{' + body + "}}"
+
+
+def liquid_template(containers: Sequence[str], figures: Sequence[str]) -> str:
+    """Format string of a ``world.Liquid`` message: ``% (t, *liquid_ml of each container,
+    *each figure)`` (ml, and the world figures' own units)."""
+    held = ",".join(f"{_key(n)}:%.4f" for n in containers)
+    totals = ",".join(f"{_key(n)}:%.4f" for n in figures)
+    return '{"t":%.4f,"liquid_ml":{' + held + '},"figures":{' + totals + "}}"
+
+
+def _plain(value: object) -> object:
+    """JSON for what ``json`` does not know: arrays as lists, other numbers as floats."""
+    if isinstance(value, np.ndarray):
+        return value.tolist()
+    return float(value)  # type: ignore[arg-type]
 
 
 def log_message(ns: int, level: int, name: str, message: str, data: dict[str, object]) -> bytes:
@@ -112,12 +130,12 @@ def log_message(ns: int, level: int, name: str, message: str, data: dict[str, ob
         "line": 0,
         "data": data,
     }
-    return json.dumps(body, default=float).encode()
+    return json.dumps(body, default=_plain).encode()
 
 
 def json_message(body: dict[str, object]) -> bytes:
-    """Plain JSON (transitions, status, grippers, liquid: a few per tick at most)."""
-    return json.dumps(body, default=float, separators=(",", ":")).encode()
+    """Plain JSON (transitions, grippers: a few per tick at most)."""
+    return json.dumps(body, default=_plain, separators=(",", ":")).encode()
 
 
 def _obj(props: dict[str, object], title: str) -> dict[str, object]:
@@ -187,22 +205,57 @@ SCHEMAS: dict[str, dict[str, object]] = {
     ),
     "task.Status": _obj(
         {
-            "t": {"type": "number"},
+            "t": {"type": "number", "description": "robot time in s"},
             "state": {"type": "string"},
             "phase": {"type": "string"},
-            "arm": {"type": "string"},
-            "distance": {"type": "number"},
-            "goal": _NUMS,
+            "arms": {"type": "array", "items": {"type": "string"}},
+            "distance": {"type": "number", "description": "m, the farthest motion's"},
+            "goal": {"type": ["array", "null"], "items": {"type": "number"}},
             "reference": {"type": ["array", "null"], "items": {"type": "number"}},
         },
         "task.Status",
     ),
-    "baxter.Grippers": _obj({"t": {"type": "number"}}, "baxter.Grippers"),
+    "baxter.Grippers": {
+        **_obj({"t": {"type": "number"}}, "baxter.Grippers"),
+        "additionalProperties": _obj(
+            {
+                "width": {"type": "number", "description": "m"},
+                "holding": {"type": ["string", "null"]},
+                "moving": {"type": "boolean"},
+            },
+            "baxter.Gripper",
+        ),
+    },
     "world.Objects": _obj(
-        {"t": {"type": "number"}, "objects": {"type": "object"}}, "world.Objects"
+        {
+            "t": {"type": "number"},
+            "objects": {
+                "type": "object",
+                "additionalProperties": _obj(
+                    {
+                        "pose": {**_NUMS, "description": "pose7 [x, y, z, qx, qy, qz, qw], m"},
+                        "held_by": {"type": "array", "items": {"type": "string"}},
+                    },
+                    "world.Object",
+                ),
+            },
+        },
+        "world.Objects",
     ),
     "world.Liquid": _obj(
-        {k: {"type": "number"} for k in ("t", "in_bottle_ml", "poured_ml", "spilled_ml")},
+        {
+            "t": {"type": "number"},
+            "liquid_ml": {
+                "type": "object",
+                "description": "what each container holds, ml",
+                "additionalProperties": {"type": "number"},
+            },
+            "figures": {
+                "type": "object",
+                "description": "the world's figures (spilled_ml, liquid_ml: all liquid)",
+                "additionalProperties": {"type": "number"},
+            },
+        },
         "world.Liquid",
     ),
 }

@@ -1,13 +1,16 @@
 """An independent MCAP parser for the tests, written from the MCAP specification.
 
-Reads the magic, then records (opcode u8, length u64 little-endian, body); opens
-uncompressed chunks. Only what the tests need: schemas, channels, messages, metadata,
-attachments, and whether the file ends with the footer and the closing magic.
+Reads the magic, then records (opcode u8, length u64 little-endian, body); opens chunks,
+uncompressed or compressed (``lz4`` frames, ``zstd``: decompressed with those libraries,
+not the ``mcap`` package), and checks their CRC. Only what the tests need: schemas,
+channels, messages, metadata, attachments, the chunks' compressions, and whether the file
+ends with the footer and the closing magic.
 """
 
 from __future__ import annotations
 
 import struct
+import zlib
 from dataclasses import dataclass, field
 
 MAGIC = b"\x89MCAP0\r\n"
@@ -31,6 +34,7 @@ class Parsed:
     metadata: dict[str, dict[str, str]] = field(default_factory=dict)
     attachments: dict[str, bytes] = field(default_factory=dict)
     opcodes: list[int] = field(default_factory=list)
+    compressions: list[str] = field(default_factory=list)
     complete: bool = False
 
 
@@ -69,6 +73,20 @@ class _Buf:
         return self.pos >= len(self.data)
 
 
+def _decompress(compression: str, data: bytes, size: int) -> bytes:
+    if compression == "":
+        return data
+    if compression == "zstd":
+        import zstandard
+
+        return zstandard.ZstdDecompressor().decompress(data, max_output_size=size)
+    if compression == "lz4":
+        import lz4.frame
+
+        return lz4.frame.decompress(data)  # type: ignore[no-any-return]
+    raise AssertionError(f"unknown chunk compression {compression!r}")
+
+
 def _records(buf: _Buf, out: Parsed) -> None:
     while not buf.done():
         opcode = buf.take(1)[0]
@@ -84,10 +102,14 @@ def _records(buf: _Buf, out: Parsed) -> None:
             cid, _seq, log_time, _pub = body.u16(), body.u32(), body.u64(), body.u64()
             out.messages.append((cid, log_time, body.data[body.pos :]))
         elif opcode == CHUNK:
-            body.u64(), body.u64(), body.u64(), body.u32()
+            body.u64(), body.u64()
+            size, crc = body.u64(), body.u32()
             compression = body.string()
-            assert compression == "", f"compressed chunk ({compression}) not supported here"
-            _records(_Buf(body.take(body.u64())), out)
+            records = _decompress(compression, body.take(body.u64()), size)
+            assert len(records) == size, "chunk of the wrong uncompressed size"
+            assert crc == 0 or zlib.crc32(records) == crc, "chunk CRC mismatch"
+            out.compressions.append(compression)
+            _records(_Buf(records), out)
         elif opcode == METADATA:
             name = body.string()
             out.metadata[name] = body.map()

@@ -1,97 +1,143 @@
-"""/tf: the transforms built from the joint placements equal those from the link poses."""
+"""/tf: the transforms built from the robot's link tree are Pinocchio's link poses."""
 
 from __future__ import annotations
 
 import json
 
 import numpy as np
+import pinocchio as pin
 import pytest
 
+from hal.robot import LinkTree
 from hal.sim import SimBaxter
 from orchestrator.logging.link_frames import LinkFrames
 
+NS = 1_700_000_123_456_789_012
+
+
+def _moved(robot: SimBaxter, velocity: float, steps: int) -> None:
+    right = robot.arm("right")
+    for _ in range(steps):
+        right.set_joint_velocities(np.full(7, velocity))
+        robot.step()
+
 
 @pytest.fixture(scope="module")
-def frames() -> LinkFrames:
+def robot() -> SimBaxter:
     robot = SimBaxter()
-    right = robot.arm("right")
     robot.gripper("right").close()
-    for _ in range(40):
-        right.set_joint_velocities(np.full(7, 0.2))
-        robot.step()
-    return LinkFrames(robot)
+    _moved(robot, 0.2, 40)
+    return robot
 
 
-def _transforms(frames: LinkFrames, everything: bool, fast: bool) -> list[dict]:
-    plan = frames._fast
-    if not fast:
-        frames._fast = None
-    try:
-        return json.loads(frames.message(1_700_000_123_456_789_012, everything))["transforms"]
-    finally:
-        frames._fast = plan
+def _frames(robot: SimBaxter) -> LinkFrames:
+    return LinkFrames(robot.link_tree(), robot.moving_link_transforms)
+
+
+def _transforms(frames: LinkFrames, robot: SimBaxter, everything: bool) -> list[dict]:
+    data = frames.message(NS, everything, robot.snapshot().configuration)
+    return json.loads(data)["transforms"]  # type: ignore[no-any-return]
+
+
+def _pinocchio_poses(robot: SimBaxter) -> dict[str, np.ndarray]:
+    """Every body frame's pose in the base frame, from Pinocchio directly."""
+    model = robot.model
+    data = model.createData()
+    pin.forwardKinematics(model, data, np.array(robot.snapshot().configuration))
+    pin.updateFramePlacements(model, data)
+    return {
+        f.name: data.oMf[i].homogeneous
+        for i, f in enumerate(model.frames)
+        if f.type == pin.FrameType.BODY
+    }
+
+
+def _assert_pinocchio(transforms: list[dict], robot: SimBaxter, ns: int = NS) -> None:
+    poses = _pinocchio_poses(robot)
+    for tf in transforms:
+        parent, child = tf["parent_frame_id"], tf["child_frame_id"]
+        P = poses[parent] if parent != "base" else np.eye(4)
+        rel = np.linalg.inv(P) @ poses[child]
+        t = [tf["translation"][k] for k in "xyz"]
+        q = np.array([tf["rotation"][k] for k in "xyzw"])
+        assert t == pytest.approx(rel[:3, 3].tolist(), abs=1e-6), child
+        expected = pin.Quaternion(rel[:3, :3]).coeffs()  # x, y, z, w
+        if float(np.dot(q, expected)) < 0.0:
+            expected = -expected
+        assert q.tolist() == pytest.approx(expected.tolist(), abs=1e-6), child
+        assert tf["timestamp"] == {"sec": ns // 10**9, "nsec": ns % 10**9}
 
 
 @pytest.mark.parametrize("everything", [True, False])
-def test_joint_placement_transforms_equal_the_link_pose_ones(
-    frames: LinkFrames, everything: bool
-) -> None:
-    assert frames._fast is not None  # the simulator takes the fast path
-    fast = _transforms(frames, everything, fast=True)
-    slow = _transforms(frames, everything, fast=False)
-    assert len(fast) == len(slow) == (56 if everything else frames.n_moving)
-    for a, b in zip(fast, slow):
-        assert (a["parent_frame_id"], a["child_frame_id"], a["timestamp"]) == (
-            b["parent_frame_id"],
-            b["child_frame_id"],
-            b["timestamp"],
-        )
-        for key in ("translation", "rotation"):
-            assert a[key] == pytest.approx(b[key], abs=2e-7)
+def test_link_tree_transforms_are_pinocchios_link_poses(robot: SimBaxter, everything: bool) -> None:
+    frames = _frames(robot)
+    transforms = _transforms(frames, robot, everything)
+    assert len(transforms) == (56 if everything else frames.n_moving)
+    _assert_pinocchio(transforms, robot)
 
 
 def test_every_link_is_sent_in_a_full_message_and_the_moving_ones_in_between(
-    frames: LinkFrames,
+    robot: SimBaxter,
 ) -> None:
-    full = {t["child_frame_id"] for t in _transforms(frames, True, fast=True)}
-    moving = {t["child_frame_id"] for t in _transforms(frames, False, fast=True)}
-    assert full == set(frames.names) - {"base"}
+    frames = _frames(robot)
+    full = {t["child_frame_id"] for t in _transforms(frames, robot, True)}
+    moving = {t["child_frame_id"] for t in _transforms(frames, robot, False)}
+    tree = robot.link_tree()
+    assert full == {n for n, p in zip(tree.names, tree.parents) if n != p}
+    assert moving == set(tree.moving)
     assert moving < full and {"right_wrist", "r_gripper_l_finger", "head"} <= moving
-    assert "right_gripper" not in moving  # fixed to right_gripper_base_link
+    assert "right_gripper" not in moving  # fixed to right_gripper_base
 
 
-def test_links_recomputed_only_when_their_joint_moved_are_still_exact(
-    frames: LinkFrames,
-) -> None:
-    robot = frames.robot
-    frames.message(0, False)  # every moving link's text cached
-    right = robot.arm("right")
-    for _ in range(5):
-        right.set_joint_velocities(np.full(7, -0.3))
-        robot.step()  # type: ignore[attr-defined]
-        fast = _transforms(frames, False, fast=True)
-        slow = _transforms(frames, False, fast=False)
-        for a, b in zip(fast, slow):
-            for key in ("translation", "rotation"):
-                assert a[key] == pytest.approx(b[key], abs=2e-7)
-    full = _transforms(frames, True, fast=True)
-    assert [t["child_frame_id"] for t in full] == [
-        t["child_frame_id"] for t in _transforms(frames, True, fast=False)
-    ]
-
-
-def test_a_sample_formatted_by_another_copy_matches_a_fresh_message() -> None:
-    """The writer process formats the control side's samples with its own copy (its own
-    last joint values and cached texts); after the joints move, the result is still what
-    a fresh builder writes."""
+def test_links_recomputed_only_when_they_moved_are_still_exact() -> None:
+    """A builder that formatted earlier configurations (its cached texts) writes what a
+    fresh one writes, and Pinocchio's poses, after the joints move."""
     robot = SimBaxter()
-    control_side, writer_side = LinkFrames(robot), LinkFrames(robot)
-    ns = 1_700_000_000_000_000_000
-    first = writer_side.format(ns, True, control_side.sample(True))
-    assert first == LinkFrames(robot).message(ns, True)
+    used = _frames(robot)
+    used.message(NS, True, robot.snapshot().configuration)
     right = robot.arm("right")
-    for k in range(1, 4):
+    for k in range(1, 5):
         right.set_joint_velocities(np.array([0.2, 0.0, -0.1, 0.3, 0.0, 0.0, 0.0]) * k)
         robot.step()
-        got = writer_side.format(ns + k, False, control_side.sample(False))
-        assert got == LinkFrames(robot).message(ns + k, False)
+        q = robot.snapshot().configuration
+        for everything in (False, True):
+            got = used.message(NS + k, everything, q)
+            assert got == _frames(robot).message(NS + k, everything, q)
+        _assert_pinocchio(json.loads(got)["transforms"], robot, NS + k)
+
+
+def test_a_generic_tree_bakes_fixed_links_and_skips_what_it_cannot_place() -> None:
+    """Any robot's tree: fixed links formatted once, moving ones at each message, a link
+    that is its own parent or neither fixed nor moving left out, names JSON-escaped."""
+    shift = np.eye(4)
+    shift[:3, 3] = [0.1, 0.2, 0.3]
+    tree = LinkTree(
+        names=("base", "body", 'arm "1" %d', "tool", "ghost"),
+        parents=("base", "base", "body", 'arm "1" %d', "body"),
+        fixed={"base": np.eye(4), "body": shift, "tool": np.eye(4)},
+        moving=('arm "1" %d',),
+    )
+    calls: list[np.ndarray] = []
+
+    def moving(configuration: np.ndarray) -> np.ndarray:
+        calls.append(configuration)
+        T = np.eye(4)
+        c, s = np.cos(configuration[0]), np.sin(configuration[0])
+        T[:2, :2] = [[c, -s], [s, c]]
+        return T[None]
+
+    frames = LinkFrames(tree, moving)
+    full = json.loads(frames.message(5, True, np.array([np.pi / 2])))["transforms"]
+    assert [(t["parent_frame_id"], t["child_frame_id"]) for t in full] == [
+        ("base", "body"),
+        ("body", 'arm "1" %d'),
+        ('arm "1" %d', "tool"),
+    ]
+    assert full[0]["translation"] == {"x": 0.1, "y": 0.2, "z": 0.3}
+    assert full[1]["rotation"] == pytest.approx(
+        {"x": 0.0, "y": 0.0, "z": np.sqrt(0.5), "w": np.sqrt(0.5)}, abs=1e-7
+    )
+    only = json.loads(frames.message(6, False, np.array([0.0])))["transforms"]
+    assert [t["child_frame_id"] for t in only] == ['arm "1" %d']
+    assert only[0]["rotation"] == {"x": 0.0, "y": 0.0, "z": 0.0, "w": 1.0}
+    assert len(calls) == 2

@@ -17,11 +17,14 @@ import numpy as np
 import pytest
 from mcap.reader import make_reader
 
+from hal.events import Event, EventKind
 from orchestrator.control_loop import ControlLoop
+from orchestrator.logging import mcap_logger
+from orchestrator.logging.log_batch import LogWriterError
 from orchestrator.logging.log_reader import read_log
 from orchestrator.logging.mcap_logger import McapLogger
 from orchestrator.logging.recover import recover_log
-from orchestrator.logging.writer_process import LogWriterError, ProcessWriter
+from orchestrator.logging.writer_process import ProcessWriter
 from orchestrator.schema.loader import load_task_file
 from orchestrator.session import run_task
 from orchestrator.skill_runner import train_runners
@@ -70,9 +73,15 @@ def test_log_reads_back_in_the_mcap_reader_with_schemas_and_metadata(log_file: P
     assert json.loads(meta["run"]["task"]) == "pour"
     result = {k: json.loads(v) for k, v in meta["result"].items()}
     assert result["outcome"] == "done" and result["poured_ml"] > 100
-    assert {"outcome", "poured_ml", "spilled_ml"} <= set(result)
+    assert {"outcome", "checks", "poured_ml", "spilled_ml"} <= set(result)
+    assert [(c["state"], c["check"], c["passed"]) for c in result["checks"]] == [
+        ("grasp_bottle", "holding", True),
+        ("pour", "poured", True),
+        ("pour", "spilled", True),
+    ]
     assert attachments == {
         "task/pour.yaml",
+        "task/scenes/pour.yaml",
         "skills/grasp_bottle.json",
         "skills/reach_glass.json",
         "skills/pour.json",
@@ -177,12 +186,13 @@ def test_ctrl_c_finishes_a_valid_log_with_a_named_outcome(pour_task: Path, tmp_p
 
 
 # -- the writer process ----------------------------------------------------------------------
-def _run_with_writer(task: Path, path: Path, writer: str, seed: int) -> McapLogger:
+def _run_with_writer(
+    task: Path, path: Path, writer: str, seed: int, compression: str = ""
+) -> McapLogger:
     loaded = load_task_file(task)
-    robot = build_robot(loaded.task.robot, seed, loaded.base_dir)
-    loop = ControlLoop(loaded, robot, train_runners(loaded))
+    loop = ControlLoop(loaded, build_robot(loaded, seed), train_runners(loaded))
     info = {"task": loaded.task.name, "seed": seed}
-    logger = McapLogger.from_task(path, loop, info, loaded.task.logging, writer=writer)
+    logger = McapLogger.from_task(path, loop, info, loaded.task.logging, compression, writer=writer)
     logger.attach("task/pour.yaml", "application/yaml", loaded.text.encode())
     logger.close(loop.run())
     return logger
@@ -193,7 +203,7 @@ def _everything(path: Path) -> tuple[list[tuple[object, ...]], dict[str, dict[st
         reader = make_reader(f)
         summary = reader.get_summary()
         assert summary is not None and summary.statistics is not None
-        messages = [
+        messages: list[tuple[object, ...]] = [
             (
                 ch.topic,
                 s.name if s else None,
@@ -218,7 +228,7 @@ def test_the_writer_process_logs_exactly_the_messages_of_the_inline_writer(
     assert (inline.writer_kind, process.writer_kind) == ("inline", "process")
     a_msgs, a_meta, a_rest = _everything(tmp_path / "inline.mcap")
     b_msgs, b_meta, b_rest = _everything(tmp_path / "process.mcap")
-    assert len(a_msgs) > 3000 and {m[0] for m in a_msgs} >= set(TOPICS) - {"/events"}
+    assert len(a_msgs) > 3000 and {m[0] for m in a_msgs} == set(TOPICS)
     assert a_msgs == b_msgs  # topics, schemas, encodings, log/publish times, bytes, order
     assert a_rest == b_rest  # attachments, message counts per channel
     assert a_meta["run"] == b_meta["run"]
@@ -227,45 +237,167 @@ def test_the_writer_process_logs_exactly_the_messages_of_the_inline_writer(
     assert a_res == b_res
 
 
-def test_run_task_logs_through_a_writer_process_that_is_gone_afterwards(
+@pytest.mark.parametrize(("compression", "writer"), [("zstd", "process"), ("lz4", "inline")])
+def test_compressed_logs_read_back_in_the_mcap_reader_with_the_same_messages(
+    pour_task: Path,
+    tmp_path: Path,
+    monkeypatch: pytest.MonkeyPatch,
+    compression: str,
+    writer: str,
+) -> None:
+    monkeypatch.setattr(time, "time_ns", lambda: 1_700_000_000_000_000_000)
+    plain, packed = tmp_path / "plain.mcap", tmp_path / f"{compression}.mcap"
+    _run_with_writer(pour_task, plain, writer, seed=2)
+    _run_with_writer(pour_task, packed, writer, seed=2, compression=compression)
+    with packed.open("rb") as f:
+        summary = make_reader(f).get_summary()
+    assert summary is not None and summary.chunk_indexes
+    assert {c.compression for c in summary.chunk_indexes} == {compression}
+    assert packed.stat().st_size < plain.stat().st_size / 3
+    assert _everything(packed)[0] == _everything(plain)[0]
+    assert read_log(packed).counts() == read_log(plain).counts()  # streamed too
+    parsed = parse_mcap(packed.read_bytes())
+    assert parsed.complete and set(parsed.compressions) == {compression}
+    assert parsed.messages == parse_mcap(plain.read_bytes()).messages
+
+
+def test_an_unknown_compression_is_refused_before_anything_is_written(
     pour_task: Path, tmp_path: Path
+) -> None:
+    loaded = load_task_file(pour_task)
+    loop = ControlLoop(loaded, build_robot(loaded), train_runners(loaded))
+    with pytest.raises(ValueError, match="unknown compression 'gzip'; valid: '', 'lz4', 'zstd'"):
+        McapLogger(tmp_path / "x.mcap", loop, {}, compression="gzip", writer="process")
+    assert not (tmp_path / "x.mcap").exists()
+
+
+def test_the_log_holds_the_snapshots_numbers(log_file: Path) -> None:
+    run = read_log(log_file)
+    status = run.topic("/task/status")
+    assert {m.data["state"] for m in status} == {"grasp_bottle", "reach_glass", "pour"}
+    assert {tuple(m.data["arms"]) for m in status} == {("right",)}
+    assert all(len(m.data["goal"]) == 7 for m in status if m.data["phase"] == "move")
+    moving = [m for m in status if m.data["reference"] is not None]
+    assert moving and all(len(m.data["reference"]) == 7 for m in moving)
+    joints = run.topic("/robot/joint_states")
+    names = joints[0].data["name"]
+    assert len(names) == 14 and names[0].startswith("left_") and names[7].startswith("right_")
+    commands = np.array([m.data["command_velocity"] for m in joints])
+    assert not commands[:, :7].any()  # the left arm is never moved by a state
+    assert np.abs(commands[:, 7:]).max() > 0.05
+    objects = run.topic("/world/objects")
+    assert set(objects[0].data["objects"]) == {"table", "bottle", "glass"}
+    last = objects[-1].data["objects"]
+    assert (last["bottle"]["held_by"], last["glass"]["held_by"], last["table"]["held_by"]) == (
+        ["right"],
+        ["left"],
+        [],
+    )
+    assert all(len(o["pose"]) == 7 for o in last.values())
+    liquid = run.topic("/world/liquid")
+    first, end = liquid[0].data, liquid[-1].data
+    assert first["liquid_ml"] == {"bottle": 200.0, "glass": 0.0}
+    assert set(end["figures"]) == {"spilled_ml", "liquid_ml"} and end["figures"]["liquid_ml"] == 200
+    assert end["liquid_ml"]["glass"] == pytest.approx(run.result["poured_ml"], abs=1.0)
+    grasp = [m.data for m in run.topic("/events") if m.data["message"].startswith("[grasp]")]
+    assert grasp == [
+        {
+            "timestamp": grasp[0]["timestamp"],
+            "level": 2,
+            "message": "[grasp] right gripper grasped bottle",
+            "name": "right",
+            "file": "",
+            "line": 0,
+            "data": {"object": "bottle"},
+        }
+    ]
+    grippers = run.topic("/robot/grippers")[-1].data
+    assert grippers["right"]["holding"] == "bottle" and grippers["left"]["holding"] == "glass"
+
+
+def test_hal_events_of_each_step_are_logged_once_by_either_writer(
+    pour_task: Path, tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    """An event's free-form data (arrays, keys the batch format uses) comes out as JSON,
+    the same from both writers; each step's events once, those before the log not at all."""
+    monkeypatch.setattr(time, "time_ns", lambda: 1_700_000_000_000_000_000)
+    data = {"q": np.array([0.5, -1.0]), "n": np.int64(3), "odd": {"$b": [0, 1]}}
+    events = []
+    for writer in ("inline", "process"):
+        loaded = load_task_file(pour_task)
+        robot = build_robot(loaded)
+        robot.events.emit(Event(0.0, EventKind.GRIPPER, "left", "before the log", {}))
+        loop = ControlLoop(loaded, robot, train_runners(loaded))
+        robot.step()  # its events are in the loop's next snapshot, not the log's
+        loop.snapshot = robot.snapshot()
+        path = tmp_path / f"{writer}.mcap"
+        logger = McapLogger(path, loop, {}, writer=writer)
+        for tick in range(30):
+            if tick == 10:
+                robot.events.emit(Event(loop.snapshot.time, EventKind.GRIPPER, "left", "x", data))
+            loop.tick()
+        logger.close(loop.result())
+        events.append([(m.log_time, m.data) for m in read_log(path).topic("/events")])
+    assert events[0] == events[1]
+    logged = [d for _, d in events[0] if d["message"] == "[gripper] x"]
+    assert [d["data"] for d in logged] == [{"q": [0.5, -1.0], "n": 3, "odd": {"$b": [0, 1]}}]
+    assert not any(d["message"] == "[gripper] before the log" for _, d in events[0])
+
+
+def test_a_scene_without_containers_logs_its_objects_and_no_liquid(
+    pour_task: Path, tmp_path: Path
+) -> None:
+    loaded = load_task_file(pour_task, ["scene.plugins=[]", "states.pour.checks=[]"])
+    loop = ControlLoop(loaded, build_robot(loaded), train_runners(loaded))
+    path = tmp_path / "dry.mcap"
+    logger = McapLogger.from_task(path, loop, {"task": "pour"}, loaded.task.logging)
+    logger.close(loop.run(max_time=2.0))
+    run = read_log(path)
+    assert "/world/liquid" not in run.counts()
+    assert set(run.topic("/world/objects")[0].data["objects"]) == {"table", "bottle", "glass"}
+    assert "poured_ml" not in run.result and run.result["checks"] == []
+
+
+def test_run_task_logs_through_a_writer_process_that_is_gone_afterwards(
+    pour_task: Path, tmp_path: Path, monkeypatch: pytest.MonkeyPatch
 ) -> None:
     writers: list[ProcessWriter] = []
 
-    def on_loop(loop: ControlLoop) -> None:
-        owners = [getattr(f, "__self__", None) for f in loop._tick_observers]
-        writers.extend(w for w in owners if isinstance(w, ProcessWriter))
+    class Recorded(ProcessWriter):
+        def __init__(self, *args: Any) -> None:
+            super().__init__(*args)
+            writers.append(self)
 
-    result, path = run_task(
-        load_task_file(pour_task), seed=1, log_path=tmp_path / "r.mcap", on_loop=on_loop
-    )
+    monkeypatch.setattr(mcap_logger, "ProcessWriter", Recorded)
+    result, path = run_task(load_task_file(pour_task), seed=1, log_path=tmp_path / "r.mcap")
     assert len(writers) == 1
     assert not writers[0].process.is_alive() and writers[0].process.exitcode == 0
     assert multiprocessing.active_children() == []
     assert path is not None and read_log(path).result["outcome"] == result.outcome
 
 
-def _process_log_after(pour_task: Path, log: Path, ticks: int) -> tuple[ControlLoop, McapLogger]:
+def _process_log_after(
+    pour_task: Path, log: Path, ticks: int
+) -> tuple[ControlLoop, McapLogger, ProcessWriter]:
     """The pour job's loop after ``ticks`` ticks logged by a writer process, flushed."""
     loaded = load_task_file(pour_task)
-    loop = ControlLoop(loaded, build_robot(loaded.task.robot), train_runners(loaded))
+    loop = ControlLoop(loaded, build_robot(loaded), train_runners(loaded))
     logger = McapLogger(log, loop, {"task": "pour"}, writer="process")
-    assert logger._process is not None
+    assert isinstance(logger.writer, ProcessWriter)
     for _ in range(ticks):
         loop.tick()
     logger.flush()  # everything sent
-    return loop, logger
+    return loop, logger, logger.writer
 
 
 def test_a_writer_whose_control_process_vanishes_keeps_what_it_received(
     pour_task: Path, tmp_path: Path
 ) -> None:
     log = tmp_path / "orphaned.mcap"
-    _, logger = _process_log_after(pour_task, log, 150)
-    assert logger._process is not None
-    logger._process._conn.close()  # as when the control process dies: the pipe ends
-    logger._process.process.join(10.0)
-    assert logger._process.process.exitcode == 0
+    _, _, writer = _process_log_after(pour_task, log, 150)
+    writer.conn.close()  # as when the control process dies: the pipe ends
+    writer.process.join(10.0)
+    assert writer.process.exitcode == 0
     run = read_log(log)
     assert not run.complete and "result" not in run.metadata
     assert len(run.topic("/robot/joint_states")) == 150
@@ -276,12 +408,12 @@ def test_a_killed_writer_process_is_reported_when_the_log_closes(
     pour_task: Path, tmp_path: Path
 ) -> None:
     log = tmp_path / "killed.mcap"
-    loop, logger = _process_log_after(pour_task, log, 120)
-    assert logger._process is not None
+    loop, logger, writer = _process_log_after(pour_task, log, 120)
     deadline = time.monotonic() + 10.0
     while log.stat().st_size < 10_000 and time.monotonic() < deadline:  # the chunk is out
         time.sleep(0.01)
-    process = logger._process.process
+    process = writer.process
+    assert process.pid is not None
     os.kill(process.pid, signal.SIGKILL)  # the writer dies; the control loop goes on
     process.join(10.0)
     started = time.monotonic()
@@ -295,7 +427,7 @@ def test_the_writer_process_falls_back_to_inline_when_threads_run(
     pour_task: Path, tmp_path: Path
 ) -> None:
     loaded = load_task_file(pour_task)
-    loop = ControlLoop(loaded, build_robot(loaded.task.robot), train_runners(loaded))
+    loop = ControlLoop(loaded, build_robot(loaded), train_runners(loaded))
     stop = threading.Event()
     other = threading.Thread(target=stop.wait)
     other.start()
@@ -311,7 +443,7 @@ def test_the_writer_process_falls_back_to_inline_when_threads_run(
 
 def test_an_unknown_writer_is_refused(pour_task: Path, tmp_path: Path) -> None:
     loaded = load_task_file(pour_task)
-    loop = ControlLoop(loaded, build_robot(loaded.task.robot), train_runners(loaded))
+    loop = ControlLoop(loaded, build_robot(loaded), train_runners(loaded))
     with pytest.raises(ValueError, match="unknown log writer 'thread'; valid: 'inline', 'process'"):
         McapLogger(tmp_path / "x.mcap", loop, {}, writer="thread")
 
@@ -341,7 +473,7 @@ def test_ctrl_c_on_the_terminal_group_spares_the_writer_process(
 
 
 def test_writer_pipe_batches_round_trip_bytes_arrays_and_every_float_bit() -> None:
-    from orchestrator.logging.log_formatter import decode_batch, encode_batch, escape
+    from orchestrator.logging.log_batch import decode_batch, encode_batch, escape
 
     records = np.array([0.1, -0.0, 1e-300, np.pi]).tobytes()
     placements = np.arange(32, dtype=np.float64).reshape(2, 4, 4) / 3.0

@@ -47,8 +47,15 @@ def test_messages_in_several_chunks_read_back_with_index_and_statistics(
         assert got[7] == ("/a", 1007, b'{"i":7}')
         assert [x.name for x in reader.iter_attachments()] == ["x.txt"]
         assert {m.name: m.metadata for m in reader.iter_metadata()} == {"result": {"ok": "true"}}
+        assert {c.compression for c in summary.chunk_indexes} == {compression}
     records = list(StreamReader(io.BytesIO(path.read_bytes()), validate_crcs=True).records)
     assert records  # every CRC checks
-    if compression == "":
-        parsed = parse_mcap(path.read_bytes())
-        assert parsed.complete and len(parsed.messages) == 400
+    parsed = parse_mcap(path.read_bytes())
+    assert parsed.complete and len(parsed.messages) == 400
+    assert set(parsed.compressions) == {compression}
+    assert parsed.messages[7 + 3] == (a, 1007, b'{"i":7}')  # three of /b before it
+
+
+def test_an_unknown_compression_is_refused_with_the_valid_ones() -> None:
+    with pytest.raises(ValueError, match=r"unknown compression 'brotli'; valid: '', 'lz4', 'zstd'"):
+        McapWriter(io.BytesIO(), compression="brotli")
