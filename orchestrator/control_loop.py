@@ -1,48 +1,58 @@
 """The framework's control loop: one tick per HAL period, the machine fires the outcomes.
 
 Each tick (STYLE habit 7, METHOD §9): the active state sends its commands (skill step ->
-feedback -> differential IK -> joint velocities), the robot steps, the state's monitors
-read the result (collisions, dropped objects), an ending fires the machine's trigger, the
-tick observers (the MCAP logger, the progress display) are called. Nothing here writes a
-log: observers subscribe to :meth:`ControlLoop.subscribe_tick` and to the machine.
+feedback -> differential IK -> joint velocities, per moving arm), the robot steps and
+returns its snapshot, the state's monitors read it (collisions, dropped objects), an
+ending fires the machine's trigger, the tick observers (the MCAP logger, the progress
+display) are called with the loop (its :attr:`ControlLoop.snapshot` is the tick's).
+Nothing here writes a log: observers subscribe to :meth:`ControlLoop.subscribe_tick` and
+to the machine.
 """
 
 from __future__ import annotations
 
 import logging
 import time as wall
-from collections import Counter
 from collections.abc import Callable
 from dataclasses import dataclass, field
 from typing import Any
 
 from hal.diff_ik import DifferentialIK
-from hal.events import Event, EventKind
+from hal.events import Signal
+from hal.pose import to_pose7
 from hal.robot import Robot
+from hal.snapshot import Snapshot
 from orchestrator.goals import GoalResolver
 from orchestrator.machine import INTERRUPTED, TaskMachine, TransitionRecord
-from orchestrator.pose import to_pose7
+from orchestrator.plugin import PluginContext
 from orchestrator.schema.loader import LoadedTask
-from orchestrator.schema.models import RETRY
 from orchestrator.skill_runner import SkillRunner
-from orchestrator.state_runner import Ending, StateRunner
+from orchestrator.state_runner import CheckRecord, Ending, StateRunner
 
 log = logging.getLogger(__name__)
 
 
 @dataclass
 class RunResult:
-    """How a run ended (also the MCAP ``result`` metadata)."""
+    """How a run ended (also the MCAP ``result`` metadata).
+
+    Attributes:
+        outcome: the final outcome; success: whether it is a success final;
+        reason: why the last state ended; time: robot time in s; states: the states
+        entered, in order; wall_s: wall time of the loop;
+        checks: every check evaluated, in order (state, check, passed, reason, figures);
+        figures: the checks' figures by name, the last evaluation of each (e.g.
+            ``poured_ml``, ``spilled_ml``, ``error_m``).
+    """
 
     outcome: str
     success: bool
     reason: str
     time: float
-    poured_ml: float
-    spilled_ml: float
-    in_bottle_ml: float
     states: list[str] = field(default_factory=list)
     wall_s: float = 0.0
+    checks: list[dict[str, Any]] = field(default_factory=list)
+    figures: dict[str, Any] = field(default_factory=dict)
 
     def to_dict(self) -> dict[str, Any]:
         return {
@@ -50,11 +60,10 @@ class RunResult:
             "success": self.success,
             "reason": self.reason,
             "time": round(self.time, 4),
-            "poured_ml": round(self.poured_ml, 3),
-            "spilled_ml": round(self.spilled_ml, 3),
-            "in_bottle_ml": round(self.in_bottle_ml, 3),
             "states": self.states,
             "wall_s": round(self.wall_s, 3),
+            "checks": self.checks,
+            **self.figures,
         }
 
 
@@ -77,30 +86,37 @@ class ControlLoop:
         self.runners = runners
         for runner in runners.values():
             runner.prepare(robot.dt)
+        self.snapshot: Snapshot = robot.snapshot()
         self.resolver = GoalResolver(robot)
         self.iks = {side: DifferentialIK(robot.arm(side)) for side in robot.arms}
         self.machine = TaskMachine(self.task)
-        self.attempts: Counter[str] = Counter()
-        self.visited: list[str] = []
         self.last_ending: Ending | None = None
-        self._collided: set[str] = set()
-        self._tick_observers: list[TickObserver] = []
+        self.check_records: list[CheckRecord] = []
+        self.ticks: Signal[ControlLoop] = Signal()
         self._should_stop: Callable[[], str | None] | None = None
-        robot.events.subscribe(self._on_event)
         self.machine.subscribe(self._on_transition)
         self.active: StateRunner | None = None
         self._enter(self.task.initial)
 
     # -- observers -----------------------------------------------------------------------
-    def subscribe_tick(self, observer: TickObserver) -> None:
-        """Call ``observer(loop)`` after every tick."""
-        self._tick_observers.append(observer)
+    def subscribe_tick(self, observer: TickObserver) -> Callable[[], None]:
+        """Call ``observer(loop)`` after every tick; returns a function that unsubscribes."""
+        return self.ticks.subscribe(observer)
 
-    def _on_event(self, event: Event) -> None:
-        if event.kind is EventKind.COLLISION_REFUSED:
-            self._collided.add(event.source)
+    @property
+    def attempts(self) -> Any:
+        """Entries of each state so far (the machine's count)."""
+        return self.machine.attempts
+
+    @property
+    def visited(self) -> list[str]:
+        """The states entered, in order."""
+        return self.machine.visited
 
     def _on_transition(self, record: TransitionRecord) -> None:
+        if self.active is not None:
+            self.active.terminate()
+            self.check_records += self.active.check_records
         if record.dest in self.machine.finals:
             self.active = None
             for arm in self.robot.arms.values():
@@ -110,17 +126,14 @@ class ControlLoop:
 
     def _enter(self, name: str) -> None:
         spec = self.task.states[name]
-        self.attempts[name] += 1
-        self.visited.append(name)
-        runner = self.runners.get(spec.skill) if spec.skill is not None else None
+        context = PluginContext(name, spec.arms(), self.task.scene, self.snapshot)
         self.active = StateRunner(
-            name, spec, self.robot, self.resolver, runner, self.iks[spec.arm], self._teach
+            name, spec, self.robot, self.resolver, self.runners, self.iks, context, self._teach
         )
-        log.info("entered %s (attempt %d)", name, self.attempts[name])
+        log.info("entered %s (attempt %d)", name, self.machine.attempts[name])
 
     def _notify_tick(self) -> None:
-        for observer in self._tick_observers:
-            observer(self)
+        self.ticks.emit(self)
 
     def _teach(self, state: StateRunner) -> Ending:
         from orchestrator.teach_state import TeachingInterrupted, run_teaching
@@ -128,6 +141,7 @@ class ControlLoop:
         def on_step() -> None:
             # the teaching pipeline owns its loop while it runs: tick observers (the log)
             # and the stop flag (Ctrl-C) are served from inside it, once per robot step
+            self._take(self.robot.snapshot())
             self._notify_tick()
             reason = self._should_stop() if self._should_stop is not None else None
             if reason:
@@ -137,7 +151,7 @@ class ControlLoop:
         assert mocap is not None and teach is not None
         outcome, reason = run_teaching(
             self.robot,
-            state.spec.arm,
+            state.arms[0],
             teach,
             mocap,
             self.loaded.base_dir,
@@ -156,44 +170,40 @@ class ControlLoop:
     def finished(self) -> bool:
         return self.machine.finished
 
+    def _take(self, snapshot: Snapshot) -> None:
+        self.snapshot = snapshot
+        self.resolver.update(snapshot)
+
     def tick(self) -> None:
         """One control period."""
         active = self.active
         if active is None:
             return
         ending = active.update()
-        self._collided.clear()
-        self.robot.step()
+        if ending is not None:
+            active.terminate()  # hold before the step, not one step later
+        self._take(self.robot.step())
         if ending is None:
-            ending = active.check(active.spec.arm in self._collided)
+            ending = active.check(self.snapshot)
         self._notify_tick()
         if ending is not None:
             self.end_state(ending)
 
     def end_state(self, ending: Ending) -> None:
-        """Leave the active state with ``ending`` (honouring retries)."""
+        """Leave the active state with ``ending`` (the machine resolves retries)."""
         active = self.active
         if active is None:
             return
-        outcome = ending.outcome
-        name = active.name
-        if (
-            self.machine.target(name, outcome) == RETRY
-            and self.attempts[name] > active.spec.retries
-        ):
-            outcome = "retries_exhausted"
-            ending = Ending(outcome, f"{ending.reason}; no retries left ({active.spec.retries})")
-        self.last_ending = ending
-        dest = self.machine.target(name, outcome)
-        attempt = self.attempts[name] + 1 if dest in (RETRY, name) else self.attempts[dest] + 1
-        log.info("%s: %s (%s)", name, outcome, ending.reason)
+        outcome, reason, _, _ = self.machine.resolve(ending.outcome, ending.reason)
+        self.last_ending = Ending(outcome, reason)
+        log.info("%s: %s (%s)", active.name, outcome, reason)
+        goal = active.goal
         self.machine.fire(
-            outcome,
-            time=self.robot.time,
+            ending.outcome,
             reason=ending.reason,
+            time=self.robot.time,
             time_in_state=self.robot.time - active.started,
-            goal=[round(float(v), 6) for v in to_pose7(active.goal)],
-            attempt=attempt,
+            goal=None if goal is None else [round(float(v), 6) for v in to_pose7(goal)],
         )
 
     def interrupt(self, reason: str = "interrupted by the user") -> None:
@@ -239,16 +249,20 @@ class ControlLoop:
 
     def result(self, wall_s: float = 0.0) -> RunResult:
         """The run's result so far."""
-        liquid = self.robot.world.liquid()
         ending = self.last_ending
+        records = list(self.check_records)
+        if self.active is not None:
+            records += self.active.check_records
+        figures: dict[str, Any] = {}
+        for record in records:
+            figures.update(record.result.figures)
         return RunResult(
             outcome=self.machine.state,
             success=self.machine.is_success,
             reason=ending.reason if ending is not None else "",
             time=self.robot.time,
-            poured_ml=liquid.poured,
-            spilled_ml=liquid.spilled,
-            in_bottle_ml=liquid.in_bottle,
             states=list(self.visited),
             wall_s=wall_s,
+            checks=[r.to_dict() for r in records],
+            figures=figures,
         )

@@ -2,7 +2,7 @@
 
 A goal is data: "the bottle's position", "the left gripper's pose translated by an offset
 and rotated by 90 degrees about x" (METHOD §9). :class:`GoalResolver` turns it into a
-(4, 4) pose in the robot base frame from the current world and HAL state, so a goal that
+(4, 4) pose in the robot base frame from the robot's latest snapshot, so a goal that
 ``follow``-s its source moves with it (the glass arm moving during a reach).
 """
 
@@ -14,8 +14,9 @@ from functools import lru_cache
 import numpy as np
 from numpy.typing import NDArray
 
+from hal.pose import to_pose7_s
 from hal.robot import Robot
-from orchestrator.pose import pose7_tuple
+from hal.snapshot import Snapshot
 from orchestrator.schema.models import GoalSpec, Rotation
 
 FloatArray = NDArray[np.float64]
@@ -45,35 +46,40 @@ def apply_rotations(R: FloatArray, rotations: list[Rotation]) -> FloatArray:
 
 
 class GoalResolver:
-    """Resolves goals against a robot's world and grippers."""
+    """Resolves goals against the robot's latest snapshot.
+
+    A goal's source is a scene object (its pose in the snapshot), a robot frame (a
+    gripper's pose from the snapshot, any other frame from the robot's kinematics at the
+    snapshot's configuration) or ``entry``.
+    """
 
     def __init__(self, robot: Robot) -> None:
         self.robot = robot
-        self._fast = getattr(robot, "gripper_pose", None)
+        self.snapshot: Snapshot = robot.snapshot()
         self._pose7: dict[str, tuple[FloatArray, tuple[float, ...]]] = {}
         #: per goal spec (by id, the spec kept to check it): its sources' bytes, its pose
         self._goals: dict[int, tuple[GoalSpec, bytes, FloatArray]] = {}
 
+    def update(self, snapshot: Snapshot) -> None:
+        """Resolve against ``snapshot`` from now on (the control loop's, every tick)."""
+        self.snapshot = snapshot
+
     def gripper_pose(self, side: str) -> FloatArray:
-        """(4, 4) pose of the ``side`` gripper frame."""
-        if self._fast is not None:
-            return np.array(self._fast(side))
-        return self.robot.arm(side).forward_kinematics()
+        """(4, 4) pose of the ``side`` gripper frame (a copy)."""
+        return np.array(self.snapshot.arms[side].gripper_pose)
 
     def gripper_pose7(self, side: str) -> tuple[float, ...]:
         """pose7 of the ``side`` gripper frame as 7 floats, computed once per robot step.
 
-        With a robot whose ``gripper_pose`` returns a new read-only array after each
-        change (the simulator), the conversion is cached on that array's identity, so the
-        state, its checks and the logger share one conversion per tick.
+        A snapshot's gripper pose is a read-only array that is replaced when the arm
+        moves, so the conversion is cached on that array's identity: the state, its
+        checks and the logger share one conversion per tick.
         """
-        if self._fast is None:
-            return pose7_tuple(self.robot.arm(side).forward_kinematics())
-        T = self._fast(side)
+        T = self.snapshot.arms[side].gripper_pose
         cached = self._pose7.get(side)
         if cached is not None and cached[0] is T and not T.flags.writeable:
             return cached[1]
-        pose = pose7_tuple(T)
+        pose = to_pose7_s(T)
         self._pose7[side] = (T, pose)
         return pose
 
@@ -81,9 +87,11 @@ class GoalResolver:
         """(4, 4) pose of a goal source (``entry``: the arm's pose at state entry)."""
         if source == "entry":
             return entry
-        if source.endswith("_gripper"):
-            return self.gripper_pose(source.removesuffix("_gripper"))
-        return self.robot.world.pose(source)
+        snap = self.snapshot
+        obj = snap.objects.get(source)
+        if obj is not None:
+            return obj.pose
+        return self.robot.frame_pose(source, snap)
 
     def resolve(self, spec: GoalSpec, entry: FloatArray) -> FloatArray:
         """(4, 4) goal pose of ``spec`` now (read-only: the same array while its sources

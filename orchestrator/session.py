@@ -22,8 +22,9 @@ from typing import Any
 
 from orchestrator.control_loop import ControlLoop, RunResult
 from orchestrator.schema.loader import LoadedTask
+from orchestrator.schema.validation import check_goals
 from orchestrator.skill_runner import train_runners
-from orchestrator.world_setup import build_robot_with_draw, draw_world
+from orchestrator.world_setup import build_robot_in, draw_scene
 
 log = logging.getLogger(__name__)
 
@@ -88,8 +89,9 @@ def run_task(
     from orchestrator.logging.mcap_logger import McapLogger
 
     task = loaded.task
-    draw = draw_world(task.robot, seed)
-    robot = build_robot_with_draw(task.robot, draw, loaded.base_dir)
+    scene = draw_scene(loaded, seed)
+    robot = build_robot_in(loaded, scene)
+    check_goals(loaded, robot)  # the checks of --validate, on the robot that runs
     runners = train_runners(loaded)
     loop = ControlLoop(loaded, robot, runners)
     logger = None
@@ -100,7 +102,7 @@ def run_task(
             "task_file": str(loaded.path),
             "seed": seed,
             "version": package_version(),
-            "world": draw.to_dict(),
+            "world": scene.draw_record(),
             "rate_hz": robot.rate_hz,
             "argv": argv if argv is not None else sys.argv,
             "started": datetime.now(timezone.utc).isoformat(),
@@ -117,6 +119,8 @@ def run_task(
     try:
         if logger is not None:  # in the try: a failure here still finishes the log
             logger.attach(f"task/{loaded.path.name}", "application/yaml", loaded.text.encode())
+            for name, text in loaded.included.items():
+                logger.attach(f"task/{name}", "application/yaml", text.encode())
             for name, runner in runners.items():
                 params = json.dumps(runner.params()).encode()
                 logger.attach(f"skills/{name}.json", "application/json", params)

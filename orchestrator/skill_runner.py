@@ -15,8 +15,9 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from orchestrator.schema.checks import demo_files
 from orchestrator.schema.loader import LoadedTask
+from orchestrator.schema.validation import demo_files
+from skills.skill import Skill
 
 FloatArray = NDArray[np.float64]
 log = logging.getLogger(__name__)
@@ -54,7 +55,7 @@ class SkillRunner:
         skill_type: its registry type.
     """
 
-    def __init__(self, name: str, skill: Any, skill_type: str) -> None:
+    def __init__(self, name: str, skill: Skill, skill_type: str) -> None:
         self.name = name
         self.skill = skill
         self.skill_type = skill_type
@@ -62,9 +63,7 @@ class SkillRunner:
     def prepare(self, dt: float) -> None:
         """Get ready to be stepped every ``dt`` s (the robot's control period): a skill
         that can tabulates what its steps at that period need."""
-        prepare = getattr(self.skill, "prepare", None)
-        if prepare is not None:
-            prepare(dt)
+        self.skill.prepare(dt)
 
     def start(self, current: FloatArray, goal: FloatArray) -> None:
         """Start the motion at pose7 ``current`` toward pose7 ``goal``."""
@@ -82,7 +81,7 @@ class SkillRunner:
     @property
     def duration(self) -> float:
         """The learned motion's duration in s (the demonstrations' mean)."""
-        return float(getattr(self.skill, "tau_", 0.0))
+        return self.skill.duration
 
     def params(self) -> dict[str, Any]:
         """The learned model for the log: constructor parameters and learned arrays."""

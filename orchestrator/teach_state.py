@@ -1,62 +1,23 @@
 """Teaching states: calibrate and teleoperate from a mocap session while recording.
 
 The teaching pipeline (:func:`hal.teleop.teach.teach`) runs its own 50 Hz teleoperation
-tick and steps the robot itself; the orchestrator hands it an :class:`ObservedRobot`,
-whose ``step`` also calls the control loop's tick observers, so the MCAP log records the
-teaching run like any other state.
+tick and steps the robot itself; the orchestrator hands it an ``on_step`` callback that
+serves the control loop's tick observers after every robot step, so the MCAP log records
+the teaching run like any other state.
 """
 
 from __future__ import annotations
 
-from collections.abc import Callable, Mapping
+from collections.abc import Callable
 from pathlib import Path
 
-from hal.arm import Arm
 from hal.exceptions import FrameworkError
-from hal.gripper import Gripper
-from hal.robot import FloatArray, Robot
-from hal.world import World
+from hal.robot import Robot
 from orchestrator.schema.models import MocapSpec, TeachSpec
 
 
 class TeachingInterrupted(Exception):
     """Raised by a step observer to abandon a teaching run (Ctrl-C); nothing is recorded."""
-
-
-class ObservedRobot(Robot):
-    """A robot that calls ``on_step()`` after every step of the wrapped one."""
-
-    def __init__(self, inner: Robot, on_step: Callable[[], None]) -> None:
-        self.inner = inner
-        self.on_step = on_step
-        self.events = inner.events
-
-    @property
-    def arms(self) -> Mapping[str, Arm]:
-        return self.inner.arms
-
-    @property
-    def grippers(self) -> Mapping[str, Gripper]:
-        return self.inner.grippers
-
-    @property
-    def world(self) -> World:
-        return self.inner.world
-
-    @property
-    def time(self) -> float:
-        return self.inner.time
-
-    @property
-    def rate_hz(self) -> float:
-        return self.inner.rate_hz
-
-    def step(self) -> None:
-        self.inner.step()
-        self.on_step()
-
-    def link_transforms(self) -> dict[str, FloatArray]:
-        return self.inner.link_transforms()
 
 
 #: what a demonstration keeps of its task session's metadata (who, which seed, the scene)
@@ -84,7 +45,7 @@ def run_teaching(
         calibration = read_session(base_dir / mocap.calibration)
         session = read_session(base_dir / mocap.session)
         result = teach(
-            ObservedRobot(robot, on_step),
+            robot,
             calibration,
             ReplaySource(session),
             arm=arm,
@@ -96,6 +57,7 @@ def run_teaching(
                 "session": Path(mocap.session).stem,
             },
             align_first=teach_spec.align,
+            on_step=on_step,
         )
     except FrameworkError as err:
         return "check_failed", f"teaching failed: {err}"

@@ -1,4 +1,5 @@
-"""A one-line progress display for a terminal: state, time, distance to the goal."""
+"""A one-line progress display for a terminal: state, time, distance to the goal, the
+containers' liquid (read from the loop's snapshot)."""
 
 from __future__ import annotations
 
@@ -26,17 +27,23 @@ class Progress:
             return
         self._last = now
         active = loop.active
-        liquid = loop.robot.world.liquid()
+        snapshot = loop.snapshot
         if active is None:
             text = f"{loop.state}"
         else:
-            text = (
-                f"{active.name:<14} {active.phase:<5} t={loop.robot.time:6.2f} s  "
-                f"goal {active.distance * 100:6.1f} cm  poured {liquid.poured:5.1f} ml"
+            # what containers hold (the liquid plug-in), if the scene has any
+            held = "  ".join(
+                f"{name} {obj.properties['liquid_ml']:5.1f} ml"
+                for name, obj in snapshot.objects.items()
+                if "liquid_ml" in obj.properties
             )
-        self.stream.write("\r" + text.ljust(78)[:78])
+            text = (
+                f"{active.name:<14} {active.phase:<5} t={snapshot.time:6.2f} s  "
+                f"goal {active.distance * 100:6.1f} cm  {held}"
+            )
+        self.stream.write("\r" + text.ljust(100)[:100])
         self.stream.flush()
 
     def done(self) -> None:
-        self.stream.write("\r" + " " * 78 + "\r")
+        self.stream.write("\r" + " " * 100 + "\r")
         self.stream.flush()

@@ -51,36 +51,6 @@ def build_parser() -> argparse.ArgumentParser:
     return p
 
 
-def _validate_goals(loaded: object) -> list[str]:
-    """IK for every goal in the nominal world; returns problems (empty: fine)."""
-    import numpy as np
-
-    from hal.diff_ik import solve_ik
-    from orchestrator.goals import GoalResolver
-    from orchestrator.schema.loader import LoadedTask
-    from orchestrator.world_setup import build_robot
-
-    assert isinstance(loaded, LoadedTask)
-    robot = build_robot(loaded.task.robot, base_dir=loaded.base_dir)
-    resolver = GoalResolver(robot)
-    predicted = {side: resolver.gripper_pose(side) for side in ("left", "right")}
-    q = {side: robot.arm(side).state().q for side in ("left", "right")}
-    problems = []
-    for name, state in loaded.task.states.items():
-        if state.goal is None:
-            continue
-        goal = resolver.resolve(state.goal, predicted[state.arm])
-        sol, residual = solve_ik(robot.arm(state.arm), goal, q0=q[state.arm])
-        if residual > 5e-3:
-            line = loaded.line("states", name, "goal")
-            problems.append(
-                f"{loaded.path}:{line}: field states.{name}.goal: the {state.arm} arm cannot "
-                f"reach {np.round(goal[:3, 3], 3).tolist()} (IK residual {residual:.3g})"
-            )
-        predicted[state.arm], q[state.arm] = goal, sol
-    return problems
-
-
 def main(argv: list[str] | None = None) -> int:
     raw = sys.argv[1:] if argv is None else argv
     if raw and raw[0] == "sweep":
@@ -91,6 +61,7 @@ def main(argv: list[str] | None = None) -> int:
     if args.schema:
         from orchestrator.schema.models import TaskFile
 
+        # every registered plug-in's parameters, each field with its description
         print(json.dumps(TaskFile.model_json_schema(by_alias=True), indent=2))
         return EXIT_SUCCESS
     if not args.task:
@@ -100,25 +71,24 @@ def main(argv: list[str] | None = None) -> int:
         level=logging.WARNING if args.quiet else logging.INFO if args.json else logging.WARNING,
         format="%(levelname)s %(name)s: %(message)s",
     )
+    logging.getLogger("transitions").setLevel(logging.WARNING)  # its every callback
     from orchestrator.schema.loader import load_task_file
 
     try:
-        loaded = load_task_file(args.task, args.overrides)
+        # --validate checks the goals on the nominal robot; a run on the robot it runs
+        loaded = load_task_file(args.task, args.overrides, check_world=args.validate)
         if args.diagram:
             from orchestrator.machine import TaskMachine
 
             Path(args.diagram).write_text(TaskMachine(loaded.task).mermaid())
         if args.validate:
-            problems = _validate_goals(loaded)
-            if problems:
-                print(problems[0], file=sys.stderr)
-                return EXIT_INVALID
             if not args.quiet:
                 print(f"{args.task}: valid ({len(loaded.task.states)} states)")
             return EXIT_SUCCESS
         return _run(args, loaded, argv)
     except TaskFileError as err:
-        print(f"run-task: {err}", file=sys.stderr)
+        for line in str(err).splitlines():  # one line a problem, each naming file and line
+            print(f"run-task: {line}", file=sys.stderr)
         return EXIT_INVALID
 
 
@@ -150,10 +120,13 @@ def _run(args: argparse.Namespace, loaded: object, argv: list[str] | None) -> in
         print(json.dumps({**result.to_dict(), "log": str(path) if path else None}))
     elif not args.quiet:
         status = "success" if result.success else "FAILURE"
+        figures = "".join(
+            f"; {k} {v:.4g}" if isinstance(v, float) else f"; {k} {v}"
+            for k, v in result.figures.items()
+        )
         print(
             f"{loaded.task.name}: {status}: {result.outcome} after {result.time:.2f} s "
-            f"(wall {result.wall_s:.2f} s); poured {result.poured_ml:.1f} ml, "
-            f"spilled {result.spilled_ml:.1f} ml; {result.reason}"
+            f"(wall {result.wall_s:.2f} s){figures}; {result.reason}"
         )
         if path is not None:
             print(f"log: {path}")

@@ -1,23 +1,36 @@
-"""Read a task file: safe YAML -> overrides -> pydantic models -> semantic checks.
+"""Read a task file: safe YAML -> included files -> overrides -> pydantic models -> checks.
 
-Every problem becomes one :class:`~orchestrator.exceptions.TaskFileError` whose message
-names the file, the line and the field, e.g.
-``tasks/pour.yaml:42: field states.pour.on.succeeded: unknown target 'dne' (allowed: ...)``.
+Every problem becomes a :class:`~orchestrator.exceptions.Problem` naming the file, the line
+and the field, e.g.
+``tasks/pour.yaml:42: field states.pour.on.succeeded: unknown target 'dne' (allowed: ...)``;
+a :class:`~orchestrator.exceptions.TaskFileError` carries all the pydantic problems of a
+file at once, one per line.
+
+A top-level field listed in :data:`INCLUDABLE` (``scene``) may name a YAML file, relative
+to the task file, instead of holding a mapping (``scene: scenes/pour.yaml``): the file is
+read with the same safe reader and put in its place before the ``--set`` overrides, and
+the problems of every field under it name that file and its lines. An included file does
+not include in turn (a ``scene:`` key inside it is just a key).
 """
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+import re
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
 import yaml
 from pydantic import ValidationError
+from pydantic_core import ErrorDetails
 
-from orchestrator.exceptions import TaskFileError
-from orchestrator.schema.checks import check_task
+from orchestrator.exceptions import Problem, TaskFileError, did_you_mean
 from orchestrator.schema.models import TaskFile
+from orchestrator.schema.validation import check_goals, check_task
 from orchestrator.schema.yaml_reader import Located, PathKey, read_yaml
+
+#: top-level fields whose value may be the name of a YAML file holding the mapping
+INCLUDABLE: tuple[str, ...] = ("scene",)
 
 
 @dataclass(frozen=True)
@@ -27,45 +40,118 @@ class LoadedTask:
     Attributes:
         task: the validated models.
         path: the task file.
-        located: the raw data and the line of every field (for later error messages).
-        text: the file's text (logged as an attachment).
+        located: the raw data, the line and the file of every field (for later messages).
+        text: the task file's text (logged as an attachment).
+        included: the included files' texts by their path as the task file names them,
+            relative to it (``{"scenes/pour.yaml": "..."}``; logged as attachments too).
+        scene_dir: the folder of the scene file, which paths in the scene (meshes) are
+            relative to; None for a scene written in the task file (then
+            :attr:`base_dir`, see :attr:`scene_base_dir`).
     """
 
     task: TaskFile
     path: Path
     located: Located
     text: str
+    included: dict[str, str] = field(default_factory=dict)
+    scene_dir: Path | None = None
 
     @property
     def base_dir(self) -> Path:
         """Folder that relative paths in the file (demos, models) are relative to."""
         return self.path.parent
 
+    @property
+    def scene_base_dir(self) -> Path:
+        """Folder that relative paths in the scene are relative to."""
+        return self.scene_dir if self.scene_dir is not None else self.base_dir
+
     def line(self, *field: str | int) -> int:
-        """Line of ``field`` (e.g. ``("states", "pour", "goal")``) in the file."""
+        """Line of ``field`` (e.g. ``("states", "pour", "goal")``) in its file."""
         return self.located.line(tuple(field))
 
+    def problem(self, field: PathKey, message: str) -> Problem:
+        """A :class:`Problem` pointing at ``field`` (in the file it came from)."""
+        return Problem(
+            str(self.located.source(field) or self.path),
+            self.located.line(field),
+            _dotted(field),
+            message,
+        )
+
     def error(self, field: PathKey, message: str) -> TaskFileError:
-        """A :class:`TaskFileError` pointing at ``field``."""
-        return TaskFileError(self.path, self.line(*field), _dotted(field), message)
+        """A :class:`TaskFileError` pointing at ``field`` (in the file it came from)."""
+        return TaskFileError.of([self.problem(field, message)])
 
 
 def _dotted(loc: PathKey) -> str:
     return ".".join(str(p) for p in loc)
 
 
-def _allowed_keys(schema: dict[str, Any], loc: PathKey) -> list[str]:
-    """Property names allowed at ``loc`` (walking the JSON Schema), for error messages."""
-    defs = schema.get("$defs", {})
-    node: dict[str, Any] = schema
+# -- included files ------------------------------------------------------------------------
+def include_file(located: Located, path: Path, key: str) -> tuple[str, Located] | None:
+    """Replace a string at top-level ``key`` by the mapping of the YAML file it names
+    (relative to ``path``, the task file).
 
-    def deref(n: dict[str, Any]) -> dict[str, Any]:
-        while "$ref" in n:
-            n = defs[n["$ref"].split("/")[-1]]
-        return n
+    Returns:
+        the name as written and the included file's data, or None when ``key`` does not
+        hold a string (absent, or written in the task file).
 
+    Raises:
+        TaskFileError: the file is missing (at the task file's line of ``key``), or cannot
+            be read, is not YAML or not a mapping (naming the included file and its line).
+    """
+    name = located.data.get(key)
+    if not isinstance(name, str):
+        return None
+    at: PathKey = (key,)
+    if not name.strip():
+        raise TaskFileError(
+            path, located.line(at), key, f"expected a mapping or a YAML file, got {name!r}"
+        )
+    other_path = path.parent / name
+    if not other_path.is_file():
+        raise TaskFileError(path, located.line(at), key, f"{key} file not found: {other_path}")
+    other = read_yaml(other_path, what=f"{key} file")
+    located.include(at, other, other_path)
+    return name, other
+
+
+# -- pydantic errors -----------------------------------------------------------------------
+def _deref(schema: dict[str, Any], node: dict[str, Any]) -> dict[str, Any]:
+    while "$ref" in node:
+        node = schema.get("$defs", {})[node["$ref"].split("/")[-1]]
+    return node
+
+
+def _options(schema: dict[str, Any], node: dict[str, Any]) -> list[dict[str, Any]]:
+    """The non-null members of a union node ([] for anything else)."""
+    members = node.get("oneOf", node.get("anyOf", []))
+    return [o for o in (_deref(schema, m) for m in members) if o.get("type") != "null"]
+
+
+def _merged(options: list[dict[str, Any]]) -> dict[str, Any]:
+    if len(options) == 1:
+        return options[0]
+    return {"properties": {k: v for o in options for k, v in o.get("properties", {}).items()}}
+
+
+def _schema_at(schema: dict[str, Any], loc: PathKey) -> dict[str, Any]:
+    """The JSON Schema node of pydantic location ``loc`` (a union's tag or member name in
+    ``loc`` picks that member); {} when it cannot be followed."""
+    node = _deref(schema, schema)
     for part in loc:
-        node = deref(node)
+        options = _options(schema, node)
+        if options:
+            mapping = node.get("discriminator", {}).get("mapping", {})
+            named = [o for o in options if o.get("title") == part]
+            if isinstance(part, str) and part in mapping:
+                node = _deref(schema, {"$ref": mapping[part]})
+                continue
+            if named:
+                node = named[0]
+                continue
+            node = _merged(options)
         if isinstance(part, int):
             node = node.get("items", {})
         elif part in node.get("properties", {}):
@@ -73,42 +159,168 @@ def _allowed_keys(schema: dict[str, Any], loc: PathKey) -> list[str]:
         elif isinstance(node.get("additionalProperties"), dict):
             node = node["additionalProperties"]
         else:
-            return []
-        node = deref(node)
-        for key in ("anyOf", "oneOf"):
-            options = [deref(o) for o in node.get(key, []) if deref(o).get("type") != "null"]
-            if options:
-                node = (
-                    options[0]
-                    if len(options) == 1
-                    else {
-                        "properties": {
-                            k: v for o in options for k, v in o.get("properties", {}).items()
-                        }
-                    }
-                )
-    return sorted(deref(node).get("properties", {}))
+            return {}
+        node = _deref(schema, node)
+    return node
+
+
+def _allowed_keys(schema: dict[str, Any], loc: PathKey) -> list[str]:
+    """Property names allowed at pydantic location ``loc``, for error messages."""
+    node = _schema_at(schema, loc)
+    options = _options(schema, node)
+    return sorted((_merged(options) if options else node).get("properties", {}))
+
+
+def _schema_loc(raw: tuple[Any, ...]) -> PathKey:
+    # pydantic marks validators and dict keys in a location (``function-after[...]``,
+    # ``[key]``); the JSON Schema walk does not need them
+    return tuple(p for p in raw if isinstance(p, int) or not str(p).endswith("]"))
+
+
+def _data_loc(raw: tuple[Any, ...], data: Any, missing: bool) -> PathKey:
+    """The field path of pydantic location ``raw`` in the file's ``data``.
+
+    Drops what pydantic inserts (validator and ``[key]`` markers, a union's tag or member
+    name). ``missing``: the last part is a key absent from the data (a required field).
+    """
+    out: list[str | int] = []
+    node = data
+    for i, part in enumerate(raw):
+        if isinstance(part, str) and part.endswith("]"):
+            continue
+        if isinstance(node, dict) and part in node:
+            out.append(part)
+            node = node[part]
+        elif isinstance(node, list) and isinstance(part, int) and 0 <= part < len(node):
+            out.append(part)
+            node = node[part]
+        elif isinstance(node, dict) and isinstance(part, int):
+            out.append(part)  # a lone mapping given for a list (rotate: {axis: x, deg: 90})
+        elif isinstance(node, (dict, list)) and missing and i == len(raw) - 1:
+            out.append(part)
+    return tuple(out)
+
+
+def _member(raw: tuple[Any, ...], data: Any) -> tuple[tuple[Any, ...], str] | None:
+    """Where pydantic entered a union member in location ``raw`` (the location before it
+    and the member's name, e.g. ``tuple[float, float]``), or None."""
+    node = data
+    for i, part in enumerate(raw):
+        if isinstance(node, dict) and part in node:
+            node = node[part]
+        elif isinstance(node, list) and isinstance(part, int) and 0 <= part < len(node):
+            node = node[part]
+        elif isinstance(part, str) and part != "[key]":
+            return raw[:i], part
+        else:
+            return None
+    return None
+
+
+def _closest_members(errors: list[ErrorDetails], data: Any) -> list[ErrorDetails]:
+    """``errors`` with, for each union every member of which refused the value, only the
+    errors of the members it came closest to: the deepest errors, then the fewest
+    (``[0.1, -0.2, -0.3]`` for ``tuple[2] | tuple[3]`` of non-negatives: the two
+    negative numbers, not "at most 2 items"). Members that tie all stay (``int | str``)."""
+    unions: dict[tuple[Any, ...], dict[str, list[int]]] = {}
+    for i, e in enumerate(errors):
+        found = _member(e["loc"], data)
+        if found is not None:
+            unions.setdefault(found[0], {}).setdefault(found[1], []).append(i)
+    dropped: set[int] = set()
+    for by_member in unions.values():
+        scores = {
+            name: (max(len(errors[i]["loc"]) for i in indices), -len(indices))
+            for name, indices in by_member.items()
+        }
+        best = max(scores.values())
+        dropped.update(i for name, ix in by_member.items() if scores[name] != best for i in ix)
+    return [e for i, e in enumerate(errors) if i not in dropped]
+
+
+def _node(data: Any, loc: PathKey) -> Any:
+    for part in loc:
+        try:
+            data = data[part]
+        except (KeyError, IndexError, TypeError):
+            return None
+    return data
+
+
+def _values(expected: str) -> list[str]:
+    """The values of pydantic's ``"'a', 'b' or 'c'"`` (quoted strings, else as written)."""
+    quoted = re.findall(r"'((?:[^'\\]|\\.)*)'", expected)
+    return quoted or [v for v in re.split(r", | or ", expected) if v]
+
+
+def _either(alternatives: list[str]) -> str:
+    return (
+        alternatives[0]
+        if len(alternatives) == 1
+        else f"{', '.join(alternatives[:-1])} or {alternatives[-1]}"
+    )
+
+
+def _describe(
+    schema: dict[str, Any], data: Any, where: PathKey, errors: list[ErrorDetails]
+) -> tuple[PathKey, str]:
+    """The field and the message of the pydantic ``errors`` at field path ``where``."""
+    first = errors[0]
+    kind, ctx, value = first["type"], first.get("ctx") or {}, first.get("input")
+    if len(errors) > 1:  # every member of a union refused the value
+        messages = list(dict.fromkeys(e["msg"] for e in errors))
+        prefix = "Input should be "
+        if all(m.startswith(prefix) for m in messages):
+            text = prefix + _either([m[len(prefix) :] for m in messages])
+        else:
+            text = "; ".join(messages)
+        return where, f"{text}, got {value!r}"
+    if kind == "extra_forbidden":
+        loc = _schema_loc(first["loc"])
+        key, keys = str(loc[-1]), _allowed_keys(schema, loc[:-1])
+        return where, f"unknown key {key!r} (allowed: {', '.join(keys)}){did_you_mean(key, keys)}"
+    if kind == "missing":
+        return where, "required field is missing"
+    if kind == "literal_error":
+        expected = str(ctx.get("expected", ""))
+        values, quoted = _values(expected), "'" in expected
+        shown = ", ".join(repr(v) if quoted else v for v in values)
+        hint = did_you_mean(value, values) if quoted and isinstance(value, str) else ""
+        one = "" if len(values) == 1 else "one of "
+        return where, f"expected {one}{shown}, got {value!r}{hint}"
+    if kind in ("union_tag_invalid", "union_tag_not_found"):
+        # pydantic quotes the discriminator's name: 'check'
+        name = str(ctx.get("discriminator", "")).strip("'\"")
+        here = (*where, name) if name and isinstance(_node(data, where), dict) else where
+        if kind == "union_tag_not_found":
+            node = _schema_at(schema, _schema_loc(first["loc"]))
+            tags = list(node.get("discriminator", {}).get("mapping", {}))
+            return here, "required field is missing" + (
+                f" (allowed: {', '.join(tags)})" if tags else ""
+            )
+        tag, tags = str(ctx.get("tag", "")), _values(str(ctx.get("expected_tags", "")))
+        return here, f"unknown {name} {tag!r} (allowed: {', '.join(tags)}){did_you_mean(tag, tags)}"
+    message = first["msg"]
+    if kind == "value_error":  # a model's own check: its message says what is wrong
+        message = message.removeprefix("Value error, ")
+        if isinstance(value, (dict, list)) or repr(value) in message:
+            return where, message
+    return where, f"{message}, got {value!r}"
 
 
 def _pydantic_error(path: Path, located: Located, err: ValidationError) -> TaskFileError:
-    errors = sorted(err.errors(), key=lambda e: located.line(_loc(e["loc"])))
-    first = errors[0]
-    loc = _loc(first["loc"])
-    more = f" (and {len(errors) - 1} more problems)" if len(errors) > 1 else ""
-    if first["type"] == "extra_forbidden":
-        parent, key = loc[:-1], loc[-1]
-        allowed = _allowed_keys(TaskFile.model_json_schema(by_alias=True), parent)
-        message = f"unknown key {key!r} (allowed: {', '.join(allowed)})"
-    elif first["type"] == "missing":
-        message = "required field is missing"
-    else:
-        message = f"{first['msg']}, got {first.get('input')!r}"
-    return TaskFileError(path, located.line(loc), _dotted(loc), message + more)
-
-
-def _loc(raw: tuple[Any, ...]) -> PathKey:
-    # pydantic appends the union member / discriminator tag to a location; drop those
-    return tuple(p for p in raw if isinstance(p, int) or not str(p).endswith("]"))
+    """Every pydantic error as one :class:`Problem` (its own file, line and field)."""
+    schema = TaskFile.model_json_schema(by_alias=True)
+    by_field: dict[PathKey, list[ErrorDetails]] = {}
+    for e in _closest_members(err.errors(), located.data):
+        where = _data_loc(e["loc"], located.data, missing=e["type"] == "missing")
+        by_field.setdefault(where, []).append(e)
+    problems = []
+    for where, errors in by_field.items():
+        loc, message = _describe(schema, located.data, where, errors)
+        source = located.source(loc) or path
+        problems.append(Problem(str(source), located.line(loc), _dotted(loc), message))
+    return TaskFileError.of(problems)
 
 
 def apply_overrides(located: Located, path: Path, overrides: list[str]) -> None:
@@ -148,24 +360,45 @@ def apply_overrides(located: Located, path: Path, overrides: list[str]) -> None:
 def load_task_file(
     path: str | Path, overrides: list[str] | None = None, check_world: bool = True
 ) -> LoadedTask:
-    """Read, override, validate and check a task file.
+    """Read, include, override, validate and check a task file.
 
     Args:
         path: the YAML task file.
-        overrides: ``KEY=VALUE`` strings (``states.pour.timeout=5``).
-        check_world: also resolve every goal in the nominal world and check it against the
-            workspace (imports the simulator; off for schema-only checks).
+        overrides: ``KEY=VALUE`` strings (``states.pour.timeout=5``), applied after the
+            included files are in place (``scene.objects.bottle.range.position=[0.3, 0.3]``).
+        check_world: also build the robot in the nominal scene and check every goal on
+            it (workspace, reachability: :func:`~orchestrator.schema.validation.check_goals`;
+            a run checks its goals on its own robot instead).
 
     Raises:
-        TaskFileError: anything wrong, with file and line.
+        TaskFileError: anything wrong, with file and line (every pydantic problem at once).
     """
     path = Path(path)
     located = read_yaml(path)
+    included: dict[str, str] = {}
+    folders: dict[str, Path] = {}
+    for key in INCLUDABLE:
+        if key not in TaskFile.model_fields:  # not a field (yet): reported as unknown key
+            continue
+        found = include_file(located, path, key)
+        if found is not None:
+            name, other = found
+            included[name] = other.text
+            folders[key] = (path.parent / name).parent
     apply_overrides(located, path, list(overrides or []))
     try:
         task = TaskFile.model_validate(located.data)
     except ValidationError as err:
         raise _pydantic_error(path, located, err) from err
-    loaded = LoadedTask(task, path, located, path.read_text(encoding="utf-8"))
-    check_task(loaded, check_world=check_world)
+    loaded = LoadedTask(task, path, located, located.text, included, folders.get("scene"))
+    check_task(loaded)
+    if check_world:
+        from orchestrator.exceptions import TaskRuntimeError
+        from orchestrator.world_setup import build_robot
+
+        try:
+            robot = build_robot(loaded)
+        except TaskRuntimeError as err:
+            raise loaded.error(("robot",), str(err)) from err
+        check_goals(loaded, robot)
     return loaded

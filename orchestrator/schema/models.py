@@ -1,15 +1,18 @@
 """The task file as frozen pydantic models (``extra="forbid"``): plain data, no code.
 
-A task file names a robot and its world, the skills (by registry type, with their
-demonstrations and parameters), the states of the job (skill, arm, declarative goal,
-tolerances, timeout, gripper actions, success checks, monitors, the outcome -> next map,
-retries), the initial state, the final outcomes and the logging options. Units: metres,
-degrees (``*_deg``), seconds, ml.
+A task file names a robot (a registered ``robot.type`` with its parameters), its scene
+(objects as data, :mod:`hal.scene`), the skills (by registry type, with their
+demonstrations and parameters), the states of the job (per moving arm a skill and a
+declarative goal; tolerances, timeout, gripper actions, checks, monitors, the outcome ->
+next map, retries), the initial state, the final outcomes and the logging options.
+Checks, monitors and robots are plug-ins: the models for their entries are made from
+the registered plug-ins (:mod:`orchestrator.schema.plugins`). Units: metres, degrees
+(``*_deg``), seconds, ml.
 """
 
 from __future__ import annotations
 
-from typing import Annotated, Literal
+from typing import TYPE_CHECKING, Annotated, Any, Literal
 
 from pydantic import (
     BaseModel,
@@ -19,29 +22,38 @@ from pydantic import (
     NonNegativeInt,
     PositiveFloat,
     field_validator,
+    model_validator,
 )
 
-Vec2 = tuple[float, float]
+from hal.robot import ROBOTS, RobotParams
+from hal.scene import SceneSpec
+from orchestrator.check import CHECKS
+from orchestrator.monitor import MONITORS
+from orchestrator.references import ArmRef, FrameRef
+from orchestrator.schema.plugins import keyed, tagged_union
+
 Vec3 = tuple[float, float, float]
-Joints7 = tuple[float, float, float, float, float, float, float]
-Side = Literal["left", "right"]
-#: where a goal's position or orientation comes from: a world object, a gripper, or the
-#: pose of the state's own arm when the state was entered.
-Source = Literal["bottle", "glass", "table", "left_gripper", "right_gripper", "entry"]
-#: outcomes a state can end with (the triggers of the state machine).
-Outcome = Literal[
+#: outcomes every state can end with, whatever its checks and monitors (the triggers of
+#: the state machine; checks and monitors add their own, e.g. ``dropped``)
+CORE_OUTCOMES: tuple[str, ...] = (
     "succeeded",
     "timeout",
-    "collision",
     "check_failed",
-    "dropped",
-    "tracking_error",
     "skill_error",
     "retries_exhausted",
-]
-OUTCOMES: tuple[str, ...] = Outcome.__args__  # type: ignore[attr-defined]
+)
 #: the target that re-enters the same state (counted against ``retries``).
 RETRY = "retry"
+
+
+def known_outcomes() -> tuple[str, ...]:
+    """Every outcome a state may end with: the core ones and those of every registered
+    check and monitor, in that order."""
+    out = list(CORE_OUTCOMES)
+    for registry in (CHECKS, MONITORS):
+        for _, plugin in registry.items():
+            out += [o for o in plugin.outcomes if o not in out]
+    return tuple(out)
 
 
 class Frozen(BaseModel):
@@ -54,95 +66,97 @@ class Frozen(BaseModel):
     )
 
 
-class BottleSpec(Frozen):
-    """The bottle standing on the table; ``range`` (m, +-) is drawn with ``--seed``."""
-
-    xy: Vec2 = (0.75, -0.40)
-    yaw_deg: float = 0.0
-    range: tuple[NonNegativeFloat, NonNegativeFloat] = (0.0, 0.0)
-
-
-class GlassSpec(Frozen):
-    """The glass held by the left gripper; ``range`` (m, +-) moves the left gripper."""
-
-    range: tuple[NonNegativeFloat, NonNegativeFloat, NonNegativeFloat] = (0.0, 0.0, 0.0)
-
-
-class WorldSpec(Frozen):
-    """The simulated world."""
-
-    bottle: BottleSpec = BottleSpec()
-    glass: GlassSpec = GlassSpec()
-    liquid_ml: PositiveFloat = 200.0
-
-
 class Workspace(Frozen):
     """Axis-aligned box (base frame, m) every goal position must lie in."""
 
-    min: Vec3 = (0.25, -0.95, -0.30)
-    max: Vec3 = (1.20, 0.95, 0.80)
+    min: Vec3 = Field((0.25, -0.95, -0.30), description="lower corner, m")
+    max: Vec3 = Field((1.20, 0.95, 0.80), description="upper corner, m")
 
 
 class MocapSpec(Frozen):
     """The mocap replay device of a teaching task: recorded sessions (MCAP or Vicon CSV,
-    relative to the task file). ``scene_from_session``: place the bottle, the glass and the
-    right arm as the task session's metadata says (the scene the operator saw)."""
+    relative to the task file). ``scene_from_session``: place the objects and the arms as
+    the task session's metadata says (the scene the operator saw)."""
 
-    calibration: str
-    session: str
-    scene_from_session: bool = True
+    calibration: str = Field(description="the calibration session (straight arms)")
+    session: str = Field(description="the task session to teleoperate from")
+    scene_from_session: bool = Field(True, description="set the scene up from the session")
 
 
-class RobotSpec(Frozen):
-    """The robot: the simulated Baxter and its world.
+class RobotCommon(Frozen):
+    """Keys of the ``robot:`` block every robot type takes (the framework's)."""
 
-    ``collision_every``: check collisions every n-th control step (1: every step).
-    """
+    workspace: Workspace = Field(Workspace(), description="where goals may lie")
+    mocap: MocapSpec | None = Field(None, description="mocap sessions of a teaching task")
 
-    type: Literal["sim_baxter"] = "sim_baxter"
-    rate_hz: Annotated[float, Field(gt=0.0, le=1000.0)] = 100.0
-    check_collisions: bool = True
-    collision_every: Annotated[int, Field(ge=1, le=10)] = 1
-    q_left: Joints7 | None = None
-    q_right: Joints7 | None = None
-    world: WorldSpec = WorldSpec()
-    workspace: Workspace = Workspace()
-    mocap: MocapSpec | None = None
+
+if TYPE_CHECKING:
+
+    class RobotSpec(RobotParams, RobotCommon):  # the union of the registered robots
+        type: str
+
+    class CheckSpec(BaseModel):
+        check: str
+
+    class MonitorsSpec(BaseModel):
+        pass
+else:
+    RobotSpec = tagged_union(ROBOTS, "type", "Robot", RobotCommon)
+    CheckSpec = tagged_union(CHECKS, "check", "Check")
+    MonitorsSpec = keyed(
+        MONITORS,
+        "Monitors",
+        "Conditions watched every tick while the state runs, by monitor name (each ends "
+        "it with its outcome). collision and tracking_error watch every moving state "
+        "unless set here.",
+    )
+
+
+def default_robot() -> Any:
+    """The robot block when a task file has none: the simulated Baxter."""
+    from pydantic import TypeAdapter
+
+    return TypeAdapter(RobotSpec).validate_python({"type": "sim_baxter"})
 
 
 class SkillSpec(Frozen):
     """A skill: a registry type trained on demonstration files (globs, relative to the
     task file) with constructor parameters."""
 
-    type: str = "gmr_dmp"
-    demos: Annotated[list[str], Field(min_length=1)]
-    params: dict[str, int | float | str | bool | None] = {}
+    type: str = Field("gmr_dmp", description="registered skill type")
+    demos: Annotated[list[str], Field(min_length=1, description="demonstration file globs")]
+    params: dict[str, int | float | str | bool | None] = Field(
+        {}, description="the skill type's constructor parameters"
+    )
 
 
 class Rotation(Frozen):
     """A rotation by ``deg`` about ``axis`` of the world frame or of the tool frame."""
 
-    axis: Literal["x", "y", "z"]
-    deg: float
-    frame: Literal["world", "tool"] = "tool"
+    axis: Literal["x", "y", "z"] = Field(description="rotation axis")
+    deg: float = Field(description="angle in degrees")
+    frame: Literal["world", "tool"] = Field(
+        "tool", description="world: R <- Rot R; tool: R <- R Rot"
+    )
 
 
 class GoalSpec(Frozen):
-    """A goal pose, resolved from the world and the HAL at run time.
+    """A goal pose, resolved from the robot's snapshot at run time.
 
     Position: ``from``'s position plus ``offset`` (in world axes, or in the source's own
     axes with ``offset_frame: source``). Orientation: ``orientation_from``'s orientation
     (default: ``from``'s), then each ``rotate`` in order (world: ``R <- Rot R``; tool:
-    ``R <- R Rot``). With ``follow`` the goal is re-resolved during the motion (e.g. when
-    the glass arm moves).
+    ``R <- R Rot``). A source is a scene object, a robot frame (``left_gripper``, a link)
+    or ``entry`` (the moving arm's gripper at the state's entry). With ``follow`` the
+    goal is re-resolved during the motion (e.g. when the glass arm moves).
     """
 
-    source: Source = Field(alias="from")
-    offset: Vec3 = (0.0, 0.0, 0.0)
-    offset_frame: Literal["world", "source"] = "world"
-    orientation_from: Source | None = None
-    rotate: list[Rotation] = []
-    follow: bool = True
+    source: FrameRef = Field(alias="from", description="object, robot frame or entry")
+    offset: Vec3 = Field((0.0, 0.0, 0.0), description="added to the source's position, m")
+    offset_frame: Literal["world", "source"] = Field("world", description="axes of offset")
+    orientation_from: FrameRef | None = Field(None, description="default: from")
+    rotate: list[Rotation] = Field([], description="rotations applied in order")
+    follow: bool = Field(True, description="re-resolve while moving")
 
     @field_validator("rotate", mode="before")
     @classmethod
@@ -155,109 +169,122 @@ class TeachSpec(Frozen):
     the state's arm from ``robot.mocap.session`` while recording; the demonstration is
     written to ``record`` (relative to the task file)."""
 
-    mode: Literal["cartesian", "joint_mapping"] = "cartesian"
-    record: str
-    align: bool = True
+    mode: Literal["cartesian", "joint_mapping"] = Field("cartesian", description="mapping")
+    record: str = Field(description="demonstration file to write")
+    align: bool = Field(True, description="align the arm with the operator first")
 
 
 class Tolerances(Frozen):
     """When the goal counts as reached."""
 
-    position_m: PositiveFloat = 0.01
-    orientation_deg: PositiveFloat = 3.0
-    speed_m_s: PositiveFloat = 0.03
+    position_m: PositiveFloat = Field(0.01, description="distance to the goal, m")
+    orientation_deg: PositiveFloat = Field(3.0, description="angle to the goal, degrees")
+    speed_m_s: PositiveFloat = Field(0.03, description="gripper speed, m/s")
+
+
+class MotionSpec(Frozen):
+    """One arm's motion in a state: its skill (optional: without one the arm servos to
+    the goal) toward a declarative goal."""
+
+    skill: str | None = Field(None, description="a skill of the task file")
+    goal: GoalSpec = Field(description="where the arm's gripper goes")
+    tolerances: Tolerances = Field(Tolerances(), description="when the goal is reached")
 
 
 class GripperAction(Frozen):
     """Open or close a gripper (default: the state's arm); ``wait`` until it stops."""
 
-    gripper: Literal["open", "close"]
-    side: Side | None = None
-    wait: bool = True
-
-
-class HoldingCheck(Frozen):
-    """Success needs the gripper (default: the state's arm) to hold ``object``."""
-
-    check: Literal["holding"]
-    object: str
-    side: Side | None = None
-
-
-class PouredCheck(Frozen):
-    """Success needs at least ``min_ml`` in the glass."""
-
-    check: Literal["poured"]
-    min_ml: NonNegativeFloat
-
-
-class SpilledCheck(Frozen):
-    """Success needs the spilled liquid to stay at or below ``max_fraction`` of the start."""
-
-    check: Literal["spilled"]
-    max_fraction: Annotated[float, Field(ge=0.0, le=1.0)]
-
-
-Check = Annotated[HoldingCheck | PouredCheck | SpilledCheck, Field(discriminator="check")]
-
-
-class Monitors(Frozen):
-    """Conditions watched every tick while the state runs (each ends it with an outcome).
-
-    ``holding``: the object must stay in the arm's gripper (else ``dropped``);
-    ``max_tracking_error_m``: distance between the skill's reference and the gripper
-    (else ``tracking_error``); collisions (``collision``) and a skill returning NaN
-    (``skill_error``) are always monitored.
-    """
-
-    holding: str | None = None
-    max_tracking_error_m: PositiveFloat = 0.15
+    gripper: Literal["open", "close"] = Field(description="open or close")
+    arm: ArmRef | None = Field(None, description="whose gripper (default: the state's arm)")
+    wait: bool = Field(True, description="wait until the fingers stop")
 
 
 class StateSpec(Frozen):
-    """One state of the job."""
+    """One state of the job.
 
-    description: str = ""
-    skill: str | None = None
-    teach: TeachSpec | None = None
-    arm: Side = "right"
-    goal: GoalSpec | None = None
-    tolerances: Tolerances = Tolerances()
-    timeout: PositiveFloat = 30.0
-    dwell: NonNegativeFloat = 0.0
-    on_enter: list[GripperAction] = []
-    on_exit: list[GripperAction] = []
-    checks: list[Check] = []
-    monitors: Monitors = Monitors()
-    retries: NonNegativeInt = 0
-    on: dict[Outcome, str] = {}
+    A state moves one arm (``arm`` with ``skill``, ``goal``, ``tolerances``) or several at
+    once (``motions``: per arm name a skill, goal and tolerances); it ends when every
+    motion has reached its goal (and dwelt), its exit actions are done and its checks
+    pass, or earlier with a monitor's outcome or ``timeout``.
+    """
+
+    description: str = Field("", description="what the state does")
+    arm: ArmRef | None = Field(None, description="the arm the state moves (one motion)")
+    skill: str | None = Field(None, description="the skill moving it")
+    goal: GoalSpec | None = Field(None, description="where its gripper goes")
+    tolerances: Tolerances = Field(Tolerances(), description="when the goal is reached")
+    motions: dict[str, MotionSpec] = Field({}, description="several arms at once: per arm")
+    teach: TeachSpec | None = Field(None, description="teach by teleoperation instead")
+    timeout: PositiveFloat = Field(30.0, description="longest time in the state, s")
+    dwell: NonNegativeFloat = Field(0.0, description="time held at the goal, s")
+    on_enter: list[GripperAction] = Field([], description="gripper actions at entry")
+    on_exit: list[GripperAction] = Field([], description="gripper actions before checks")
+    checks: list[CheckSpec] = Field([], description="what must hold for success")
+    monitors: MonitorsSpec = Field(
+        default_factory=lambda: MonitorsSpec(), description="watched every tick"
+    )
+    retries: NonNegativeInt = Field(0, description="re-entries allowed by on: retry")
+    on: dict[str, str] = Field({}, description="outcome -> next state, final or retry")
+
+    @model_validator(mode="after")
+    def _one_form(self) -> StateSpec:
+        if self.motions and (self.skill is not None or self.goal is not None):
+            raise ValueError("give motions, or arm with skill and goal, not both")
+        return self
+
+    def motion_list(self) -> list[tuple[str, MotionSpec]]:
+        """The state's motions as (arm, motion) pairs (empty: it moves no arm)."""
+        if self.motions:
+            return list(self.motions.items())
+        if self.goal is not None and self.arm is not None:
+            return [
+                (self.arm, MotionSpec(skill=self.skill, goal=self.goal, tolerances=self.tolerances))
+            ]
+        return []
+
+    def arms(self) -> tuple[str, ...]:
+        """The arms the state concerns: its motions' (or its ``arm``)."""
+        if self.motions:
+            return tuple(self.motions)
+        return (self.arm,) if self.arm is not None else ()
 
 
 class LoggingSpec(Frozen):
     """MCAP logging options (rates in Hz, each at most the control rate).
 
     ``telemetry_hz``: joint states, gripper poses, task status; ``world_hz``: objects,
-    liquid, grippers; ``links_hz``: every link's transform (0: none).
+    containers, grippers; ``links_hz``: every link's transform (0: none).
     """
 
-    dir: str = "logs"
-    telemetry_hz: PositiveFloat = 100.0
-    links_hz: NonNegativeFloat = 10.0
-    world_hz: PositiveFloat = 20.0
-    flush_s: Annotated[float, Field(gt=0.0, le=1.0)] = 1.0
-    chunk_kib: Annotated[int, Field(ge=16, le=65536)] = 1024
+    dir: str = Field("logs", description="folder of the logs (relative to the working dir)")
+    telemetry_hz: PositiveFloat = Field(100.0, description="joint states, poses, status, Hz")
+    links_hz: NonNegativeFloat = Field(10.0, description="link transforms (/tf), Hz")
+    world_hz: PositiveFloat = Field(20.0, description="objects and grippers, Hz")
+    flush_s: Annotated[
+        float, Field(gt=0.0, le=1.0, description="longest time between two flushes, s")
+    ] = 1.0
+    chunk_kib: Annotated[int, Field(ge=16, le=65536, description="chunk size, KiB")] = 1024
 
 
 class TaskFile(Frozen):
     """A whole task file (``version: 1``)."""
 
-    version: Literal[1]
-    name: Annotated[str, Field(min_length=1)]
-    description: str = ""
-    robot: RobotSpec = RobotSpec()
-    skills: dict[str, SkillSpec] = {}
-    models_dir: str = "models"
-    states: Annotated[dict[str, StateSpec], Field(min_length=1)]
-    initial: str
-    final: Annotated[dict[str, Literal["success", "failure"]], Field(min_length=1)]
-    logging: LoggingSpec = LoggingSpec()
+    version: Literal[1] = Field(description="the task-file format version")
+    name: Annotated[str, Field(min_length=1, description="the job's name")]
+    description: str = Field("", description="what the job does")
+    robot: RobotSpec = Field(
+        default_factory=default_robot, description="the robot and its parameters (by type)"
+    )
+    scene: SceneSpec = Field(
+        SceneSpec(),
+        description="the objects (inline, or a scene file's name relative to the task file)",
+    )
+    skills: dict[str, SkillSpec] = Field({}, description="skills by name")
+    models_dir: str = Field("models", description="trained-model cache, relative to the task file")
+    states: Annotated[dict[str, StateSpec], Field(min_length=1, description="states by name")]
+    initial: str = Field(description="the first state")
+    final: Annotated[
+        dict[str, Literal["success", "failure"]],
+        Field(min_length=1, description="final outcomes: success or failure"),
+    ]
+    logging: LoggingSpec = Field(LoggingSpec(), description="the MCAP log")

@@ -11,18 +11,19 @@
   ``yes``, ``no``, ``y``, ``n`` as booleans, which would turn an ``on:`` key or a ``no``
   value into ``True``/``False``. Mapping keys are always strings.
 * :class:`Located` returns the data together with a map from a field path (a tuple of keys
-  and list indices) to its 1-based line.
+  and list indices) to its 1-based line, and the file each field came from (another
+  file's data can be grafted in, :meth:`Located.include`).
 """
 
 from __future__ import annotations
 
-import re
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
 import yaml
 
+from hal.yaml_loader import Yaml12Loader
 from orchestrator.exceptions import TaskFileError
 
 MAX_ALIASES = 100
@@ -32,8 +33,8 @@ MAX_DEPTH = 100
 PathKey = tuple[str | int, ...]
 
 
-class _Loader(yaml.SafeLoader):
-    """SafeLoader with YAML 1.2 booleans, bounded aliases and bounded nesting."""
+class _Loader(Yaml12Loader):
+    """The safe loader with YAML 1.2 booleans, bounded aliases and bounded nesting."""
 
     alias_count = 0
     depth = 0
@@ -60,15 +61,6 @@ class _Loader(yaml.SafeLoader):
             self.depth -= 1
 
 
-# YAML 1.2 booleans: drop the resolvers' yes/no/on/off forms.
-_Loader.yaml_implicit_resolvers = {
-    k: [(tag, rx) for tag, rx in v if tag != "tag:yaml.org,2002:bool"]
-    for k, v in yaml.SafeLoader.yaml_implicit_resolvers.items()
-}
-_Loader.add_implicit_resolver(
-    "tag:yaml.org,2002:bool", re.compile(r"^(?:true|True|TRUE|false|False|FALSE)$"), list("tTfF")
-)
-
 _SAFE_TAGS = {
     "tag:yaml.org,2002:" + t
     for t in ("str", "int", "float", "bool", "null", "map", "seq", "timestamp")
@@ -77,10 +69,24 @@ _SAFE_TAGS = {
 
 @dataclass
 class Located:
-    """Plain data read from YAML and the line of every field in it."""
+    """Plain data read from YAML, the line of every field in it and the file it came from.
+
+    Data from other files can be grafted in (:meth:`include`): then every field path knows
+    its file (:meth:`source`) and its line in that file (:meth:`line`).
+
+    Attributes:
+        data: the plain data (dicts, lists, scalars).
+        lines: field path -> 1-based line (in the field's file).
+        path: the file the data was read from (None for data built in memory).
+        text: that file's text.
+        sources: field path -> file, for the subtrees grafted from other files.
+    """
 
     data: Any
     lines: dict[PathKey, int] = field(default_factory=dict)
+    path: Path | None = None
+    text: str = ""
+    sources: dict[PathKey, Path] = field(default_factory=dict)
 
     def line(self, path: PathKey) -> int:
         """The line of ``path`` or, if it is missing, of its nearest present parent."""
@@ -88,6 +94,33 @@ class Located:
         while p and p not in self.lines:
             p = p[:-1]
         return self.lines.get(p, 1)
+
+    def source(self, path: PathKey) -> Path | None:
+        """The file ``path`` came from: the file grafted at its nearest parent (or at
+        ``path`` itself), else :attr:`path`."""
+        p = tuple(path)
+        while p not in self.sources:
+            if not p:
+                return self.path
+            p = p[:-1]
+        return self.sources[p]
+
+    def include(self, at: PathKey, other: Located, path: Path) -> None:
+        """Put ``other``'s data at ``at`` (whose parent must exist), replacing the value
+        there, with ``other``'s lines; fields under ``at`` then come from ``path``."""
+        if not at:
+            raise ValueError("include needs a field path, not the top of the document")
+        parent = self.data
+        for part in at[:-1]:
+            parent = parent[part]
+        parent[at[-1]] = other.data
+        n = len(at)
+        for table in (self.lines, self.sources):
+            for key in [k for k in table if k[:n] == at]:
+                del table[key]
+        self.lines.update({(*at, *k): v for k, v in other.lines.items()})
+        self.sources.update({(*at, *k): v for k, v in other.sources.items()})
+        self.sources[at] = Path(path)
 
 
 class _Builder:
@@ -139,8 +172,12 @@ class _Builder:
 _SCALARS = yaml.constructor.SafeConstructor()
 
 
-def read_yaml(path: str | Path) -> Located:
+def read_yaml(path: str | Path, what: str = "task file") -> Located:
     """Read one YAML document safely, with line numbers.
+
+    Args:
+        path: the YAML file.
+        what: what the file is, for the messages (``"scene file"``: "scene file not found").
 
     Raises:
         TaskFileError: missing or unreadable file, empty document, syntax error, a tag,
@@ -150,11 +187,11 @@ def read_yaml(path: str | Path) -> Located:
     try:
         raw = path.read_bytes()
     except FileNotFoundError:
-        raise TaskFileError(path, 0, "", "task file not found") from None
+        raise TaskFileError(path, 0, "", f"{what} not found") from None
     except OSError as err:
-        raise TaskFileError(path, 0, "", f"cannot read the task file ({err.strerror})") from err
+        raise TaskFileError(path, 0, "", f"cannot read the {what} ({err.strerror})") from err
     if len(raw) > MAX_BYTES:
-        raise TaskFileError(path, 0, "", f"task file larger than {MAX_BYTES} bytes")
+        raise TaskFileError(path, 0, "", f"{what} larger than {MAX_BYTES} bytes")
     try:
         text = raw.decode("utf-8")
     except UnicodeDecodeError as err:
@@ -178,7 +215,7 @@ def read_yaml(path: str | Path) -> Located:
     finally:
         loader.dispose()
     if node is None:
-        raise TaskFileError(path, 1, "", "the task file is empty (expected a mapping)")
+        raise TaskFileError(path, 1, "", f"the {what} is empty (expected a mapping)")
     builder = _Builder(path)
     try:
         data = builder.build(node, ())
@@ -188,4 +225,4 @@ def read_yaml(path: str | Path) -> Located:
         raise TaskFileError(
             path, node.start_mark.line + 1, "", "expected a mapping at the top of the file"
         )
-    return Located(data, builder.lines)
+    return Located(data, builder.lines, path, text)

@@ -15,8 +15,8 @@ import numpy as np
 
 from hal.arm import BAXTER_JOINTS
 from hal.demonstration import Demonstration, write_demonstration
+from hal.pose import matrix_to_quat_s
 from orchestrator.goals import FloatArray, axis_rotation
-from orchestrator.pose import matrix_to_quat
 
 #: nominal poses (m; rotation as gripper axes in the base frame), METHOD §9 geometry.
 GRASP_R = np.array([[0.0, 0.0, 1.0], [0.0, -1.0, 0.0], [1.0, 0.0, 0.0]])
@@ -58,7 +58,7 @@ def min_jerk_demo(
     pos = p0 + s[:, None] * (p1 - p0)
     if noise_m > 0.0 and rng is not None:
         pos = pos + rng.normal(0.0, noise_m, pos.shape)
-    qa, qb = np.array(matrix_to_quat(R0)), np.array(matrix_to_quat(R1))
+    qa, qb = np.array(matrix_to_quat_s(R0)), np.array(matrix_to_quat_s(R1))
     ori = np.array([_slerp(qa, qb, float(si)) for si in s])
     lin = np.vstack([np.zeros(3), np.diff(pos, axis=0) * rate_hz])
     ang = np.zeros((n, 3))

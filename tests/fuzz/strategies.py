@@ -36,6 +36,7 @@ from scipy.spatial.transform import Rotation
 from hal.demonstration import Demonstration
 from hal.mocap.session import MocapSession
 from hal.testing.demonstrations import random_demonstration
+from orchestrator.schema.loader import include_file
 from orchestrator.schema.yaml_reader import read_yaml
 
 REPO = Path(__file__).resolve().parents[2]
@@ -45,8 +46,15 @@ REPO_ENV = {
     **os.environ,
     "PYTHONPATH": os.pathsep.join(p for p in (str(REPO), os.environ.get("PYTHONPATH")) if p),
 }
-#: tasks/pour.yaml's data, read as the loader reads it (YAML 1.2: ``on`` is a key)
-POUR: dict[str, Any] = read_yaml(TASKS / "pour.yaml").data
+def _pour_data() -> dict[str, Any]:
+    located = read_yaml(TASKS / "pour.yaml")
+    include_file(located, TASKS / "pour.yaml", "scene")  # the scene file's data inline
+    return located.data
+
+
+#: tasks/pour.yaml's data with its scene file's inline, read as the loader reads them
+#: (YAML 1.2: ``on`` is a key): mutations reach the scene too
+POUR: dict[str, Any] = _pour_data()
 SCALE = float(os.environ.get("FUZZ_SCALE", "1"))
 
 FUZZ = settings(

@@ -71,7 +71,7 @@ def test_aliases_nested_in_aliases_are_refused(tmp_path: Path) -> None:
     [
         ("states.grasp_bottle.goal.offset=[.nan, 0, 0]", "states.grasp_bottle.goal.offset.0"),
         ("states.grasp_bottle.goal.rotate={axis: x, deg: .inf}", "rotate.0.deg"),
-        ("robot.world.bottle.xy=[.nan, 0]", "robot.world.bottle.xy.0"),
+        ("scene.objects.bottle.xy=[.nan, 0]", "scene.objects.bottle.xy.0"),
         ("states.pour.timeout=.inf", "states.pour.timeout"),
     ],
 )
@@ -88,14 +88,14 @@ def test_initial_joints_outside_the_limits_are_a_task_file_error(
     pour: Path, capsys: pytest.CaptureFixture[str]
 ) -> None:
     with pytest.raises(TaskFileError, match=r"field robot: .*outside the joint limits"):
-        load_task_file(pour, ["robot.q_left=[9, 0, 0, 0, 0, 0, 0]"])
-    assert main([str(pour), "--validate", "--set", "robot.q_left=[9, 0, 0, 0, 0, 0, 0]"]) == 2
+        load_task_file(pour, ["robot.initial.left=[9, 0, 0, 0, 0, 0, 0]"])
+    assert main([str(pour), "--validate", "--set", "robot.initial.left=[9, 0, 0, 0, 0, 0, 0]"]) == 2
     assert "Traceback" not in capsys.readouterr().err
 
 
 def test_a_goal_outside_the_workspace_prints_plain_numbers(pour: Path) -> None:
     with pytest.raises(TaskFileError, match=r"\(min \[0\.25, -0\.95, -0\.3\], max \[1\.2,"):
-        load_task_file(pour, ["robot.world.bottle.xy=[5, 5]"])
+        load_task_file(pour, ["scene.objects.bottle.xy=[1.3, 0.0]"])
 
 
 def test_an_override_of_a_list_item_by_name_is_a_task_file_error(pour: Path) -> None:
@@ -256,7 +256,7 @@ def test_bad_scene_metadata_in_a_teaching_session_is_a_task_file_error(
     session = read_session(TEACH.parent / "sessions" / "grasp_bottle.mcap")
     session.metadata[key] = value
     path = write_session_mcap(tmp_path / "s.mcap", session)
-    with pytest.raises(TaskFileError, match=rf"field robot\.mocap\.session: .*metadata '{key}'"):
+    with pytest.raises(TaskFileError, match=rf"field robot: .*metadata '{key}'"):
         load_task_file(TEACH, [f"robot.mocap.session={path}"])
 
 

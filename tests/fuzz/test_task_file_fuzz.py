@@ -58,9 +58,11 @@ def test_the_loader_raises_only_task_file_errors(folder: Path, raw: bytes) -> No
 
 
 def _one_line(err: str, path: Path) -> None:
+    """One line a problem, each naming the file (the task file or a file it includes)."""
     lines = err.strip().splitlines()
-    assert len(lines) == 1, err
+    assert lines, err
     assert lines[0].startswith(f"run-task: {path}") or lines[0].startswith(str(path)), err
+    assert all(line.startswith(f"run-task: {path.parent}") for line in lines[1:]), err
 
 
 def _validate(args: list[str], path: Path, capsys: pytest.CaptureFixture[str]) -> int:

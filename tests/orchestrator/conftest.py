@@ -17,9 +17,10 @@ POUR_YAML = REPO / "tasks" / "pour.yaml"
 
 @pytest.fixture(scope="session")
 def pour_dir(tmp_path_factory: pytest.TempPathFactory) -> Path:
-    """A folder with a copy of tasks/pour.yaml and synthetic demos in ``demos/``."""
+    """A folder with a copy of tasks/pour.yaml, its scenes and synthetic demos in ``demos/``."""
     root = tmp_path_factory.mktemp("pour")
     shutil.copy(POUR_YAML, root / "pour.yaml")
+    shutil.copytree(REPO / "tasks" / "scenes", root / "scenes")
     write_pour_demos(root / "demos", n=14, seed=0)
     return root
 

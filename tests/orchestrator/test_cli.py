@@ -89,7 +89,8 @@ def test_task_log_export_plot_and_recover(run_log: Path, tmp_path: Path) -> None
         task_log.main(["export", str(run_log), "--topics", "/world/liquid", "-o", str(csv_path)])
         == 0
     )
-    assert csv_path.read_text().splitlines()[0] == "t,in_bottle_ml,poured_ml,spilled_ml"
+    header = csv_path.read_text().splitlines()[0]
+    assert header == "t,liquid_ml.bottle,liquid_ml.glass,figures.spilled_ml,figures.liquid_ml"
     js = tmp_path / "poses.json"
     assert (
         task_log.main(

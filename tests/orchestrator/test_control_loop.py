@@ -15,7 +15,7 @@ from orchestrator.world_setup import build_robot
 
 def _loop(task: Path, overrides: list[str] | None = None) -> ControlLoop:
     loaded = load_task_file(task, overrides)
-    return ControlLoop(loaded, build_robot(loaded.task.robot), train_runners(loaded))
+    return ControlLoop(loaded, build_robot(loaded), train_runners(loaded))
 
 
 def test_reach_goal_follows_the_glass_when_the_left_arm_moves(pour_task: Path) -> None:
@@ -58,7 +58,7 @@ def test_a_skill_returning_nan_stops_the_arm_with_skill_error(pour_task: Path) -
     runners = train_runners(loaded)
     bad = runners["grasp_bottle"]
     runners["grasp_bottle"] = _NaNRunner(bad.name, bad.skill, bad.skill_type)
-    loop = ControlLoop(loaded, build_robot(loaded.task.robot), runners)
+    loop = ControlLoop(loaded, build_robot(loaded), runners)
     q0 = loop.robot.arm("right").state().q.copy()
     result = loop.run()
     assert not result.success

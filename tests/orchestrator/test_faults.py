@@ -265,7 +265,7 @@ def test_glass_arm_moved_during_reach_and_pour_is_followed_and_poured_into(
     assert moved[0] > 0.025 and moved[1] > 0.015
     # the pour's goal followed the glass: the right gripper at left + the file's offset
     assert np.linalg.norm(right[:3, 3] - (left + [0.0, -0.10, 0.15])) < 0.01
-    assert run.result.poured_ml >= 100 and run.result.spilled_ml <= 0.05 * 200
+    assert run.result.figures["poured_ml"] >= 100 and run.result.figures["spilled_ml"] <= 0.05 * 200
     # the glass arm's own stream stopped: the HAL timed it out (logged), twice
     timeouts = [m for m in run.events(EventKind.VELOCITY_TIMEOUT) if m.data["name"] == "left"]
     assert len(timeouts) == 2
@@ -279,7 +279,7 @@ def test_a_grasp_that_closes_on_nothing_fails_the_check(pour_task: Path, tmp_pat
 
     run = _run(pour_task, tmp_path, overrides, [_pull_away_while_closing(1, 2.0)])
     assert run.triggers == ["grasp_bottle>failed:check_failed"]
-    assert run.result.reason == "the right gripper does not hold 'bottle'"
+    assert run.result.reason == "the right gripper does not hold 'bottle' (it holds nothing)"
     closed = [m.data["message"] for m in run.events(EventKind.GRIPPER)]
     assert closed[-1] == "[gripper] right gripper closed on nothing"
     assert run.loop.robot.grippers["right"].width == 0.0
@@ -416,18 +416,19 @@ def test_a_stalled_velocity_stream_times_out_in_the_hal(pour_task: Path, tmp_pat
             return
         robot = loop.robot
         stall["start"] = robot.time
-        qs = []
-        for _ in range(35):
-            robot.step()
+        qs, events = [], []
+        for _ in range(35):  # the loop does not see these steps: their snapshots say
+            snapshot = robot.step()
+            events += [e for e in snapshot.events if e.kind is EventKind.VELOCITY_TIMEOUT]
             qs.append(robot.arm("right").state().q.copy())
-        stall["qs"] = np.array(qs)
+        stall["qs"], stall["events"] = np.array(qs), events
 
     run = _run(pour_task, tmp_path, observers=[freeze])
     assert run.result.outcome == "done", run.result
-    events = [m for m in run.events(EventKind.VELOCITY_TIMEOUT) if m.data["name"] == "right"]
+    events = [e for e in stall["events"] if e.source == "right"]
     assert len(events) == 1
-    assert events[0].t - stall["start"] == pytest.approx(0.2, abs=0.011)
-    assert "no velocity command for more than 0.2 s" in events[0].data["message"]
+    assert events[0].time - stall["start"] == pytest.approx(0.2, abs=0.011)
+    assert "no velocity command for more than 0.2 s" in events[0].message
     qs = stall["qs"]
     assert np.abs(np.diff(qs[:15], axis=0)).max() > 1e-4  # moving on the last command
     np.testing.assert_array_equal(qs[22:], np.broadcast_to(qs[22], qs[22:].shape))  # stopped

@@ -3,15 +3,19 @@
 from __future__ import annotations
 
 import numpy as np
-from hypothesis import given, settings
-from hypothesis import strategies as st
 
+from hal.scene import SceneSpec
+from hal.sim.operator.scene import pour_world
 from hal.sim.sim_baxter import SimBaxter
 from orchestrator.goals import GoalResolver, apply_rotations, axis_rotation
-from orchestrator.pose import from_pose7, matrix_to_quat, to_pose7
 from orchestrator.schema.models import GoalSpec, Rotation
 
-ROBOT = SimBaxter()
+
+def _pour_robot() -> SimBaxter:
+    return SimBaxter(scene=pour_world().draw(None))
+
+
+ROBOT = _pour_robot()
 
 
 def test_grasp_orientation_is_rx90_times_the_left_gripper() -> None:
@@ -49,7 +53,7 @@ def test_offset_in_the_source_frame_uses_its_axes() -> None:
 
 
 def test_a_resolved_goal_is_reused_until_its_sources_move_and_is_read_only() -> None:
-    robot = SimBaxter()
+    robot = _pour_robot()
     resolver = GoalResolver(robot)
     spec = GoalSpec.model_validate(
         {"from": "bottle", "offset": [0, 0, 0.03], "orientation_from": "left_gripper"}
@@ -60,6 +64,8 @@ def test_a_resolved_goal_is_reused_until_its_sources_move_and_is_read_only() -> 
     moved = robot.world.pose("bottle")
     moved[:3, 3] += [0.02, -0.01, 0.0]
     robot.world.set_pose("bottle", moved)  # someone moves the bottle
+    assert resolver.resolve(spec, np.eye(4)) is first  # not seen before the next snapshot
+    resolver.update(robot.step())
     second = resolver.resolve(spec, np.eye(4))
     assert np.allclose(second[:3, 3] - first[:3, 3], [0.02, -0.01, 0.0])
     other = GoalSpec.model_validate({"from": "bottle", "offset": [0, 0, 0.10]})
@@ -72,16 +78,16 @@ def test_a_resolved_goal_is_reused_until_its_sources_move_and_is_read_only() -> 
     assert resolver.resolve(relative, entry2)[0, 3] == a[0, 3] + 0.5
 
 
-@settings(max_examples=50, deadline=None)
-@given(
-    st.lists(st.floats(-1, 1), min_size=4, max_size=4).filter(
-        lambda q: float(np.linalg.norm(q)) > 0.1
+def test_a_goal_may_start_from_any_scene_object_or_robot_frame() -> None:
+    scene = SceneSpec.model_validate(
+        {"objects": {"coaster": {"shape": "cylinder", "radius": 0.05, "height": 0.01,
+                                 "position": [0.7, 0.2, -0.195]}}}
     )
-)
-def test_pose7_round_trip_keeps_the_rotation_and_a_unit_quaternion(q: list[float]) -> None:
-    p = np.array([0.1, 0.2, 0.3, *(np.array(q) / np.linalg.norm(q))])
-    T = from_pose7(p)
-    back = to_pose7(T)
-    assert abs(np.linalg.norm(back[3:]) - 1.0) < 1e-9
-    assert np.allclose(from_pose7(back), T, atol=1e-9)
-    assert np.allclose(np.abs(matrix_to_quat(T[:3, :3]) @ p[3:]), 1.0, atol=1e-9)
+    robot = SimBaxter(scene=scene.draw(None))
+    resolver = GoalResolver(robot)
+    above = GoalSpec.model_validate({"from": "coaster", "offset": [0, 0, 0.1]})
+    assert np.allclose(resolver.resolve(above, np.eye(4))[:3, 3], [0.7, 0.2, -0.095])
+    head = GoalSpec.model_validate({"from": "head"})
+    expected = robot.frame_pose("head")
+    assert np.allclose(resolver.resolve(head, np.eye(4))[:3, 3], expected[:3, 3])
+    assert np.allclose(robot.frame_pose("left_gripper"), robot.arm("left").forward_kinematics())

@@ -22,14 +22,14 @@ def test_pour_succeeds_in_the_nominal_world_and_logs_the_three_states(
     result, log_path = run_task(load_task_file(pour_task), log_path=tmp_path / "run.mcap")
     assert result.success and result.outcome == "done"
     assert result.states == ["grasp_bottle", "reach_glass", "pour"]
-    assert result.poured_ml >= 100.0
-    assert result.spilled_ml <= 0.05 * 200.0
+    assert result.figures["poured_ml"] >= 100.0
+    assert result.figures["spilled_ml"] <= 0.05 * 200.0
     assert log_path is not None
     log = read_log(log_path)
     assert [t["source"] for t in log.transitions] == ["grasp_bottle", "reach_glass", "pour"]
     assert log.transitions[-1]["dest"] == "done"
     assert log.result["outcome"] == "done" and log.result["success"] is True
-    assert log.result["poured_ml"] == pytest.approx(result.poured_ml, abs=1e-3)
+    assert log.result["poured_ml"] == pytest.approx(result.figures["poured_ml"], abs=1e-3)
 
 
 def _sweep(task: Path, seeds: range) -> Counter[str]:
@@ -37,7 +37,7 @@ def _sweep(task: Path, seeds: range) -> Counter[str]:
     outcomes: Counter[str] = Counter()
     for seed in seeds:
         result, _ = run_task(loaded, seed=seed, log_path="")
-        ok = result.success and result.spilled_ml <= 0.05 * 200.0
+        ok = result.success and result.figures["spilled_ml"] <= 0.05 * 200.0
         outcomes["success" if ok else f"{result.outcome}: {result.reason}"] += 1
     return outcomes
 

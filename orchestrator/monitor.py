@@ -1,0 +1,84 @@
+"""Monitors: conditions watched every tick while a state runs.
+
+A monitor is a :class:`Monitor` subclass registered in :data:`MONITORS`
+(``monitors: {holding: {object: bottle}}`` in a task file), with its parameters as a
+:class:`~orchestrator.plugin.PluginParams` model; an installed package adds one through an
+entry point in the group ``baxter_pbd.monitors``. Its lifecycle follows the state's:
+created at the state's entry, :meth:`Monitor.initialise` with the entry snapshot,
+:meth:`Monitor.update` after every robot step, which may end the state with one of the
+monitor's :attr:`Monitor.outcomes`. The ``collision`` and ``tracking_error`` monitors
+watch every moving state unless the state configures them otherwise.
+"""
+
+from __future__ import annotations
+
+from abc import ABC, abstractmethod
+from collections.abc import Mapping
+from dataclasses import dataclass
+from typing import ClassVar, NamedTuple
+
+import numpy as np
+from numpy.typing import NDArray
+
+from hal.registry import Registry
+from hal.snapshot import Snapshot
+from orchestrator.plugin import PluginContext, PluginParams
+
+FloatArray = NDArray[np.float64]
+
+
+@dataclass(frozen=True)
+class Alarm:
+    """A monitor ending its state: the outcome (a trigger of the machine) and why."""
+
+    outcome: str
+    reason: str
+
+
+class MotionView(NamedTuple):
+    """What a monitor may know of one arm's motion this tick.
+
+    Attributes:
+        reference: (7,) pose7 of the skill's reference (None: no skill, or not moving);
+        goal: (4, 4) the motion's goal pose.
+    """
+
+    reference: FloatArray | None
+    goal: FloatArray
+
+
+class Monitor(ABC):
+    """One monitor of a state.
+
+    Args:
+        params: the task file's parameters (validated).
+        context: the state, its arms, the scene.
+    """
+
+    Params: ClassVar[type[PluginParams]] = PluginParams
+    #: the outcomes :meth:`update` may end a state with
+    outcomes: ClassVar[tuple[str, ...]] = ()
+
+    def __init__(self, params: PluginParams, context: PluginContext) -> None:
+        self.params = params
+        self.context = context
+
+    def initialise(self, snapshot: Snapshot) -> None:  # noqa: B027 (optional hook)
+        """Called with the snapshot at the state's entry."""
+
+    @abstractmethod
+    def update(self, snapshot: Snapshot, motions: Mapping[str, MotionView]) -> Alarm | None:
+        """After a robot step: an :class:`Alarm` ends the state, None lets it run.
+
+        Args:
+            motions: the state's moving arms and their motions, by arm name.
+        """
+
+    def terminate(self) -> None:  # noqa: B027 (optional hook)
+        """Called when the state ends, whatever the reason."""
+
+
+#: monitors by name
+MONITORS: Registry[type[Monitor]] = Registry("monitor", builtins=("orchestrator.monitors",))
+#: monitors every moving state has, with these parameters, unless it sets them itself
+DEFAULT_MONITORS: dict[str, dict[str, object]] = {"collision": {}, "tracking_error": {}}

@@ -1,0 +1,156 @@
+"""One arm's motion in a state: the skill's reference, feedback, differential IK.
+
+Each tick (before the robot steps) :meth:`MotionRunner.step` steps the skill (or, with no
+skill, servos to the goal), adds feedback from the reference to the measured gripper pose
+and turns the twist into joint velocities for the arm; after the step
+:meth:`MotionRunner.observe` measures the distance to the goal and the gripper's speed.
+The motion is done when the skill's motion is over and the gripper rests at the goal
+within the tolerances; the arm then holds.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from hal.diff_ik import DifferentialIK
+from hal.pose import error_rotvec_s, pose_error, rotation_angle, to_pose7
+from hal.robot import Robot
+from orchestrator.goals import FloatArray, GoalResolver
+from orchestrator.schema.models import MotionSpec
+from orchestrator.skill_runner import Reference, SkillRunner
+
+#: feedback gains from the skill's reference to the measured pose [1/s].
+GAIN_POSITION = 8.0
+GAIN_ROTATION = 6.0
+#: re-resolve a following goal every n ticks.
+FOLLOW_EVERY = 5
+
+
+class MotionRunner:
+    """Runs one arm's motion toward a goal.
+
+    Args:
+        arm: the arm's name; spec: the motion; robot: the robot; resolver: resolves the
+        goal; runner: the motion's skill, or None (servo to the goal); ik: the arm's IK.
+    """
+
+    def __init__(
+        self,
+        arm: str,
+        spec: MotionSpec,
+        robot: Robot,
+        resolver: GoalResolver,
+        runner: SkillRunner | None,
+        ik: DifferentialIK,
+    ) -> None:
+        self.arm_name = arm
+        self.spec = spec
+        self.resolver = resolver
+        self.runner = runner
+        self.ik = ik
+        self.arm = robot.arm(arm)
+        self._dt = robot.dt
+        self.entry = resolver.gripper_pose(arm)
+        self.goal = resolver.resolve(spec.goal, self.entry)
+        self._follow = spec.goal.follow
+        self._tol_rot = math.radians(spec.tolerances.orientation_deg)
+        self.reference: Reference | None = None
+        self.command = np.zeros(7)
+        self.done = False
+        self._last_pos: tuple[float, ...] = tuple(self.entry[:3, 3].tolist())
+        self.speed = 0.0
+        self.distance = float(np.linalg.norm(self.goal[:3, 3] - self.entry[:3, 3]))
+
+    @property
+    def goal(self) -> FloatArray:
+        """(4, 4) the motion's goal pose (re-resolved while a ``follow`` goal moves)."""
+        return self._goal
+
+    @goal.setter
+    def goal(self, pose: FloatArray) -> None:
+        self._goal = pose
+        self.goal7 = to_pose7(pose)  # for the skill and the log
+        self._goal_p = tuple(self.goal7[:3].tolist())
+
+    def start(self) -> None:
+        """Start the skill at the gripper's pose now."""
+        if self.runner is not None:
+            self.runner.start(
+                to_pose7(self.resolver.gripper_pose(self.arm_name)), self.goal7.copy()
+            )
+
+    def step(self, tick: int) -> str | None:
+        """Send this tick's joint velocities (``tick``: the state's tick count); a message
+        when the skill failed (NaN)."""
+        if self.done:
+            return None
+        dt = self._dt
+        side = self.arm_name
+        resolver = self.resolver
+        if self._follow and tick % FOLLOW_EVERY == 0:
+            goal = resolver.resolve(self.spec.goal, self.entry)
+            if goal is not self.goal and np.abs(goal - self.goal).max() > 1e-4:
+                self.goal = goal
+                if self.runner is not None:
+                    self.runner.set_goal(self.goal7.copy())
+        runner = self.runner
+        if runner is not None:
+            ref = runner.step(dt)
+            self.reference = ref
+            pose, velocity = ref.pose.tolist(), ref.twist.tolist()
+            # a sum is finite when every term is (and only then needs the full check)
+            if not math.isfinite(sum(pose) + sum(velocity)) and not ref.finite():
+                self.arm.stop()
+                return f"skill {runner.name!r} returned NaN or inf"
+            # feedback from the reference to the measured pose, on plain floats
+            px, py, pz, qx, qy, qz, qw = pose
+            n = math.sqrt(qx * qx + qy * qy + qz * qz + qw * qw)  # the reference, normalised
+            q_ref = (qx / n, qy / n, qz / n, qw / n)
+            cx, cy, cz, *q_cur = resolver.gripper_pose7(side)
+            dx, dy, dz = px - cx, py - cy, pz - cz
+            rx, ry, rz = error_rotvec_s(q_ref, q_cur)
+            vx, vy, vz, wx, wy, wz = velocity
+            twist = np.array(
+                [
+                    vx + GAIN_POSITION * dx,
+                    vy + GAIN_POSITION * dy,
+                    vz + GAIN_POSITION * dz,
+                    wx + GAIN_ROTATION * rx,
+                    wy + GAIN_ROTATION * ry,
+                    wz + GAIN_ROTATION * rz,
+                ]
+            )
+            done_phase = ref.phase >= 1.0
+        else:
+            err = pose_error(resolver.snapshot.arms[side].gripper_pose, self.goal)
+            twist = np.concatenate([GAIN_POSITION * err[:3], GAIN_ROTATION * err[3:]])
+            done_phase = True
+        arm = self.arm
+        ik = self.ik
+        J = arm.jacobian(ik.frame)  # at the current configuration, like the IK's own
+        self.command = ik.joint_velocities(twist, dt, q=arm.positions(), jacobian=J)
+        arm.set_joint_velocities(self.command)
+        if done_phase and self._at_goal(resolver.snapshot.arms[side].gripper_pose):
+            arm.stop()
+            self.command = np.zeros(7)
+            self.done = True
+        return None
+
+    def _at_goal(self, current: FloatArray) -> bool:
+        tol = self.spec.tolerances
+        return (
+            self.distance <= tol.position_m
+            and rotation_angle(current[:3, :3], self.goal[:3, :3]) <= self._tol_rot
+            and self.speed <= tol.speed_m_s
+        )
+
+    def observe(self) -> None:
+        """After the robot stepped: the gripper's speed and distance to the goal."""
+        x, y, z = self.resolver.gripper_pose7(self.arm_name)[:3]
+        lx, ly, lz = self._last_pos
+        self.speed = math.sqrt((x - lx) ** 2 + (y - ly) ** 2 + (z - lz) ** 2) / self._dt
+        self._last_pos = (x, y, z)
+        gx, gy, gz = self._goal_p
+        self.distance = math.sqrt((gx - x) ** 2 + (gy - y) ** 2 + (gz - z) ** 2)

@@ -1,0 +1,42 @@
+"""What the framework hands to its check and monitor plug-ins.
+
+Checks (:mod:`orchestrator.check`) and monitors (:mod:`orchestrator.monitor`) are small
+objects with parameters (a pydantic model) created when their state is entered, then fed
+:class:`~hal.snapshot.Snapshot` objects. :class:`PluginContext` is everything else they
+may know: the state, its arms, the scene's static description.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+from pydantic import BaseModel, ConfigDict
+
+from hal.scene import SceneSpec
+from hal.snapshot import Snapshot
+
+
+class PluginParams(BaseModel):
+    """Base of a check's or monitor's parameters: immutable, unknown keys refused."""
+
+    model_config = ConfigDict(frozen=True, extra="forbid", allow_inf_nan=False)
+
+
+@dataclass(frozen=True)
+class PluginContext:
+    """Attributes:
+    state: the state's name; arms: the arms its motions move (the first is its arm);
+    scene: the scene (shapes, sizes, containers); entry: the snapshot at the state's
+    entry (what a check compares against).
+    """
+
+    state: str
+    arms: tuple[str, ...]
+    scene: SceneSpec
+    entry: Snapshot | None = None
+    extra: dict[str, object] = field(default_factory=dict)
+
+    @property
+    def arm(self) -> str:
+        """The state's (first) arm."""
+        return self.arms[0]

@@ -1,0 +1,65 @@
+"""A lab's own plug-ins, as an installed package would ship them (tests only).
+
+``dry`` is a check (nothing spilled at all, or a container stays empty) and
+``lab_baxter`` a robot type (the simulated Baxter whose start pose the lab fixes); both are
+found through the entry points of this package's metadata, never imported by the
+framework by path.
+"""
+
+from __future__ import annotations
+
+from pydantic import Field
+
+from hal.robot import RobotParams
+from hal.scene import ResolvedScene
+from hal.sim import SimBaxter, SimBaxterParams
+from hal.snapshot import Snapshot
+from orchestrator.check import Check, CheckResult
+from orchestrator.plugin import PluginParams
+from orchestrator.references import ObjectRef
+
+
+class DryParams(PluginParams):
+    """Success needs ``object``'s content at most ``max_ml``."""
+
+    object: ObjectRef = Field(description="the container that must stay dry")
+    max_ml: float = Field(0.0, ge=0.0, description="largest content, ml")
+
+
+class DryCheck(Check):
+    """Passes when the container holds at most ``max_ml``."""
+
+    Params = DryParams
+
+    def evaluate(self, snapshot: Snapshot) -> CheckResult:
+        p = self.params
+        assert isinstance(p, DryParams)
+        content = float(snapshot.objects[p.object].properties.get("liquid_ml", 0.0))
+        return CheckResult(
+            content <= p.max_ml, f"{p.object} holds {content:.1f} ml", {"dry_ml": content}
+        )
+
+
+class LabBaxterParams(SimBaxterParams):
+    """The lab's Baxter: the simulated one, its right arm started lifted by ``lift``."""
+
+    lift: float = Field(
+        0.0, ge=0.0, le=0.3, description="start the right s1 joint this much higher, rad"
+    )
+
+
+class LabBaxter(SimBaxter):
+    """The simulated Baxter with the lab's start pose."""
+
+    Params = LabBaxterParams
+
+    @classmethod
+    def from_scene(cls, params: RobotParams, scene: ResolvedScene) -> SimBaxter:
+        assert isinstance(params, LabBaxterParams)
+        q = list(params.initial.get("right", (-0.513, -0.224, 0.319, 2.39, 2.028, 1.517, -0.65)))
+        q[1] -= params.lift
+        base = params.model_dump(exclude={"lift"})
+        base["initial"] = {**params.initial, "right": tuple(q)}
+        robot = super().from_scene(SimBaxterParams.model_validate(base), scene)
+        robot.lab_lift = params.lift  # type: ignore[attr-defined]
+        return robot
