@@ -13,9 +13,9 @@ watch every moving state unless the state configures them otherwise.
 from __future__ import annotations
 
 from abc import ABC, abstractmethod
-from collections.abc import Mapping
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
-from typing import ClassVar, NamedTuple
+from typing import ClassVar, Protocol
 
 import numpy as np
 from numpy.typing import NDArray
@@ -35,16 +35,20 @@ class Alarm:
     reason: str
 
 
-class MotionView(NamedTuple):
-    """What a monitor may know of one arm's motion this tick.
+class MotionView(Protocol):
+    """What a monitor may know of one arm's motion this tick (the state's motion runner).
 
     Attributes:
-        reference: (7,) pose7 of the skill's reference (None: no skill, or not moving);
+        tracked: the 7 numbers of the pose7 of the skill's reference the gripper must
+            follow now (None: no skill, or the motion is not moving);
         goal: (4, 4) the motion's goal pose.
     """
 
-    reference: FloatArray | None
-    goal: FloatArray
+    @property
+    def tracked(self) -> Sequence[float] | None: ...
+
+    @property
+    def goal(self) -> FloatArray: ...
 
 
 class Monitor(ABC):

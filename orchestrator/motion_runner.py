@@ -57,6 +57,9 @@ class MotionRunner:
         self._follow = spec.goal.follow
         self._tol_rot = math.radians(spec.tolerances.orientation_deg)
         self.reference: Reference | None = None
+        #: the 7 numbers of the reference pose7 the gripper follows now (None: no skill,
+        #: or not moving)
+        self.tracked: list[float] | None = None
         self.command = np.zeros(7)
         self.done = False
         self._last_pos: tuple[float, ...] = tuple(self.entry[:3, 3].tolist())
@@ -100,6 +103,7 @@ class MotionRunner:
             ref = runner.step(dt)
             self.reference = ref
             pose, velocity = ref.pose.tolist(), ref.twist.tolist()
+            self.tracked = pose
             # a sum is finite when every term is (and only then needs the full check)
             if not math.isfinite(sum(pose) + sum(velocity)) and not ref.finite():
                 self.arm.stop()
@@ -136,6 +140,7 @@ class MotionRunner:
             arm.stop()
             self.command = np.zeros(7)
             self.done = True
+            self.tracked = None
         return None
 
     def _at_goal(self, current: FloatArray) -> bool:

@@ -24,7 +24,7 @@ from hal.robot import Robot
 from hal.snapshot import Snapshot
 from orchestrator.check import CHECKS, Check, CheckResult
 from orchestrator.goals import FloatArray, GoalResolver
-from orchestrator.monitor import DEFAULT_MONITORS, MONITORS, Monitor, MotionView
+from orchestrator.monitor import DEFAULT_MONITORS, MONITORS, Monitor
 from orchestrator.motion_runner import MotionRunner
 from orchestrator.plugin import PluginContext
 from orchestrator.schema.models import GripperAction, StateSpec
@@ -102,7 +102,6 @@ class StateRunner:
         self.check_records: list[CheckRecord] = []
         self._pending: list[GripperAction] = []
         self._pending_since = 0
-        self._views: dict[str, MotionView] = {}
 
     # -- the primary motion, for the status line and the log ---------------------------
     @property
@@ -240,14 +239,11 @@ class StateRunner:
 
     def check(self, snapshot: Snapshot) -> Ending | None:
         """Monitors after the robot stepped (``snapshot``: its result)."""
-        views = self._views
-        for arm, motion in self.motions.items():
+        motions = self.motions
+        for motion in motions.values():
             motion.observe()
-            ref = motion.reference
-            moving = self.phase == "move" and not motion.done
-            views[arm] = MotionView(ref.pose if (ref is not None and moving) else None, motion.goal)
         for monitor in self.monitors:
-            alarm = monitor.update(snapshot, views)
+            alarm = monitor.update(snapshot, motions)
             if alarm is not None:
                 return Ending(alarm.outcome, alarm.reason)
         return None

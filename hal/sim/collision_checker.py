@@ -65,8 +65,28 @@ class CollisionChecker:
 
     def __init__(self, model: pin.Model, objects: Sequence[CollisionObject] = ()) -> None:
         self.model = model
-        self._robot_geom = load_collision_model(model)
-        self.n_robot = len(self._robot_geom.geometryObjects)
+        robot = load_collision_model(model)
+        robot.addAllCollisionPairs()
+        remove_disabled_pairs(model, robot)
+        # the robot's own pairs, once: those on one body never move relative to each
+        # other; those among the torso, head and pedestal (joints 0 and head_pan) are
+        # static relative to the arms' concerns (the head pan is never commanded here)
+        self._robot_pairs = [
+            (i, j)
+            for i, j in _pair_indices(robot)
+            if robot.geometryObjects[i].parentJoint != robot.geometryObjects[j].parentJoint
+            and not {robot.geometryObjects[i].parentJoint, robot.geometryObjects[j].parentJoint}
+            <= {0, 1}
+        ]
+        robot.removeAllCollisionPairs()
+        self._robot_geom = robot
+        self.n_robot = len(robot.geometryObjects)
+        self._robot_map = np.zeros((self.n_robot, self.n_robot), dtype=bool)
+        for i, j in self._robot_pairs:
+            self._robot_map[min(i, j), max(i, j)] = True
+        # the kinematics scratch of the two checks (independent of the geometry)
+        self.data = model.createData()
+        self._broad_data = model.createData()
         self.set_objects(objects)
 
     def set_objects(
@@ -79,32 +99,35 @@ class CollisionChecker:
         object pairs (by their names), instead of :data:`CONTACT_SLACK`."""
         model = self.model
         geom = self._robot_geom.copy()
+        n_robot = self.n_robot
         for obj in objects:
             geom.addGeometryObject(
                 pin.GeometryObject(obj.name, obj.joint, pin.SE3(np.array(obj.pose)), obj.shape)
             )
-        geom.addAllCollisionPairs()
-        remove_disabled_pairs(model, geom)
-        n_robot = self.n_robot
-        by_name = {o.name: o for o in objects}
+        n = n_robot + len(objects)
+        pairs = np.zeros((n, n), dtype=bool)
+        pairs[:n_robot, :n_robot] = self._robot_map
         names = [g.name for g in geom.geometryObjects]
-        for i, j in _pair_indices(geom):
-            first, second = geom.geometryObjects[i], geom.geometryObjects[j]
-            same_body = first.parentJoint == second.parentJoint
-            # pairs among the torso, head and pedestal (joints 0 and head_pan) are static
-            # relative to the arms' concerns: the head pan is never commanded here; so are
-            # pairs of two free objects
-            static = {first.parentJoint, second.parentJoint} <= {0, 1}
-            touch = False
-            if i >= n_robot or j >= n_robot:
-                obj_i, obj_j = by_name.get(names[i]), by_name.get(names[j])
-                touch = (obj_i is not None and names[j] in obj_i.touch) or (
-                    obj_j is not None and names[i] in obj_j.touch
-                )
-            if same_body or static or touch:
-                geom.removeCollisionPair(pin.CollisionPair(i, j))
+        joints = [g.parentJoint for g in geom.geometryObjects]
+        for k, obj in enumerate(objects):
+            index = n_robot + k
+            # against the robot: all but what it may touch and the body it is fixed to
+            for i in range(n_robot):
+                if joints[i] == obj.joint or names[i] in obj.touch:
+                    continue
+                if obj.joint == 0 and joints[i] == 1:  # a free object and the head: static
+                    continue
+                pairs[i, index] = True
+            # against the other objects when one of the two moves (a free object does not)
+            for m in range(k + 1, len(objects)):
+                other = objects[m]
+                if {obj.joint, other.joint} <= {0} or obj.joint == other.joint:
+                    continue
+                if other.name in obj.touch or obj.name in other.touch:
+                    continue
+                pairs[index, n_robot + m] = True
+        geom.setCollisionPairs(pairs)
         self.geom = geom
-        self.data = model.createData()
         self.geom_data = pin.GeometryData(geom)
         self.names = names
         # Broad phase in front of the narrow phase: only pairs whose bounding boxes overlap
@@ -113,7 +136,6 @@ class CollisionChecker:
         # of the boxes, nothing to rebuild when they move) is the fastest here: about
         # 8 us on the pour job's configurations, where the dynamic AABB tree (updated each
         # step) takes 15 and the pair-by-pair loop 105 (benchmarks/hal_step.py).
-        self._broad_data = model.createData()
         self._broad_geom_data = pin.GeometryData(geom)
         slack = slack or {}
         for gd in (self.geom_data, self._broad_geom_data):

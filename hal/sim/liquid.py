@@ -91,6 +91,10 @@ class LiquidParams:
         fan: ``c_fan``, the stream's lateral spread speed per exit speed.
         shake: ``c_shake``, the stream's spread speed per speed of the turning lip.
         max_receiver_tilt_deg: a receiver tipped more than this catches nothing.
+        slosh_band_deg: sloshing is integrated while a vessel is tilted within this many
+            degrees of its critical tilt; farther from pouring its surface is taken as
+            settled (the pendulum at rest; it restarts from rest on entering the band).
+            At least ``max_slosh_deg``: outside the band no surge can reach the lip.
     """
 
     gravity: float = 9.81
@@ -101,17 +105,23 @@ class LiquidParams:
     fan: float = 0.2
     shake: float = 1.5
     max_receiver_tilt_deg: float = 30.0
+    slosh_band_deg: float = 45.0
 
     def __post_init__(self) -> None:
         for name, value in self.__dict__.items():
             positive = name in ("gravity", "discharge_coefficient", "max_slosh_deg")
-            top = 90.0 if name.endswith("_deg") else math.inf
+            top = 90.0 if name.endswith("_deg") and name != "slosh_band_deg" else math.inf
             if not (
                 math.isfinite(value) and value <= top and (value > 0 or not positive) and value >= 0
             ):
                 allowed = "positive" if positive else "non-negative"
                 allowed += " and at most 90" if top < math.inf else ""
                 raise HalError(f"LiquidParams.{name} must be finite, {allowed}; got {value}")
+        if self.slosh_band_deg < self.max_slosh_deg:
+            raise HalError(
+                f"LiquidParams.slosh_band_deg ({self.slosh_band_deg}) must be at least "
+                f"max_slosh_deg ({self.max_slosh_deg})"
+            )
 
 
 @dataclass
@@ -169,6 +179,7 @@ class _State:
         "cached",
         "cap",
         "cos_c",
+        "cos_far",
         "cx",
         "cy",
         "cz",
@@ -223,12 +234,14 @@ class _State:
         self.prev_c = (0.0, 0.0, 0.0)
         self.cached = math.nan
         self.cos_c = self.theta_c = self.lever = self.wn = self.pend = 0.0
+        self.cos_far = 1.0
         #: the last pose array (a read-only one: it is replaced, never changed, on a move)
         self.pose: NDArray[np.float64] | None = None
         self.at_rest = False
 
-    def refresh(self, g: float) -> None:
-        """Critical tilt, lever and sloshing frequency for the current volume."""
+    def refresh(self, g: float, band: float) -> None:
+        """Critical tilt, lever and sloshing frequency for the current volume (``band``:
+        the sloshing band below the critical tilt, rad)."""
         self.cached = v = self.volume
         x = (v / self.vmax) ** (2.0 / 3.0) * (TABLE_SIZE - 1)
         i = min(int(x), TABLE_SIZE - 2)
@@ -237,6 +250,7 @@ class _State:
         self.theta_c = th[i] + f * (th[i + 1] - th[i])
         self.lever = lv[i] + f * (lv[i + 1] - lv[i])
         self.cos_c = math.cos(self.theta_c)
+        self.cos_far = math.cos(max(self.theta_c - band, 0.0))
         h = max(v / self.vmax * self.height, 1e-3)
         k = _SLOSH_ROOT / self.radius
         self.wn = math.sqrt(g * k * math.tanh(k * h))
@@ -258,12 +272,13 @@ class LiquidModel:
         self.params = params
         self._states: list[_State] = []
         self._by_name: dict[str, _State] = {}
+        self._band = math.radians(params.slosh_band_deg)
         for vessel in vessels:
             vessel.validate()
             if vessel.name in self._by_name:
                 raise HalError(f"duplicate vessel name {vessel.name!r}")
             state = _State(vessel)
-            state.refresh(params.gravity)
+            state.refresh(params.gravity, self._band)
             self._states.append(state)
             self._by_name[vessel.name] = state
         self._initial = math.fsum(s.volume for s in self._states)
@@ -301,7 +316,7 @@ class LiquidModel:
         """Tilt, rad, past which vessel ``name`` pours with its current content."""
         s = self._get(name)
         if s.volume != s.cached:
-            s.refresh(self.params.gravity)
+            s.refresh(self.params.gravity, self._band)
         return s.theta_c
 
     @property
@@ -377,17 +392,27 @@ class LiquidModel:
             ) from None
         if pose is s.pose and s.at_rest and s.volume == s.cached:
             return  # the same read-only array, nothing swinging, nothing in or out
-        if not isinstance(pose, np.ndarray):
+        trusted = type(pose) is np.ndarray and not pose.flags.writeable and pose.shape == (4, 4)
+        if not trusted:  # a read-only (4, 4) array is a world's own pose, checked there
             pose = np.asarray(pose, dtype=float)
-        if pose.shape != (4, 4):
-            raise HalError(
-                f"pose of vessel {s.name!r}: expected a (4, 4) array, got shape {pose.shape}"
-            )
+            if pose.shape != (4, 4):
+                raise HalError(
+                    f"pose of vessel {s.name!r}: expected a (4, 4) array, got shape {pose.shape}"
+                )
         r0, r1, r2 = pose.tolist()[:3]
-        if not math.isfinite(sum(r0) + sum(r1) + sum(r2)):
+        if not trusted and not math.isfinite(sum(r0) + sum(r1) + sum(r2)):
             raise HalError(f"pose of vessel {s.name!r} is not finite: {r0}, {r1}, {r2}")
         if s.volume != s.cached:
-            s.refresh(self.params.gravity)
+            s.refresh(self.params.gravity, self._band)
+        if r2[2] > s.cos_far and s.volume > 0.0:  # far from pouring: a settled surface
+            s.ax, s.ay, s.az, s.cx, s.cy, s.cz = r0[2], r1[2], r2[2], r0[3], r1[3], r2[3]
+            s.n_seen = 0  # the pendulum restarts from rest in the band
+            s.qx = s.qy = s.qdx = s.qdy = s.hvx = s.hvy = s.hvz = s.omega = 0.0
+            s.nx, s.ny, s.nz = 0.0, 0.0, 1.0
+            # settled: the same read-only pose next step changes nothing
+            s.pose = pose if not pose.flags.writeable else None
+            s.at_rest = True
+            return
         ax, ay, az = r0[2], r1[2], r2[2]
         cx, cy, cz = r0[3], r1[3], r2[3]
         depth = min(s.volume / s.vmax, 1.0) * s.height - 0.5 * s.height

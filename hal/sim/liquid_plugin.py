@@ -58,8 +58,7 @@ class LiquidPlugin(WorldPlugin):
         self.model = LiquidModel(vessels)
 
     def update(self, dt: float) -> bool:
-        pose = self.world.pose_view
-        return self.model.update(dt, {name: pose(name) for name in self.names})
+        return self.model.update(dt, self.world.poses)
 
     def properties(self, name: str) -> Mapping[str, float]:
         if name not in self.names:

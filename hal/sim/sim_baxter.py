@@ -154,7 +154,7 @@ class SimBaxter(Robot):
         self._gripper_keys: dict[str, bytes] = {}
         self._collision_every = c.collision_every
         self._gripper_list = list(self._grippers.values())
-        self._gripper_state: list[tuple[float, str | None, bool]] = []
+        self._gripper_versions: list[int] = []
         self._grippers_snapshot: Mapping[str, GripperSnapshot] = MappingProxyType({})
         self._frames = _frame_names(self.model)
         self._tf_data = self.model.createData()
@@ -363,11 +363,14 @@ class SimBaxter(Robot):
         for side, arm in self._arms.items():
             arms[side] = ArmSnapshot(q[arm.sl], arm.dq, poses[side])
         # the grippers' mapping is kept while no gripper changed (most steps)
-        state = [(g.width, g.holding, g.is_moving) for g in self._gripper_list]
-        if state != self._gripper_state:
-            self._gripper_state = state
+        versions = [g.version for g in self._gripper_list]
+        if versions != self._gripper_versions:
+            self._gripper_versions = versions
             self._grippers_snapshot = MappingProxyType(
-                {g.name: GripperSnapshot(*st) for g, st in zip(self._gripper_list, state)}
+                {
+                    g.name: GripperSnapshot(g.width, g.holding, g.is_moving)
+                    for g in self._gripper_list
+                }
             )
         events = tuple(self._step_events) if self._step_events else ()
         self._step_events.clear()

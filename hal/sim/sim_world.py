@@ -20,6 +20,7 @@ _EMPTY: Mapping[str, float] = MappingProxyType({})
 
 @dataclass
 class _Object:
+    name: str
     spec: ObjectSpec
     pose: FloatArray
     #: grippers holding it, in the order they took hold (the first one carries it)
@@ -54,7 +55,7 @@ class SimWorld(World):
         for name, spec in scene.spec.objects.items():
             pose = np.array(scene.poses[name], dtype=float)
             pose.flags.writeable = False
-            self._objects[name] = _Object(spec, pose)
+            self._objects[name] = _Object(name, spec, pose)
         self.plugins: list[WorldPlugin] = (
             list(plugins)
             if plugins is not None
@@ -65,6 +66,8 @@ class SimWorld(World):
                 for p in scene.spec.plugins
             ]
         )
+        self._poses = {name: obj.pose for name, obj in self._objects.items()}
+        self._poses_view: Mapping[str, FloatArray] = MappingProxyType(self._poses)
         self._figures: Mapping[str, float] = _EMPTY
         self._properties: dict[str, Mapping[str, float]] = {}
         self._snapshot: Mapping[str, ObjectSnapshot] | None = None
@@ -83,11 +86,6 @@ class SimWorld(World):
 
     def pose(self, name: str) -> FloatArray:
         return self._get(name).pose.copy()
-
-    def pose_view(self, name: str) -> FloatArray:
-        """(4, 4) pose of ``name`` without a copy: read-only, replaced (never changed in
-        place) when the object moves."""
-        return self._get(name).pose
 
     def spec(self, name: str) -> ObjectSpec:
         return self._get(name).spec
@@ -120,6 +118,13 @@ class SimWorld(World):
         """``obj`` moved, or who holds it or what plug-ins say of it changed."""
         obj.snapshot = None
         self._snapshot = None
+        self._poses[obj.name] = obj.pose
+
+    @property
+    def poses(self) -> Mapping[str, FloatArray]:
+        """Every object's (4, 4) pose by name, a live read-only view (each pose array
+        read-only, replaced when the object moves): what plug-ins read each step."""
+        return self._poses_view
 
     def snapshot(self) -> Mapping[str, ObjectSnapshot]:
         """Every object's :class:`ObjectSnapshot` (the same mapping while nothing changed;
@@ -166,7 +171,9 @@ class SimWorld(World):
         obj = self._get(name)
         pose = np.eye(4)
         pose[:3, 3] = gripper_pose[:3, 3] + np.asarray(obj.spec.offset)
+        pose.flags.writeable = False
         obj.pose = pose
+        self._changed(obj)
         self.attach(name, gripper, gripper_pose)
 
     def release(self, name: str, gripper: str) -> None:

@@ -23,6 +23,8 @@ class CollisionMonitor(Monitor):
     outcomes = ("collision",)
 
     def update(self, snapshot: Snapshot, motions: Mapping[str, MotionView]) -> Alarm | None:
+        if not snapshot.events:
+            return None
         for event in snapshot.events:
             if event.kind is EventKind.COLLISION_REFUSED and event.source in self.context.arms:
                 return Alarm(

@@ -8,7 +8,7 @@ from pydantic import Field
 
 from hal.snapshot import Snapshot
 from orchestrator.monitor import MONITORS, Alarm, Monitor, MotionView
-from orchestrator.plugin import PluginParams
+from orchestrator.plugin import PluginContext, PluginParams
 from orchestrator.references import ArmRef, ObjectRef
 
 
@@ -26,10 +26,12 @@ class HoldingMonitor(Monitor):
     Params = HoldingMonitorParams
     outcomes = ("dropped",)
 
+    def __init__(self, params: PluginParams, context: PluginContext) -> None:
+        super().__init__(params, context)
+        assert isinstance(params, HoldingMonitorParams)
+        self._object, self._arm = params.object, params.arm or context.arm
+
     def update(self, snapshot: Snapshot, motions: Mapping[str, MotionView]) -> Alarm | None:
-        p = self.params
-        assert isinstance(p, HoldingMonitorParams)
-        arm = p.arm or self.context.arm
-        if snapshot.grippers[arm].holding != p.object:
-            return Alarm("dropped", f"the {arm} gripper no longer holds {p.object!r}")
+        if snapshot.grippers[self._arm].holding != self._object:
+            return Alarm("dropped", f"the {self._arm} gripper no longer holds {self._object!r}")
         return None

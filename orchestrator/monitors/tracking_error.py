@@ -9,7 +9,7 @@ from pydantic import Field, PositiveFloat
 
 from hal.snapshot import Snapshot
 from orchestrator.monitor import MONITORS, Alarm, Monitor, MotionView
-from orchestrator.plugin import PluginParams
+from orchestrator.plugin import PluginContext, PluginParams
 
 
 class TrackingErrorParams(PluginParams):
@@ -26,18 +26,19 @@ class TrackingErrorMonitor(Monitor):
     Params = TrackingErrorParams
     outcomes = ("tracking_error",)
 
+    def __init__(self, params: PluginParams, context: PluginContext) -> None:
+        super().__init__(params, context)
+        assert isinstance(params, TrackingErrorParams)
+        self._limit = params.max_m
+
     def update(self, snapshot: Snapshot, motions: Mapping[str, MotionView]) -> Alarm | None:
-        p = self.params
-        assert isinstance(p, TrackingErrorParams)
-        limit = p.max_m
+        limit = self._limit
         for arm, motion in motions.items():
-            ref = motion.reference
+            ref = motion.tracked
             if ref is None:
                 continue
-            pose = snapshot.arms[arm].gripper_pose
-            dx = float(ref[0]) - float(pose[0, 3])
-            dy = float(ref[1]) - float(pose[1, 3])
-            dz = float(ref[2]) - float(pose[2, 3])
+            x, y, z = snapshot.arms[arm].gripper_pose[:3, 3].tolist()
+            dx, dy, dz = ref[0] - x, ref[1] - y, ref[2] - z
             track = math.sqrt(dx * dx + dy * dy + dz * dz)
             if track > limit:
                 return Alarm(
