@@ -55,7 +55,9 @@ class RunResult:
     figures: dict[str, Any] = field(default_factory=dict)
 
     def to_dict(self) -> dict[str, Any]:
-        return {
+        """The result as JSON-able data; the figures at the top level (a figure named like
+        one of the result's own keys only in ``checks``)."""
+        core: dict[str, Any] = {
             "outcome": self.outcome,
             "success": self.success,
             "reason": self.reason,
@@ -63,8 +65,8 @@ class RunResult:
             "states": self.states,
             "wall_s": round(self.wall_s, 3),
             "checks": self.checks,
-            **self.figures,
         }
+        return {**{k: v for k, v in self.figures.items() if k not in core}, **core}
 
 
 TickObserver = Callable[["ControlLoop"], None]

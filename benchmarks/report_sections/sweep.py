@@ -6,8 +6,9 @@ reads the summary the sweep wrote, ``--sweep-summary SWEEP.json`` or, by default
 commit that sweep ran (from the summary's own fields; else the file's last git commit), and
 whether that commit is the one this report runs on, so that its numbers are never taken
 for this run's. The format is not fixed yet, so it is rendered generically: a headline of
-the success-rate and spill figures, top-level numbers and strings as a table, each mapping
-of numbers (outcomes, time per state, spill statistics) as its own table, and a PNG named
+the success-rate figures and the mean and max of the task's figures (``figures``:
+``poured_ml.mean`` ...), top-level numbers and strings as a table, each mapping of numbers
+(outcomes, time per state, figure statistics, ranges) as its own table, and a PNG named
 by any string value ending in ``.png`` (relative to the JSON file) copied next to the
 report. Without a summary the section says the sweep was not run.
 """
@@ -109,13 +110,21 @@ def provenance(summary: dict[str, Any], path: Path) -> str:
             f"{ran}; {same}.")
 
 
+def _headline_key(key: str) -> bool:
+    """A success-rate or world-count figure, a spill figure (older summaries), or the mean
+    and max of one of the task's figures (the summary's ``figures`` mapping)."""
+    k = key.lower()
+    if k.startswith("figures."):
+        return k.endswith((".mean", ".max"))
+    return ("success" in k or "spill" in k or k.endswith("n_runs")
+            or k in {"n", "runs", "worlds", "n_worlds", "n_seeds"})
+
+
 def headline(summary: dict[str, Any]) -> str:
-    """The success-rate and spill figures of the summary, quoted by their keys."""
+    """The success-rate figures of the summary and the task's figures, quoted by their keys."""
     flat = _flat(summary)
     picks = [(k, v) for k, v in flat.items()
-             if isinstance(v, (int, float)) and not isinstance(v, bool)
-             and ("success" in k.lower() or "spill" in k.lower() or k.lower().endswith("n_runs")
-                  or k.lower() in {"n", "runs", "worlds", "n_worlds", "n_seeds"})]
+             if isinstance(v, (int, float)) and not isinstance(v, bool) and _headline_key(k)]
     if not picks:
         return "The summary holds no success-rate or spill figure."
     def show(k: str, v: float) -> str:

@@ -3,8 +3,9 @@
 ``run-task sweep TASK.yaml --seeds 0:1000 --workers 2`` (see :mod:`orchestrator.sweep.cli`)
 trains the task's skills once, runs one world per seed (:mod:`.world_record`) in worker
 processes (:mod:`.process_backend`) or Ray tasks (:mod:`.ray_backend`), and writes a
-summary (:mod:`.summary`) and a plot of where in the workspace the failures are
-(:mod:`.failure_plot`).
+summary (:mod:`.summary`: success, causes, time per state, statistics of the checks'
+figures) and a plot of where in the scene the failures are (:mod:`.failure_plot`, drawn
+from the scene's :mod:`.footprint`).
 
 >>> from orchestrator.sweep import run_sweep, parse_seeds
 """

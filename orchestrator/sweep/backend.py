@@ -6,7 +6,6 @@ from abc import ABC, abstractmethod
 from collections.abc import Callable, Sequence
 
 from orchestrator.sweep.worker import ChunkJob, ChunkResult
-from orchestrator.sweep.world_record import ERROR, WorldRecord
 
 OnResult = Callable[[ChunkResult], None]
 
@@ -37,19 +36,19 @@ class Backend(ABC):
 
 
 def lost_chunk(job: ChunkJob, message: str) -> ChunkResult:
-    """Error records for the worlds of a chunk whose worker died."""
-    from orchestrator.schema.loader import load_task_file
-    from orchestrator.world_setup import draw_world
+    """Error records for the worlds of a chunk whose worker died (or that raised): each
+    with the scene its seed draws, the task loaded here unchecked as the workers load it
+    (no objects when the task no longer loads)."""
+    from hal.exceptions import FrameworkError
+    from orchestrator.sweep.worker import loaded_task
+    from orchestrator.sweep.world_record import ERROR, WorldRecord, error_record
 
-    spec = load_task_file(job.task_path, list(job.overrides), check_world=False).task.robot
-    records = []
-    for seed in job.seeds:
-        draw = draw_world(spec, seed)
-        records.append(
-            WorldRecord(
-                seed, ERROR, False, ERROR, message,
-                bottle_xy=draw.bottle_xy,
-                glass_offset=draw.glass_offset,
-            ).to_dict()
-        )
-    return ChunkResult(records)
+    try:
+        loaded = loaded_task(job.task_path, job.overrides)
+    except FrameworkError:
+        return ChunkResult([
+            WorldRecord(seed, ERROR, False, ERROR, message,
+                        world={"seed": seed, "objects": {}}).to_dict()
+            for seed in job.seeds
+        ])
+    return ChunkResult([error_record(loaded, seed, message).to_dict() for seed in job.seeds])

@@ -15,7 +15,7 @@ import sys
 import time
 from datetime import datetime, timezone
 from pathlib import Path
-from typing import NoReturn, TextIO
+from typing import Any, NoReturn, TextIO
 
 from orchestrator.exceptions import TaskFileError
 from orchestrator.sweep.errors import SweepError
@@ -88,6 +88,29 @@ def default_out(task: str) -> Path:
     return Path("logs") / f"{Path(task).stem}-sweep-{stamp}"
 
 
+def report_lines(s: dict[str, Any]) -> list[str]:
+    """The summary in a few lines: worlds and success, the failure causes, every figure's
+    mean and range over the successful worlds, the run's speed."""
+    run = s["run"]
+    lines = [
+        f"{s['task']}: {s['n_worlds']} worlds (seeds {s['seeds']}"
+        f"{', interrupted' if s['interrupted'] else ''}): success "
+        f"{100 * s['success_rate']:.1f} % ({s['n_success']}), errors {s['n_errors']}; "
+        f"{run['wall_s']:.1f} s wall, {run['worlds_per_s']:.2f} worlds/s, "
+        f"{run['workers']} {run['backend']} workers"
+    ]
+    if s["causes"]:
+        lines.append("causes: " + ", ".join(f"{c} {n}" for c, n in s["causes"].items()))
+    figures = s["figures"]
+    names = [k.removesuffix(".mean") for k in figures if k.endswith(".mean")]
+    if names:
+        lines.append("figures (successful worlds): " + ", ".join(
+            f"{n} {figures[n + '.mean']:g} [{figures[n + '.min']:g}, {figures[n + '.max']:g}]"
+            for n in names
+        ))
+    return lines
+
+
 def main(argv: list[str] | None = None) -> int:
     """``run-task sweep ...`` (``argv`` without the leading ``sweep``)."""
     args = build_parser().parse_args(argv)
@@ -123,16 +146,8 @@ def main(argv: list[str] | None = None) -> int:
     if args.json:
         print(json.dumps(s))
     elif not args.quiet:
-        spill, run = s["spilled_ml"], s["run"]
-        print(
-            f"{s['task']}: {s['n_worlds']} worlds (seeds {s['seeds']}"
-            f"{', interrupted' if s['interrupted'] else ''}): success "
-            f"{100 * s['success_rate']:.1f} % ({s['n_success']}), errors {s['n_errors']}; "
-            f"spilled > {spill['threshold_ml']:g} ml in "
-            f"{100 * spill['fraction_over_threshold']:.1f} % (mean {spill['mean']} ml, "
-            f"max {spill['max']} ml); {run['wall_s']:.1f} s wall, "
-            f"{run['worlds_per_s']:.2f} worlds/s, {run['workers']} {run['backend']} workers"
-        )
+        for line in report_lines(s):
+            print(line)
         print(f"summary: {result.summary_path}")
     if s["interrupted"]:
         return EXIT_INTERRUPTED

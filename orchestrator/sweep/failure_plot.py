@@ -1,122 +1,151 @@
 """Where in the workspace a sweep's failures happen (matplotlib, Agg, PNG).
 
-Two panels: a top view of the table (base frame, x forward, y to the robot's left) with
-every world's bottle and glass positions, and the glass offsets the seeds drew. Successes
-are small grey-green dots, every failure cause (``pour:check_failed``, ``error``) has its
+A top view of the scene (base frame, x forward up the page, y to the robot's left drawn
+to the left): the fixed objects' outlines (boxes as their footprint, cylinders and
+spheres as circles, meshes as a cross), the range every varied object is drawn from, and
+each world's drawn position of each varied object (one marker per object). An object
+held in a gripper also gets a panel of the gripper shifts the seeds drew (cm). Successes
+are small grey-green dots; every failure cause (``pour:check_failed``, ``error``) has its
 own colour, drawn on top.
 """
 
 from __future__ import annotations
 
 from collections.abc import Sequence
-from dataclasses import dataclass
 from pathlib import Path
+from typing import Any
 
+from orchestrator.sweep.footprint import Footprint, Varied
 from orchestrator.sweep.world_record import SUCCESS, WorldRecord
 
+#: one marker per varied object, in the scene's order
+MARKERS = ("o", "^", "s", "D", "v", "P", "X", "<", ">", "h")
+#: colour of the successful worlds
+SUCCESS_COLOUR = (0.45, 0.7, 0.45, 0.5)
+#: m of blank around what the top view shows
+MARGIN = 0.05
 
-@dataclass(frozen=True)
-class Scene:
-    """The nominal world, for the drawing (m, base frame).
 
-    Attributes:
-        table_xy: (2,) centre of the table top; table_size: (2,) its x and y extent.
-        bottle_xy: (2,) the nominal bottle; bottle_range: (2,) +- its draw.
-        glass_xy: (2,) the nominal glass; glass_range: (3,) +- the glass offset's draw.
+def _groups(recs: Sequence[WorldRecord]) -> list[tuple[str, Any, list[WorldRecord], float, int]]:
+    """(label, colour, records, marker size, z-order): the successes, then each cause."""
+    import matplotlib.pyplot as plt
+
+    causes = sorted({r.cause for r in recs if r.cause != SUCCESS})
+    palette = plt.get_cmap("tab10")
+    out = [("success", SUCCESS_COLOUR, [r for r in recs if r.cause == SUCCESS], 6.0, 2)]
+    for i, cause in enumerate(causes):
+        out.append((cause, palette(i % 10), [r for r in recs if r.cause == cause], 22.0, 3))
+    return [g for g in out if g[2]]
+
+
+def _top_view(ax: Any, scene: Footprint, recs: Sequence[WorldRecord]) -> None:
+    from matplotlib.patches import Circle, Polygon, Rectangle
+
+    xs: list[float] = []
+    ys: list[float] = []
+    # drawn with y on the horizontal axis (pointing left) and x up: patches take (y, x)
+    for o in scene.outlines:
+        style = {"facecolor": "0.93", "edgecolor": "0.5", "zorder": 1}
+        if o.corners:
+            ax.add_patch(Polygon([(y, x) for x, y in o.corners], closed=True, **style))
+            xs += [x for x, _ in o.corners]
+            ys += [y for _, y in o.corners]
+        elif o.radius is not None:
+            ax.add_patch(Circle((o.centre[1], o.centre[0]), o.radius, **style))
+            xs += [o.centre[0] - o.radius, o.centre[0] + o.radius]
+            ys += [o.centre[1] - o.radius, o.centre[1] + o.radius]
+        else:
+            ax.plot([o.centre[1]], [o.centre[0]], marker="x", color="0.5", zorder=1)
+            xs.append(o.centre[0])
+            ys.append(o.centre[1])
+        top = max([x for x, _ in o.corners], default=o.centre[0] + (o.radius or 0.0))
+        ax.annotate(o.name, (o.centre[1], top), xytext=(0, -2), textcoords="offset points",
+                    fontsize=7, color="0.4", ha="center", va="top", zorder=1)
+    markers = {v.name: MARKERS[i % len(MARKERS)] for i, v in enumerate(scene.varied)}
+    for v in scene.varied:
+        if v.centre is None or not any(v.range_xy):
+            continue
+        (cx, cy), (rx, ry) = v.centre, v.range_xy
+        ax.add_patch(Rectangle((cy - ry, cx - rx), 2 * ry, 2 * rx, fill=False, ls="--",
+                               edgecolor="0.3", zorder=4))
+        ax.annotate(f"{v.name} range", (cy + ry, cx + rx), fontsize=7, color="0.3",
+                    ha="left", va="bottom", zorder=4)
+        xs += [cx - rx, cx + rx]
+        ys += [cy - ry, cy + ry]
+    for label, colour, group, size, z in _groups(recs):
+        for v in scene.varied:
+            points = [p for p in (v.drawn_xy(r.world) for r in group) if p is not None]
+            if points:
+                ax.scatter([p[1] for p in points], [p[0] for p in points], s=size,
+                           color=colour, marker=markers[v.name], zorder=z)
+                xs += [p[0] for p in points]
+                ys += [p[1] for p in points]
+        ax.scatter([], [], s=max(size, 12.0), color=colour, marker="o",
+                   label=f"{label} ({len(group)})")
+    if xs:
+        ax.set_xlim(max(ys) + MARGIN, min(ys) - MARGIN)  # +y (left) drawn to the left
+        ax.set_ylim(min(xs) - MARGIN, max(xs) + MARGIN)
+    else:
+        ax.invert_xaxis()
+    ax.set_aspect("equal")
+    ax.set_xlabel("y [m] (robot's left <-)")
+    ax.set_ylabel("x [m] (forward)")
+    names = ", ".join(f"{v.name} ({markers[v.name]})" for v in scene.varied)
+    ax.set_title(f"top view: {names}" if names else "top view (nothing is drawn)")
+
+
+def _shift_panel(ax: Any, held: Varied, recs: Sequence[WorldRecord]) -> None:
+    from matplotlib.patches import Rectangle
+
+    rx, ry = (100 * held.range_xy[0], 100 * held.range_xy[1])
+    ax.add_patch(Rectangle((-ry, -rx), 2 * ry, 2 * rx, fill=False, ls=":", edgecolor="0.3",
+                           zorder=4))
+    xs, ys = [-rx, rx], [-ry, ry]
+    for _, colour, group, size, z in _groups(recs):
+        shifts = [s for s in (held.shift_xy(r.world) for r in group) if s is not None]
+        ax.scatter([100 * s[1] for s in shifts], [100 * s[0] for s in shifts], s=size,
+                   color=colour, zorder=z)
+        xs += [100 * s[0] for s in shifts]
+        ys += [100 * s[1] for s in shifts]
+    ax.set_xlim(max(ys) * 1.1 + 0.5, min(ys) * 1.1 - 0.5)
+    ax.set_ylim(min(xs) * 1.1 - 0.5, max(xs) * 1.1 + 0.5)
+    ax.set_aspect("equal")
+    ax.set_xlabel(f"{held.held_in} shift y [cm]")
+    ax.set_ylabel(f"{held.held_in} shift x [cm]")
+    ax.set_title(f"{held.name}: the {held.held_in} shifts drawn")
+
+
+def plot_failures(
+    records: Sequence[WorldRecord], scene: Footprint, path: Path, title: str
+) -> Path:
+    """Draw the sweep's worlds into ``path`` (PNG, 100 dpi); returns ``path``.
+
+    Args:
+        records: the worlds (error records too: they carry what their seed drew).
+        scene: the scene's :class:`~orchestrator.sweep.footprint.Footprint`.
     """
-
-    table_xy: tuple[float, float]
-    table_size: tuple[float, float]
-    bottle_xy: tuple[float, float]
-    bottle_range: tuple[float, float]
-    glass_xy: tuple[float, float]
-    glass_range: tuple[float, float, float]
-
-
-def nominal_scene(loaded: object) -> Scene:
-    """The :class:`Scene` of a task's nominal world (builds the simulated robot once)."""
-    from orchestrator.schema.loader import LoadedTask
-    from orchestrator.world_setup import build_robot
-
-    assert isinstance(loaded, LoadedTask)
-    spec = loaded.task.robot
-    world = build_robot(spec).world
-    table, glass = world.pose("table"), world.pose("glass")
-    dims = world.dimensions("table")
-    return Scene(
-        table_xy=(float(table[0, 3]), float(table[1, 3])),
-        table_size=(float(dims["size_x"]), float(dims["size_y"])),
-        bottle_xy=(float(spec.world.bottle.xy[0]), float(spec.world.bottle.xy[1])),
-        bottle_range=tuple(float(v) for v in spec.world.bottle.range),  # type: ignore[arg-type]
-        glass_xy=(float(glass[0, 3]), float(glass[1, 3])),
-        glass_range=tuple(float(v) for v in spec.world.glass.range),  # type: ignore[arg-type]
-    )
-
-
-def plot_failures(records: Sequence[WorldRecord], scene: Scene, path: Path, title: str) -> Path:
-    """Draw the sweep's worlds into ``path`` (PNG, 100 dpi); returns ``path``."""
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
-    from matplotlib.patches import Rectangle
 
     recs = sorted(records, key=lambda r: r.seed)
-    causes = sorted({r.cause for r in recs if r.cause != SUCCESS})
-    palette = plt.get_cmap("tab10")
-    colour = {c: palette(i % 10) for i, c in enumerate(causes)}
-    fig, (top, offs) = plt.subplots(1, 2, figsize=(12, 6), width_ratios=[1.3, 1])
-
-    tx, ty = scene.table_xy
-    sx, sy = scene.table_size
-    # top view: y (left) on the horizontal axis pointing left, x (forward) up
-    top.add_patch(Rectangle((ty - sy / 2, tx - sx / 2), sy, sx, facecolor="0.93",
-                            edgecolor="0.5", label="table"))
-    bx, by = scene.bottle_xy
-    rx, ry = scene.bottle_range
-    top.add_patch(Rectangle((by - ry, bx - rx), 2 * ry, 2 * rx, fill=False, ls="--",
-                            edgecolor="0.3", zorder=4, label="bottle range"))
-    gx, gy = scene.glass_xy
-    grx, gry = scene.glass_range[:2]
-    top.add_patch(Rectangle((gy - gry, gx - grx), 2 * gry, 2 * grx, fill=False, ls=":",
-                            edgecolor="0.3", zorder=4, label="glass range"))
-
-    def scatter(group: list[WorldRecord], c: object, label: str, size: float, z: int) -> None:
-        if not group:
-            return
-        top.scatter([r.bottle_xy[1] for r in group], [r.bottle_xy[0] for r in group],
-                    s=size, color=c, marker="o", zorder=z, label=f"{label} ({len(group)})")
-        glass = [r for r in group if r.glass_xy is not None]
-        top.scatter([r.glass_xy[1] for r in glass], [r.glass_xy[0] for r in glass],  # type: ignore[index]
-                    s=size, color=c, marker="^", zorder=z)
-        offs.scatter([r.glass_offset[1] * 100 for r in group],
-                     [r.glass_offset[0] * 100 for r in group],
-                     s=size, color=c, zorder=z, label=f"{label} ({len(group)})")
-
-    ok = [r for r in recs if r.cause == SUCCESS]
-    scatter(ok, (0.45, 0.7, 0.45, 0.5), "success", 6, 2)
-    for cause in causes:
-        scatter([r for r in recs if r.cause == cause], colour[cause], cause, 22, 3)
-
-    top.set_xlim(ty + sy / 2 + 0.05, ty - sy / 2 - 0.05)  # +y (left) drawn to the left
-    top.set_ylim(tx - sx / 2 - 0.05, tx + sx / 2 + 0.05)
-    top.set_aspect("equal")
-    top.set_xlabel("y [m] (robot's left <-)")
-    top.set_ylabel("x [m] (forward)")
-    top.set_title("top view: bottles (o) and glasses (^)")
-    top.legend(loc="lower left", fontsize=7)
-    offs.add_patch(Rectangle((-gry * 100, -grx * 100), 2 * gry * 100, 2 * grx * 100,
-                             fill=False, ls=":", edgecolor="0.3", zorder=4))
-    offs.set_xlim(gry * 100 * 1.1 + 0.5, -gry * 100 * 1.1 - 0.5)
-    offs.set_ylim(-grx * 100 * 1.1 - 0.5, grx * 100 * 1.1 + 0.5)
-    offs.set_aspect("equal")
-    offs.set_xlabel("glass offset y [cm]")
-    offs.set_ylabel("glass offset x [cm]")
-    offs.set_title("glass offsets drawn")
-    offs.legend(loc="lower left", fontsize=7)
-    n_fail = len(recs) - len(ok)
+    held = scene.held
+    fig, axes = plt.subplots(
+        1, 1 + len(held), figsize=(7 + 5 * len(held), 6), width_ratios=[1.3] + [1] * len(held),
+        squeeze=False,
+    )
+    _top_view(axes[0][0], scene, recs)
+    for ax, obj in zip(axes[0][1:], held):
+        _shift_panel(ax, obj, recs)
+    n_fail = sum(not r.success for r in recs)
     fig.suptitle(f"{title}: {len(recs)} worlds, {n_fail} failed")
-    fig.tight_layout()
+    handles, labels = axes[0][0].get_legend_handles_labels()
+    if handles:  # the colours of every panel: one legend under them
+        fig.legend(handles, labels, loc="lower center", ncol=min(len(handles), 4), fontsize=8,
+                   frameon=False)
+    rows = 1 + (len(handles) - 1) // 4 if handles else 0
+    fig.tight_layout(rect=(0.0, 0.02 + 0.045 * rows, 1.0, 1.0))
     path.parent.mkdir(parents=True, exist_ok=True)
     fig.savefig(path, dpi=100)
     plt.close(fig)

@@ -28,6 +28,7 @@ from orchestrator.schema.loader import LoadedTask
 from orchestrator.session import package_version
 from orchestrator.sweep.backend import Backend
 from orchestrator.sweep.errors import SweepError
+from orchestrator.sweep.footprint import Footprint, scene_footprint
 from orchestrator.sweep.git_state import git_state
 from orchestrator.sweep.seed_range import chunk_size, chunks, format_seeds
 from orchestrator.sweep.worker import ChunkJob, ChunkResult
@@ -92,6 +93,17 @@ def snapshot_models(loaded: LoadedTask, dest: Path) -> Path:
     return dest
 
 
+def scene_ranges(loaded: LoadedTask) -> dict[str, float]:
+    """The ranges the worlds were drawn from, flat: ``NAME.position.x`` (``.y``, ``.z``:
+    +- m) and ``NAME.yaw_deg`` (+- degrees) of every object that varies."""
+    out: dict[str, float] = {}
+    for name, rng in loaded.task.scene.randomised().items():
+        for axis, value in zip("xyz", rng["position"]):
+            out[f"{name}.position.{axis}"] = float(value)
+        out[f"{name}.yaw_deg"] = float(rng["yaw_deg"])
+    return out
+
+
 def make_backend(options: SweepOptions, workers: int) -> Backend:
     """The process pool, or Ray when ``options.ray`` is set."""
     if options.ray is None:
@@ -111,7 +123,7 @@ def run_sweep(options: SweepOptions, progress: ProgressFn | None = None) -> Swee
         SweepError: bad options (workers, output folder, Ray not installed).
     """
     from orchestrator.schema.loader import load_task_file
-    from orchestrator.sweep.failure_plot import nominal_scene, plot_failures
+    from orchestrator.sweep.failure_plot import plot_failures
     from orchestrator.sweep.summary import summarise
 
     t0 = time.perf_counter()
@@ -128,7 +140,7 @@ def run_sweep(options: SweepOptions, progress: ProgressFn | None = None) -> Swee
     started = datetime.now(timezone.utc).isoformat(timespec="seconds")
     out.mkdir(parents=True, exist_ok=True)
     snapshot = snapshot_models(loaded, out / "models")
-    scene = nominal_scene(loaded)
+    scene = scene_footprint(loaded)
     t_setup = time.perf_counter() - t0
     log_dir = None
     if options.keep_logs:
@@ -166,10 +178,10 @@ def run_sweep(options: SweepOptions, progress: ProgressFn | None = None) -> Swee
         format_seeds(options.seeds),
         len(options.seeds),
         records,
-        loaded.task.robot.world.liquid_ml,
         interrupted=interrupted,
         plot=PLOT,
     )
+    summary["ranges"] = scene_ranges(loaded)
     summary["overrides"] = list(options.overrides)
     summary["version"] = package_version()
     summary["git"] = git
@@ -193,7 +205,7 @@ def write_outputs(
     out: Path,
     summary: dict[str, Any],
     records: Sequence[WorldRecord],
-    scene: Any,
+    scene: Footprint,
     plot: Callable[..., Path],
 ) -> None:
     """``worlds.jsonl``, ``failures.png`` and ``summary.json`` (last: its presence means

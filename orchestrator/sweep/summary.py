@@ -1,13 +1,19 @@
-"""The sweep's summary: success rate, outcomes, time per state, poured and spilled liquid.
+"""The sweep's summary: success rate, outcomes and causes, time per state, the checks' figures.
 
 :func:`summarise` is a pure function of the world records sorted by seed, so everything
 except the ``run`` key (backend, workers, wall time, worlds per second) is identical for
 the same seeds whatever the worker count or backend. Every mapping is flat (names to
 numbers) so ``benchmarks/report_sections/sweep.py`` renders each as a table.
+
+The task's own figures (whatever its checks measure: ``poured_ml`` of a pouring job,
+``error_m`` of a placing one) are summarised generically: every numeric figure of the
+successful worlds as ``NAME.mean``, ``NAME.min``, ``NAME.max``, ``NAME.std``.
 """
 
 from __future__ import annotations
 
+import math
+import numbers
 from collections import Counter
 from collections.abc import Sequence
 from typing import Any
@@ -16,10 +22,12 @@ import numpy as np
 
 from orchestrator.sweep.world_record import SUCCESS, WorldRecord
 
-#: a world "spilled" when more than this fraction of the initial volume went elsewhere
-SPILL_FRACTION = 0.05
 #: how many error messages the summary quotes
 MAX_ERRORS = 10
+#: how many seeds that did not succeed the summary lists
+MAX_FAILED_SEEDS = 100
+#: the statistics of a figure, over the successful worlds
+FIGURE_STATS = ("mean", "min", "max", "std")
 
 
 def _stats(values: Sequence[float], digits: int = 4) -> dict[str, float | None]:
@@ -35,6 +43,32 @@ def _stats(values: Sequence[float], digits: int = 4) -> dict[str, float | None]:
     }
 
 
+def _numeric(value: Any) -> bool:
+    """A number a statistic can be taken of (not a boolean, not NaN or infinite)."""
+    return (
+        isinstance(value, numbers.Real)
+        and not isinstance(value, bool)
+        and math.isfinite(float(value))
+    )
+
+
+def figure_stats(records: Sequence[WorldRecord], digits: int = 6) -> dict[str, float]:
+    """``{"NAME.mean", "NAME.min", "NAME.max", "NAME.std"}`` of every numeric figure of
+    ``records``, by figure name (sorted); each over the records that have it (std: the
+    population standard deviation)."""
+    values: dict[str, list[float]] = {}
+    for r in records:
+        for name, value in r.figures.items():
+            if _numeric(value):
+                values.setdefault(name, []).append(float(value))
+    out: dict[str, float] = {}
+    for name in sorted(values):
+        a = np.asarray(values[name])
+        for stat, v in zip(FIGURE_STATS, (a.mean(), a.min(), a.max(), a.std())):
+            out[f"{name}.{stat}"] = round(float(v), digits)
+    return out
+
+
 def _sorted_counts(counter: Counter[str]) -> dict[str, int]:
     return {k: counter[k] for k in sorted(counter, key=lambda k: (-counter[k], k))}
 
@@ -44,7 +78,6 @@ def summarise(
     seeds: str,
     n_requested: int,
     records: Sequence[WorldRecord],
-    volume_ml: float,
     interrupted: bool = False,
     plot: str | None = None,
 ) -> dict[str, Any]:
@@ -54,16 +87,12 @@ def summarise(
         task: the task's name; seeds: the ``A:B`` range asked for.
         n_requested: worlds asked for (``n_worlds`` < this after an interruption).
         records: the worlds that ran (any order).
-        volume_ml: liquid in the bottle at the start (spill threshold).
         plot: the failure plot's file name, relative to the summary.
     """
     recs = sorted(records, key=lambda r: r.seed)
     n = len(recs)
     ran = [r for r in recs if not r.errored]
-    n_success = sum(r.success for r in recs)
-    spilled = [r.spilled_ml for r in ran]
-    poured = [r.poured_ml for r in ran]
-    limit = SPILL_FRACTION * volume_ml
+    succeeded = [r for r in recs if r.success]
     state_times: dict[str, list[float]] = {}
     for r in ran:
         for state, t in r.state_time_s.items():
@@ -79,27 +108,16 @@ def summarise(
         "n_requested": n_requested,
         "n_worlds": n,
         "interrupted": interrupted,
-        "success_rate": round(n_success / n, 6) if n else 0.0,
-        "n_success": n_success,
+        "success_rate": round(len(succeeded) / n, 6) if n else 0.0,
+        "n_success": len(succeeded),
         "n_errors": n - len(ran),
         "outcomes": _sorted_counts(Counter(r.outcome for r in recs)),
         "causes": _sorted_counts(Counter(r.cause for r in recs if r.cause != SUCCESS)),
         "run_time_s": _stats([r.time for r in ran]),
         "time_per_state_s": time_per_state,
-        "poured_ml": {
-            **_stats(poured, 3),
-            "min": round(min(poured), 3) if poured else None,
-        },
-        "spilled_ml": {
-            **_stats(spilled, 3),
-            "volume_ml": volume_ml,
-            "threshold_ml": round(limit, 3),
-            "fraction_over_threshold": (
-                round(sum(s > limit for s in spilled) / len(spilled), 6) if spilled else 0.0
-            ),
-        },
+        "figures": figure_stats(succeeded),
         "errors": [{"seed": r.seed, "error": r.reason} for r in recs if r.errored][:MAX_ERRORS],
-        "failed_seeds": [r.seed for r in recs if not r.success][:100],
+        "failed_seeds": [r.seed for r in recs if not r.success][:MAX_FAILED_SEEDS],
     }
     if plot is not None:
         summary["failures_plot"] = plot

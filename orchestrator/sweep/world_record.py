@@ -2,26 +2,48 @@
 
 :func:`run_world` calls :func:`orchestrator.session.run_task` (the same wiring as
 ``run-task TASK.yaml --seed N``) and observes the run through ``on_loop``: the machine's
-transitions give the time spent in each state and the trigger that ended the run, the
-world gives where the glass started. An exception becomes an ``error`` record, never a
-crash of the sweep.
+transitions give the time spent in each state and the trigger that ended the run. The
+record keeps what the seed drew (the scene's draw record, see
+:meth:`hal.scene.ResolvedScene.draw_record`) and the figures the task's checks measured.
+A world whose goals the run refuses before moving (out of the workspace or out of reach,
+the checks of ``run-task --validate``) is an ``invalid`` record, its cause naming the
+field (``invalid:states.grasp_bottle.goal``); any other exception an ``error`` record;
+never a crash of the sweep.
 """
 
 from __future__ import annotations
 
+import numbers
 from collections.abc import Callable
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
 from typing import Any
 
+from hal.exceptions import FrameworkError
 from orchestrator.control_loop import ControlLoop
+from orchestrator.exceptions import TaskFileError
 from orchestrator.machine import INTERRUPTED, TransitionRecord
 from orchestrator.schema.loader import LoadedTask
 
 #: outcome of a world whose run raised an exception
 ERROR = "error"
+#: outcome of a world a run refuses before moving (a goal out of the workspace or reach)
+INVALID = "invalid"
 #: cause of a world that ended in a success outcome
 SUCCESS = "success"
+#: the fields of a record (``from_dict`` refuses others: a summary of another format)
+FIELDS = (
+    "seed",
+    "outcome",
+    "success",
+    "cause",
+    "reason",
+    "time",
+    "state_time_s",
+    "world",
+    "figures",
+    "log",
+)
 
 
 class WorldCancelled(Exception):
@@ -40,11 +62,15 @@ class WorldRecord:
             (``pour:check_failed``), or ``error``.
         reason: why it ended (the machine's reason or the exception's message).
         time: robot time in s at the end.
-        poured_ml, spilled_ml, in_bottle_ml: the liquid at the end, ml.
         state_time_s: s spent in each state (summed over retries).
-        bottle_xy: (2,) where the seed put the bottle, m (base frame).
-        glass_offset: (3,) the glass displacement the seed drew, m.
-        glass_xy: (2,) where the glass stood at the start, m (None: the run never started).
+        world: what the seed drew, drawn for error records too:
+            ``{"seed": N, "objects": {name: {"position": [x, y, z], "yaw_deg": a}}}`` (base
+            frame, m and degrees) and, for an object held in a gripper,
+            ``{"in": gripper, "shift": [dx, dy, dz]}`` (the gripper's drawn shift, m);
+            ``{"seed": N, "objects": {}}`` when the scene could not be drawn.
+        figures: the run's check figures by name (``RunResult.figures``, e.g.
+            ``{"poured_ml": 149.4, "holding": "bottle"}``); empty for an error, and a
+            figure is missing when its check did not run.
         log: the MCAP log, relative to the sweep's output folder (None: no log).
     """
 
@@ -54,13 +80,9 @@ class WorldRecord:
     cause: str
     reason: str
     time: float = 0.0
-    poured_ml: float = 0.0
-    spilled_ml: float = 0.0
-    in_bottle_ml: float = 0.0
     state_time_s: dict[str, float] = field(default_factory=dict)
-    bottle_xy: tuple[float, float] = (0.0, 0.0)
-    glass_offset: tuple[float, float, float] = (0.0, 0.0, 0.0)
-    glass_xy: tuple[float, float] | None = None
+    world: dict[str, Any] = field(default_factory=dict)
+    figures: dict[str, Any] = field(default_factory=dict)
     log: str | None = None
 
     @property
@@ -68,39 +90,64 @@ class WorldRecord:
         return self.outcome == ERROR
 
     def to_dict(self) -> dict[str, Any]:
-        d = asdict(self)
-        d["bottle_xy"] = list(self.bottle_xy)
-        d["glass_offset"] = list(self.glass_offset)
-        d["glass_xy"] = None if self.glass_xy is None else list(self.glass_xy)
-        return d
+        return asdict(self)
 
     @classmethod
     def from_dict(cls, d: dict[str, Any]) -> WorldRecord:
-        g = d.get("glass_xy")
-        return cls(
-            **{
-                **d,
-                "bottle_xy": tuple(d["bottle_xy"]),
-                "glass_offset": tuple(d["glass_offset"]),
-                "glass_xy": None if g is None else tuple(g),
-            }
-        )
+        """A record from :meth:`to_dict`'s form (a line of ``worlds.jsonl``).
+
+        Raises:
+            ValueError: the mapping has fields a record has not (an older format).
+        """
+        unknown = sorted(set(d) - set(FIELDS))
+        if unknown:
+            raise ValueError(
+                f"world record: unknown fields {unknown} (expected {', '.join(FIELDS)})"
+            )
+        return cls(**d)
+
+
+def _plain(value: Any) -> Any:
+    """A figure as JSON keeps it: strings, None and booleans as they are, numbers as
+    Python ints and floats (numpy scalars too), anything else as its text."""
+    if value is None or isinstance(value, (bool, str)):
+        return value
+    if isinstance(value, numbers.Integral):
+        return int(value)
+    if isinstance(value, numbers.Real):
+        return float(value)
+    return str(value)
+
+
+def drawn_world(loaded: LoadedTask, seed: int) -> dict[str, Any]:
+    """The draw record of ``seed``'s scene, without building the robot (an empty
+    ``objects`` when the scene cannot be drawn)."""
+    from orchestrator.world_setup import draw_scene
+
+    try:
+        return draw_scene(loaded, seed).draw_record()
+    except FrameworkError:
+        return {"seed": seed, "objects": {}}
+
+
+def error_record(
+    loaded: LoadedTask, seed: int, message: str, log: str | None = None
+) -> WorldRecord:
+    """The record of a world that raised (or whose worker died) with ``message``."""
+    return WorldRecord(seed, ERROR, False, ERROR, message, world=drawn_world(loaded, seed), log=log)
 
 
 class _Observer:
-    """Watches one run: time per state, the last trigger, the glass, cancellation."""
+    """Watches one run: time per state, the last trigger, cancellation."""
 
     def __init__(self, cancelled: Callable[[], bool] | None, every: int = 50) -> None:
         self.state_time: dict[str, float] = {}
         self.last: TransitionRecord | None = None
-        self.glass_xy: tuple[float, float] | None = None
         self._cancelled = cancelled
         self._every = every
         self._ticks = 0
 
     def attach(self, loop: ControlLoop) -> None:
-        glass = loop.robot.world.pose("glass")
-        self.glass_xy = (round(float(glass[0, 3]), 6), round(float(glass[1, 3]), 6))
         loop.machine.subscribe(self._on_transition)
         if self._cancelled is not None:
             loop.subscribe_tick(self._on_tick)
@@ -136,9 +183,8 @@ def run_world(
         WorldCancelled: ``cancelled()`` said so, or the run was interrupted by a signal.
     """
     from orchestrator.session import run_task
-    from orchestrator.world_setup import draw_world
 
-    draw = draw_world(loaded.task.robot, seed)
+    world = drawn_world(loaded, seed)
     observer = _Observer(cancelled)
     try:
         result, _ = run_task(
@@ -150,15 +196,20 @@ def run_world(
         )
     except WorldCancelled:
         raise
-    except Exception as err:
-        message = f"{type(err).__name__}: {err}".splitlines()[0]
+    except TaskFileError as err:  # this world's goals fail the checks (out of reach)
+        problem = err.problems[0]
         return WorldRecord(
-            seed, ERROR, False, ERROR, message,
-            bottle_xy=draw.bottle_xy,
-            glass_offset=draw.glass_offset,
-            glass_xy=observer.glass_xy,
+            seed,
+            INVALID,
+            False,
+            f"{INVALID}:{problem.field}",
+            problem.message,
+            world=world,
             log=log_name,
         )
+    except Exception as err:
+        message = f"{type(err).__name__}: {err}".splitlines()[0]
+        return WorldRecord(seed, ERROR, False, ERROR, message, world=world, log=log_name)
     last = observer.last
     if last is not None and last.trigger == INTERRUPTED:
         raise WorldCancelled(result.reason)
@@ -173,12 +224,8 @@ def run_world(
         cause=cause,
         reason=result.reason,
         time=round(result.time, 4),
-        poured_ml=round(result.poured_ml, 4),
-        spilled_ml=round(result.spilled_ml, 4),
-        in_bottle_ml=round(result.in_bottle_ml, 4),
         state_time_s={k: round(v, 4) for k, v in observer.state_time.items()},
-        bottle_xy=draw.bottle_xy,
-        glass_offset=draw.glass_offset,
-        glass_xy=observer.glass_xy,
+        world=world,
+        figures={k: _plain(v) for k, v in result.figures.items()},
         log=log_name,
     )

@@ -14,14 +14,20 @@ from typing import Any
 
 import pytest
 
+from hal.scene import SceneSpec
 from orchestrator.cli import run_task as run_task_cli
 from orchestrator.logging.log_reader import read_log
 from orchestrator.schema.loader import load_task_file
 from orchestrator.session import run_task
 from orchestrator.sweep import SweepOptions, SweepResult, parse_seeds, run_sweep
 from orchestrator.sweep.errors import SweepError
+from orchestrator.sweep.failure_plot import plot_failures
+from orchestrator.sweep.footprint import footprint
 from orchestrator.sweep.git_state import git_state
 from orchestrator.sweep.seed_range import chunk_size, chunks
+from orchestrator.sweep.summary import summarise
+from orchestrator.sweep.world_record import WorldRecord
+from orchestrator.world_setup import draw_scene
 
 from .conftest import cli, cli_env
 
@@ -75,9 +81,10 @@ def test_sweep_matches_in_process_runs_seed_by_seed(
         assert record.outcome == result.outcome
         assert record.success == result.success
         assert record.time == pytest.approx(result.time, abs=1e-4)
-        assert record.poured_ml == pytest.approx(result.poured_ml, abs=1e-4)
-        assert record.spilled_ml == pytest.approx(result.spilled_ml, abs=1e-4)
+        assert record.figures == result.figures
+        assert record.world == draw_scene(loaded, record.seed).draw_record()
         assert sum(record.state_time_s.values()) == pytest.approx(result.time, abs=0.02)
+        assert WorldRecord.from_dict(json.loads(json.dumps(record.to_dict()))) == record
     s = two_workers.summary
     assert s["n_worlds"] == len(SEEDS) and s["seeds"] == "0:6" and not s["interrupted"]
     assert s["n_success"] == sum(r.success for r in two_workers.records)
@@ -98,9 +105,21 @@ def test_summary_has_the_figures_the_report_renders(
         for state in ("grasp_bottle", "reach_glass", "pour")
         for stat in ("mean", "p50", "p95", "max")
     }
-    assert set(s["spilled_ml"]) >= {"mean", "max", "fraction_over_threshold", "threshold_ml"}
-    assert s["spilled_ml"]["threshold_ml"] == pytest.approx(0.05 * 200)
-    assert {"mean", "max"} <= set(s["poured_ml"])
+    # every numeric figure of the checks, over the successful worlds; none of the text ones
+    ok = [r for r in two_workers.records if r.success]
+    assert ok
+    for name in ("poured_ml", "spilled_ml", "spilled_fraction"):
+        values = [r.figures[name] for r in ok]
+        assert s["figures"][f"{name}.mean"] == pytest.approx(sum(values) / len(values))
+        assert s["figures"][f"{name}.min"] == min(values)
+        assert s["figures"][f"{name}.max"] == max(values)
+        assert s["figures"][f"{name}.std"] >= 0.0
+    assert not any(k.startswith("holding.") for k in s["figures"])
+    assert s["ranges"] == {
+        "bottle.position.x": 0.1, "bottle.position.y": 0.1, "bottle.yaw_deg": 0.0,
+        "glass.position.x": 0.05, "glass.position.y": 0.05, "glass.position.z": 0.0,
+        "glass.yaw_deg": 0.0,
+    }
     assert s["failures_plot"] == "failures.png"
     assert (two_workers.out_dir / "failures.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
     lines = (two_workers.out_dir / "worlds.jsonl").read_text().splitlines()
@@ -121,8 +140,9 @@ def test_summary_is_the_same_with_one_worker_and_logs_are_readable(
         assert record.log == f"logs/pour-seed{record.seed}.mcap"
         log = read_log(one.out_dir / record.log)
         assert log.result["outcome"] == record.outcome
-        assert log.result["poured_ml"] == pytest.approx(record.poured_ml, abs=1e-3)
+        assert log.result["poured_ml"] == pytest.approx(record.figures["poured_ml"], abs=1e-3)
         assert log.complete and log.metadata["run"]["seed"] == record.seed
+        assert log.metadata["run"]["world"] == record.world
     assert not (two_workers.out_dir / "logs").exists()  # logs only on request
 
 
@@ -131,13 +151,94 @@ def test_a_world_that_raises_is_an_error_record_and_the_sweep_goes_on(
 ) -> None:
     # a glass range the left arm cannot reach for most seeds: building those worlds raises
     res = sweep(pour_task, tmp_path / "err", seeds=range(4), workers=2,
-                overrides=("robot.world.glass.range=[0.6, 0.6, 0.6]",))
+                overrides=("scene.objects.glass.range.position=[0.6, 0.6, 0.6]",))
     s = res.summary
     assert s["n_worlds"] == 4 and s["n_errors"] >= 1
     assert s["outcomes"]["error"] == s["n_errors"] == s["causes"]["error"]
-    assert all("cannot reach the glass offset" in e["error"] for e in s["errors"])
+    assert all("cannot reach" in e["error"] for e in s["errors"])
     errored = [r for r in res.records if r.errored]
-    assert all(not r.success and r.glass_xy is None for r in errored)
+    loaded = load_task_file(pour_task, ["scene.objects.glass.range.position=[0.6, 0.6, 0.6]"],
+                            check_world=False)
+    for r in errored:  # what the seed drew is kept, although the world never ran
+        assert not r.success and r.figures == {} and r.time == 0.0
+        assert r.world == draw_scene(loaded, r.seed).draw_record()
+        assert r.world["objects"]["glass"]["in"] == "left_gripper"
+
+
+# -- records, summary and plot of any scene -----------------------------------------------
+def test_a_record_of_an_older_format_is_refused_with_the_fields_it_has() -> None:
+    old = {"seed": 1, "outcome": "done", "success": True, "cause": "success", "reason": "",
+           "bottle_xy": [0.7, -0.4]}
+    with pytest.raises(ValueError, match=r"unknown fields \['bottle_xy'\] \(expected seed"):
+        WorldRecord.from_dict(old)
+
+
+def test_the_summary_gives_every_numeric_figure_of_the_successful_worlds() -> None:
+    records = [
+        WorldRecord(0, "done", True, "success", "", 1.0, figures={"gap_m": 0.1, "who": "a"}),
+        WorldRecord(1, "done", True, "success", "", 1.0, figures={"gap_m": 0.3, "ok": True}),
+        WorldRecord(2, "failed", False, "place:check_failed", "", 1.0, figures={"gap_m": 9.0}),
+        WorldRecord(3, "error", False, "error", "HalError: no"),
+    ]
+    s = summarise("t", "0:4", 4, records)
+    assert s["figures"] == {"gap_m.mean": 0.2, "gap_m.min": 0.1, "gap_m.max": 0.3,
+                            "gap_m.std": 0.1}
+    assert s["causes"] == {"error": 1, "place:check_failed": 1}
+    assert s["n_success"] == 2 and s["n_errors"] == 1 and s["failed_seeds"] == [2, 3]
+
+
+def _scene() -> SceneSpec:
+    """Fixed objects of every shape (one box turned 90 deg), drawn and held ones."""
+    return SceneSpec.model_validate({"objects": {
+        "bench": {"shape": "box", "size": [0.4, 1.0, 0.1], "position": [0.7, 0.0, -0.3],
+                  "rpy_deg": [0, 0, 90]},
+        "ball": {"shape": "sphere", "radius": 0.05, "position": [0.5, 0.3, 0.0]},
+        "duck": {"shape": "mesh", "mesh": "duck.stl", "position": [0.6, -0.3, 0.0]},
+        "mug": {"shape": "cylinder", "radius": 0.04, "height": 0.1, "on": "bench",
+                "xy": [0.7, 0.2], "range": {"position": [0.1, 0.05], "yaw_deg": 30}},
+        "lid": {"shape": "cylinder", "radius": 0.04, "height": 0.01, "on": "mug"},
+        "cup": {"shape": "cylinder", "radius": 0.03, "height": 0.08, "in": "left_gripper",
+                "range": {"position": [0.02, 0.04, 0.0]}},
+    }})
+
+
+def test_the_footprint_has_the_fixed_outlines_and_every_object_the_seed_moves() -> None:
+    fp = footprint(_scene().draw(None), {"cup": (0.55, 0.25)})
+    outlines = {o.name: o for o in fp.outlines}
+    assert set(outlines) == {"bench", "ball", "duck"}
+    # the turned bench: 1.0 m along x, 0.4 m along y
+    xs = [x for x, _ in outlines["bench"].corners]
+    ys = [y for _, y in outlines["bench"].corners]
+    assert max(xs) - min(xs) == pytest.approx(1.0) and max(ys) - min(ys) == pytest.approx(0.4)
+    assert outlines["ball"].radius == 0.05 and outlines["duck"].radius is None
+    varied = {v.name: v for v in fp.varied}
+    assert list(varied) == ["mug", "lid", "cup"]  # the lid rides on the mug
+    assert varied["mug"].range_xy == (0.1, 0.05) and varied["lid"].range_xy == (0.0, 0.0)
+    assert varied["cup"].held_in == "left_gripper" and fp.held == (varied["cup"],)
+    world = _scene().draw(4).draw_record()
+    shift = world["objects"]["cup"]["shift"]
+    assert varied["cup"].shift_xy(world) == (shift[0], shift[1])
+    assert varied["cup"].drawn_xy(world) == pytest.approx((0.55 + shift[0], 0.25 + shift[1]))
+    assert varied["mug"].drawn_xy(world) == tuple(world["objects"]["mug"]["position"][:2])
+    assert varied["mug"].drawn_xy({"seed": 4, "objects": {}}) is None
+
+
+def test_the_failure_plot_draws_any_scene_with_every_cause(tmp_path: Path) -> None:
+    spec = _scene()
+    records = [
+        WorldRecord(seed, "done" if seed % 3 else "failed", bool(seed % 3),
+                    "success" if seed % 3 else "reach:collision", "",
+                    world=spec.draw(seed).draw_record())
+        for seed in range(12)
+    ]
+    records.append(WorldRecord(12, "error", False, "error", "x", world={"seed": 12,
+                                                                        "objects": {}}))
+    for fp in (footprint(spec.draw(None), {"cup": (0.55, 0.25)}), footprint(spec.draw(None))):
+        path = plot_failures(records, fp, tmp_path / "f" / "failures.png", "test")
+        assert path.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    empty = SceneSpec.model_validate({"objects": {}})
+    path = plot_failures(records[:2], footprint(empty.draw(None)), tmp_path / "e.png", "test")
+    assert path.stat().st_size > 1000
 
 
 # -- the commit ---------------------------------------------------------------------------
@@ -232,7 +333,7 @@ def test_every_world_erroring_exits_1(
 ) -> None:
     code = run_task_cli.main(
         ["sweep", str(pour_task), "--seeds", "1:3", "--workers", "1", "--out", str(tmp_path),
-         "--quiet", "--set", "robot.world.glass.range=[3.0, 3.0, 3.0]"]
+         "--quiet", "--set", "scene.objects.glass.range.position=[3.0, 3.0, 3.0]"]
     )
     assert code == 1
     assert json.loads((tmp_path / "summary.json").read_text())["n_errors"] == 2
@@ -246,6 +347,8 @@ def test_sweep_from_the_command_line_prints_the_figures(pour_task: Path, tmp_pat
     )
     assert proc.returncode == 0, proc.stderr
     assert "2 worlds (seeds 10:12)" in proc.stdout and "success" in proc.stdout
+    assert "figures (successful worlds): poured_ml " in proc.stdout
+    assert "spilled_ml " in proc.stdout
     assert json.loads((tmp_path / "cli" / "summary.json").read_text())["n_worlds"] == 2
 
 
@@ -320,5 +423,16 @@ def test_a_thousand_worlds_on_two_workers_in_under_ten_minutes(
     assert wall < 600, wall
     assert s["n_worlds"] == 1000 and s["n_errors"] == 0
     assert s["success_rate"] >= 0.95, s["causes"]
-    assert s["spilled_ml"]["fraction_over_threshold"] <= 0.05
+    assert s["figures"]["spilled_fraction.max"] <= 0.05
     assert os.path.getsize(res.out_dir / "failures.png") > 10_000
+
+
+def test_a_world_whose_goal_is_out_of_reach_is_an_invalid_record(pour_task: Path) -> None:
+    from orchestrator.sweep.world_record import INVALID, run_world
+
+    loaded = load_task_file(pour_task, ["scene.objects.bottle.xy=[1.3, 0.0]"], check_world=False)
+    record = run_world(loaded, seed=0)
+    assert record.outcome == INVALID and not record.success and not record.errored
+    assert record.cause == "invalid:states.grasp_bottle.goal"
+    assert "outside the workspace" in record.reason
+    assert record.world["objects"]["bottle"]["position"][0] == pytest.approx(1.3, abs=0.11)
