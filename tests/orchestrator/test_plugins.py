@@ -24,6 +24,9 @@ ENTRY_POINTS = """\
 [baxter_pbd.checks]
 dry = lab_plugins:DryCheck
 
+[baxter_pbd.monitors]
+deviated = lab_plugins:DeviatedMonitor
+
 [baxter_pbd.robots]
 lab_baxter = lab_plugins:LabBaxter
 """
@@ -49,7 +52,8 @@ states:
     goal: {from: entry, offset: [0.0, 0.0, 0.05]}
     timeout: 5
     checks: [{check: dry, object: cup}]
-    on: {succeeded: done}
+    monitors: {deviated: {max_m: 0.02}}
+    on: {succeeded: done, deviated: failed}
 initial: lift
 final: {done: success, failed: failure}
 """
@@ -148,3 +152,23 @@ def test_without_the_package_its_plugins_are_unknown(tmp_path: Path) -> None:
     assert "unknown check 'dry' (allowed: holding, placed, poured, released, spilled, " in (
         proc.stderr
     )
+
+
+def test_a_monitor_from_an_entry_point_ends_a_state_with_its_own_outcome(
+    site: Path, tmp_path: Path
+) -> None:
+    task = tmp_path / "lab.yaml"
+    # a goal to the side, reached through a curve: farther than 1 mm off the straight line
+    task.write_text(
+        TASK.replace("offset: [0.0, 0.0, 0.05]", "offset: [0.0, 0.15, 0.05]").replace(
+            "max_m: 0.02", "max_m: 0.001"
+        )
+    )
+    proc = _run_task(site, task, "--no-log", "--json")
+    assert proc.returncode == 1, proc.stderr
+    result = json.loads(proc.stdout.strip().splitlines()[-1])
+    assert result["outcome"] == "failed" and "off its line" in result["reason"]
+    task.write_text(TASK.replace("deviated: failed", "deviatd: failed"))
+    proc = _run_task(site, task, "--validate")
+    assert proc.returncode == 2
+    assert "unknown outcome 'deviatd'" in proc.stderr and "did you mean 'deviated'?" in proc.stderr

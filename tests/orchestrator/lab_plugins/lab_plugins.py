@@ -1,9 +1,9 @@
 """A lab's own plug-ins, as an installed package would ship them (tests only).
 
-``dry`` is a check (nothing spilled at all, or a container stays empty) and
-``lab_baxter`` a robot type (the simulated Baxter whose start pose the lab fixes); both are
-found through the entry points of this package's metadata, never imported by the
-framework by path.
+``dry`` is a check (a container stays empty), ``deviated`` a monitor with an outcome of
+its own (a gripper strayed from the straight line to its goal) and ``lab_baxter`` a robot
+type (the simulated Baxter whose start pose the lab fixes); all are found through the
+entry points of this package's metadata, never imported by the framework by path.
 """
 
 from __future__ import annotations
@@ -14,7 +14,12 @@ from hal.robot import RobotParams
 from hal.scene import ResolvedScene
 from hal.sim import SimBaxter, SimBaxterParams
 from hal.snapshot import Snapshot
+from collections.abc import Mapping
+
+import numpy as np
+
 from orchestrator.check import Check, CheckResult
+from orchestrator.monitor import Alarm, Monitor, MotionView
 from orchestrator.plugin import PluginParams
 from orchestrator.references import ObjectRef
 
@@ -63,3 +68,33 @@ class LabBaxter(SimBaxter):
         robot = super().from_scene(SimBaxterParams.model_validate(base), scene)
         robot.lab_lift = params.lift  # type: ignore[attr-defined]
         return robot
+
+
+class DeviatedParams(PluginParams):
+    """Each moving gripper must stay within ``max_m`` of the straight line from where the
+    state started it to its goal."""
+
+    max_m: float = Field(0.05, gt=0.0, description="largest distance to the line, m")
+
+
+class DeviatedMonitor(Monitor):
+    """Ends the state with ``deviated`` when a gripper leaves its straight line."""
+
+    Params = DeviatedParams
+    outcomes = ("deviated",)
+
+    def initialise(self, snapshot: Snapshot) -> None:
+        self._start = {a: snapshot.arms[a].gripper_pose[:3, 3].copy() for a in self.context.arms}
+
+    def update(self, snapshot: Snapshot, motions: Mapping[str, MotionView]) -> Alarm | None:
+        p = self.params
+        assert isinstance(p, DeviatedParams)
+        for arm, motion in motions.items():
+            a, b = self._start[arm], motion.goal[:3, 3]
+            x = snapshot.arms[arm].gripper_pose[:3, 3]
+            line = b - a
+            t = float(np.clip((x - a) @ line / max(float(line @ line), 1e-12), 0.0, 1.0))
+            off = float(np.linalg.norm(x - (a + t * line)))
+            if off > p.max_m:
+                return Alarm("deviated", f"the {arm} gripper is {off:.3f} m off its line")
+        return None
