@@ -207,6 +207,8 @@ class _State:
         "received",
         "rim_dist",
         "rot",
+        "settled",
+        "stale",
         "table_lever",
         "table_theta",
         "theta_c",
@@ -238,6 +240,9 @@ class _State:
         #: the last pose array (a read-only one: it is replaced, never changed, on a move)
         self.pose: NDArray[np.float64] | None = None
         self.at_rest = False
+        #: far from pouring (a settled surface); stale: its axis and centre not yet read
+        #: from ``pose``
+        self.settled = self.stale = False
 
     def refresh(self, g: float, band: float) -> None:
         """Critical tilt, lever and sloshing frequency for the current volume (``band``:
@@ -255,6 +260,14 @@ class _State:
         k = _SLOSH_ROOT / self.radius
         self.wn = math.sqrt(g * k * math.tanh(k * h))
         self.pend = g / (self.wn * self.wn)
+
+
+def _fresh(s: _State) -> None:
+    """Read a settled vessel's axis and centre from its last pose."""
+    assert s.pose is not None
+    r0, r1, r2 = s.pose.tolist()[:3]
+    s.ax, s.ay, s.az, s.cx, s.cy, s.cz = r0[2], r1[2], r2[2], r0[3], r1[3], r2[3]
+    s.stale = False
 
 
 class LiquidModel:
@@ -310,6 +323,8 @@ class LiquidModel:
         """Angle, rad, between vessel ``name``'s axis and its liquid's surface normal at the
         last update (the sloshing included)."""
         s = self._get(name)
+        if s.stale:
+            _fresh(s)
         return math.acos(max(-1.0, min(1.0, s.ax * s.nx + s.ay * s.ny + s.az * s.nz)))
 
     def critical_tilt(self, name: str) -> float:
@@ -346,6 +361,8 @@ class LiquidModel:
         flowing: list[_State] = []
         for s in self._states:
             self._move(s, dt, poses)
+            if s.settled:  # tilted less than the critical tilt less the band: no outflow
+                continue
             if s.volume > 0.0 and s.ax * s.nx + s.ay * s.ny + s.az * s.nz < s.cos_c:
                 flowing.append(s)
         if not flowing:  # most steps: nothing tilted past its critical angle
@@ -393,6 +410,9 @@ class LiquidModel:
         if pose is s.pose and s.at_rest and s.volume == s.cached:
             return  # the same read-only array, nothing swinging, nothing in or out
         trusted = type(pose) is np.ndarray and not pose.flags.writeable and pose.shape == (4, 4)
+        if trusted and s.settled and s.volume == s.cached and pose[2, 2] > s.cos_far:
+            s.pose, s.stale = pose, True  # still settled: its axis and centre read on demand
+            return
         if not trusted:  # a read-only (4, 4) array is a world's own pose, checked there
             pose = np.asarray(pose, dtype=float)
             if pose.shape != (4, 4):
@@ -404,7 +424,9 @@ class LiquidModel:
             raise HalError(f"pose of vessel {s.name!r} is not finite: {r0}, {r1}, {r2}")
         if s.volume != s.cached:
             s.refresh(self.params.gravity, self._band)
+        s.stale = False
         if r2[2] > s.cos_far and s.volume > 0.0:  # far from pouring: a settled surface
+            s.settled = True
             s.ax, s.ay, s.az, s.cx, s.cy, s.cz = r0[2], r1[2], r2[2], r0[3], r1[3], r2[3]
             s.n_seen = 0  # the pendulum restarts from rest in the band
             s.qx = s.qy = s.qdx = s.qdy = s.hvx = s.hvy = s.hvz = s.omega = 0.0
@@ -413,6 +435,7 @@ class LiquidModel:
             s.pose = pose if not pose.flags.writeable else None
             s.at_rest = True
             return
+        s.settled = False
         ax, ay, az = r0[2], r1[2], r2[2]
         cx, cy, cz = r0[3], r1[3], r2[3]
         depth = min(s.volume / s.vmax, 1.0) * s.height - 0.5 * s.height
@@ -524,6 +547,8 @@ class LiquidModel:
         jet = out / dt / ML / math.pi  # m^3/s / pi
         hits: list[tuple[float, float, _State]] = []
         for k in self._states:
+            if k.stale:
+                _fresh(k)
             if k is s or k.az < self._cos_receiver:
                 continue
             rim_z = k.cz + 0.5 * k.height * k.az
