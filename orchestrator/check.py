@@ -13,13 +13,12 @@ into the run's result and its log.
 
 from __future__ import annotations
 
-from abc import ABC, abstractmethod
+from abc import abstractmethod
 from dataclasses import dataclass, field
-from typing import ClassVar
 
 from hal.registry import Registry
 from hal.snapshot import Snapshot
-from orchestrator.plugin import PluginContext, PluginParams
+from orchestrator.plugin import Plugin
 
 
 @dataclass(frozen=True)
@@ -36,21 +35,9 @@ class CheckResult:
     outcome: str = "check_failed"
 
 
-class Check(ABC):
-    """One check of a state.
-
-    Args:
-        params: the task file's parameters (validated).
-        context: the state, its arms, the scene.
-    """
-
-    Params: ClassVar[type[PluginParams]] = PluginParams
-    #: outcomes :meth:`evaluate` may report besides ``check_failed``
-    outcomes: ClassVar[tuple[str, ...]] = ()
-
-    def __init__(self, params: PluginParams, context: PluginContext) -> None:
-        self.params = params
-        self.context = context
+class Check(Plugin):
+    """One check of a state (:class:`~orchestrator.plugin.Plugin`: ``params``, ``context``;
+    ``outcomes``: what :meth:`evaluate` may report besides ``check_failed``)."""
 
     @abstractmethod
     def evaluate(self, snapshot: Snapshot) -> CheckResult:

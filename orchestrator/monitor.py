@@ -12,17 +12,17 @@ watch every moving state unless the state configures them otherwise.
 
 from __future__ import annotations
 
-from abc import ABC, abstractmethod
+from abc import abstractmethod
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
-from typing import ClassVar, Protocol
+from typing import Protocol
 
 import numpy as np
 from numpy.typing import NDArray
 
 from hal.registry import Registry
 from hal.snapshot import Snapshot
-from orchestrator.plugin import PluginContext, PluginParams
+from orchestrator.plugin import Plugin
 
 FloatArray = NDArray[np.float64]
 
@@ -51,23 +51,11 @@ class MotionView(Protocol):
     def goal(self) -> FloatArray: ...
 
 
-class Monitor(ABC):
-    """One monitor of a state.
+class Monitor(Plugin):
+    """One monitor of a state (:class:`~orchestrator.plugin.Plugin`: ``params``,
+    ``context``; ``outcomes``: what :meth:`update` may end a state with)."""
 
-    Args:
-        params: the task file's parameters (validated).
-        context: the state, its arms, the scene.
-    """
-
-    Params: ClassVar[type[PluginParams]] = PluginParams
-    #: the outcomes :meth:`update` may end a state with
-    outcomes: ClassVar[tuple[str, ...]] = ()
-
-    def __init__(self, params: PluginParams, context: PluginContext) -> None:
-        self.params = params
-        self.context = context
-
-    def initialise(self, snapshot: Snapshot) -> None:  # noqa: B027 (optional hook)
+    def initialise(self, snapshot: Snapshot) -> None:
         """Called with the snapshot at the state's entry."""
 
     @abstractmethod
@@ -78,7 +66,7 @@ class Monitor(ABC):
             motions: the state's moving arms and their motions, by arm name.
         """
 
-    def terminate(self) -> None:  # noqa: B027 (optional hook)
+    def terminate(self) -> None:
         """Called when the state ends, whatever the reason."""
 
 

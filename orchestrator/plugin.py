@@ -8,7 +8,9 @@ may know: the state, its arms, the scene's static description.
 
 from __future__ import annotations
 
+from abc import ABC
 from dataclasses import dataclass, field
+from typing import ClassVar
 
 from pydantic import BaseModel, ConfigDict
 
@@ -40,3 +42,21 @@ class PluginContext:
     def arm(self) -> str:
         """The state's (first) arm."""
         return self.arms[0]
+
+
+class Plugin(ABC):  # noqa: B024 (the subclasses' bases declare the abstract methods)
+    """What checks and monitors have in common: parameters and outcomes.
+
+    Args:
+        params: the task file's parameters (validated).
+        context: the state, its arms, the scene.
+    """
+
+    Params: ClassVar[type[PluginParams]] = PluginParams
+    #: outcomes the plug-in may end a state with (a check fails with ``check_failed``
+    #: unless it names another)
+    outcomes: ClassVar[tuple[str, ...]] = ()
+
+    def __init__(self, params: PluginParams, context: PluginContext) -> None:
+        self.params = params
+        self.context = context

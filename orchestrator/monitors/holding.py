@@ -4,31 +4,23 @@ from __future__ import annotations
 
 from collections.abc import Mapping
 
-from pydantic import Field
-
 from hal.snapshot import Snapshot
+from orchestrator.checks.holding import HoldingParams
 from orchestrator.monitor import MONITORS, Alarm, Monitor, MotionView
 from orchestrator.plugin import PluginContext, PluginParams
-from orchestrator.references import ArmRef, ObjectRef
-
-
-class HoldingMonitorParams(PluginParams):
-    """The gripper of ``arm`` (default: the state's arm) must keep holding ``object``."""
-
-    object: ObjectRef = Field(description="the object that must stay held")
-    arm: ArmRef | None = Field(None, description="whose gripper (default: the state's arm)")
 
 
 @MONITORS.register("holding")
 class HoldingMonitor(Monitor):
-    """Ends the state with ``dropped`` when the gripper no longer holds the object."""
+    """Ends the state with ``dropped`` when the gripper of ``arm`` (default: the state's)
+    no longer holds ``object`` (the parameters of the ``holding`` check)."""
 
-    Params = HoldingMonitorParams
+    Params = HoldingParams
     outcomes = ("dropped",)
 
     def __init__(self, params: PluginParams, context: PluginContext) -> None:
         super().__init__(params, context)
-        assert isinstance(params, HoldingMonitorParams)
+        assert isinstance(params, HoldingParams)
         self._object, self._arm = params.object, params.arm or context.arm
 
     def update(self, snapshot: Snapshot, motions: Mapping[str, MotionView]) -> Alarm | None:
