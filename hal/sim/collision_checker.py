@@ -87,6 +87,9 @@ class CollisionChecker:
         # the kinematics scratch of the two checks (independent of the geometry)
         self.data = model.createData()
         self._broad_data = model.createData()
+        self._robot_joints = [g.parentJoint for g in robot.geometryObjects]
+        self._object_names: list[str] | None = None
+        self._object_shapes: list[object] = []
         self.set_objects(objects)
 
     def set_objects(
@@ -94,9 +97,57 @@ class CollisionChecker:
         objects: Sequence[CollisionObject],
         slack: Mapping[frozenset[str], float] | None = None,
     ) -> None:
-        """Rebuild the collision model with ``objects`` where they are now (after a grasp,
-        a release, an object moved by hand); ``slack``: the contact slack (m) of particular
-        object pairs (by their names), instead of :data:`CONTACT_SLACK`."""
+        """Put ``objects`` into the collision model where they are now (after a grasp, a
+        release, an object moved by hand); ``slack``: the contact slack (m) of particular
+        object pairs (by their names), instead of :data:`CONTACT_SLACK`.
+
+        The same objects as before (names and shapes) are updated in place: their joint
+        and placement set, their pairs switched on or off (a grasp costs a fraction of a
+        millisecond); other objects rebuild the model with every pair an object can take
+        part in.
+        """
+        if [o.name for o in objects] != self._object_names or any(
+            o.shape is not shape for o, shape in zip(objects, self._object_shapes)
+        ):
+            self._build(objects)
+        geom = self.geom
+        n_robot = self.n_robot
+        for k, obj in enumerate(objects):
+            placed = geom.geometryObjects[n_robot + k]
+            placed.parentJoint = obj.joint
+            placed.placement = pin.SE3(np.array(obj.pose))
+        joints = self._robot_joints + [o.joint for o in objects]
+        names = self.names
+        slack = slack or {}
+        datas = (self.geom_data, self._broad_geom_data)
+        for index, i, j in self._object_pairs:  # i < j, j an object
+            obj = objects[j - n_robot]
+            if i < n_robot:  # against the robot: not what it may touch, not its own body
+                active = not (
+                    joints[i] == obj.joint
+                    or names[i] in obj.touch
+                    or (obj.joint == 0 and joints[i] == 1)  # a free object, the head: static
+                )
+            else:  # two objects: when one of them moves (a free object does not)
+                other = objects[i - n_robot]
+                active = not (
+                    {obj.joint, other.joint} <= {0}
+                    or obj.joint == other.joint
+                    or other.name in obj.touch
+                    or obj.name in other.touch
+                )
+                margin = -slack.get(frozenset((obj.name, other.name)), CONTACT_SLACK)
+                for gd in datas:
+                    gd.collisionRequests[index].security_margin = margin
+            for gd in datas:
+                if gd.activeCollisionPairs[index] != active:
+                    if active:
+                        gd.activateCollisionPair(index)
+                    else:
+                        gd.deactivateCollisionPair(index)
+
+    def _build(self, objects: Sequence[CollisionObject]) -> None:
+        """The collision model with ``objects`` and every pair they can take part in."""
         model = self.model
         geom = self._robot_geom.copy()
         n_robot = self.n_robot
@@ -107,29 +158,19 @@ class CollisionChecker:
         n = n_robot + len(objects)
         pairs = np.zeros((n, n), dtype=bool)
         pairs[:n_robot, :n_robot] = self._robot_map
-        names = [g.name for g in geom.geometryObjects]
-        joints = [g.parentJoint for g in geom.geometryObjects]
-        for k, obj in enumerate(objects):
-            index = n_robot + k
-            # against the robot: all but what it may touch and the body it is fixed to
-            for i in range(n_robot):
-                if joints[i] == obj.joint or names[i] in obj.touch:
-                    continue
-                if obj.joint == 0 and joints[i] == 1:  # a free object and the head: static
-                    continue
-                pairs[i, index] = True
-            # against the other objects when one of the two moves (a free object does not)
-            for m in range(k + 1, len(objects)):
-                other = objects[m]
-                if {obj.joint, other.joint} <= {0} or obj.joint == other.joint:
-                    continue
-                if other.name in obj.touch or obj.name in other.touch:
-                    continue
-                pairs[index, n_robot + m] = True
+        pairs[:, n_robot:] = True  # every object against everything before it
+        pairs[np.tril_indices(n)] = False
         geom.setCollisionPairs(pairs)
         self.geom = geom
+        self.names = [g.name for g in geom.geometryObjects]
+        self._object_names = [o.name for o in objects]
+        self._object_shapes = [o.shape for o in objects]
+        self._object_pairs = [
+            (index, pair.first, pair.second)
+            for index, pair in enumerate(geom.collisionPairs)
+            if pair.second >= n_robot
+        ]
         self.geom_data = pin.GeometryData(geom)
-        self.names = names
         # Broad phase in front of the narrow phase: only pairs whose bounding boxes overlap
         # reach coal's exact test; the active pairs above still filter what counts. Same
         # answers as the pair-by-pair loop. Of coal's managers the naive one (every pair
@@ -137,12 +178,6 @@ class CollisionChecker:
         # 8 us on the pour job's configurations, where the dynamic AABB tree (updated each
         # step) takes 15 and the pair-by-pair loop 105 (benchmarks/hal_step.py).
         self._broad_geom_data = pin.GeometryData(geom)
-        slack = slack or {}
-        for gd in (self.geom_data, self._broad_geom_data):
-            for k, pair in enumerate(geom.collisionPairs):
-                if pair.first >= n_robot and pair.second >= n_robot:
-                    key = frozenset((names[pair.first], names[pair.second]))
-                    gd.collisionRequests[k].security_margin = -slack.get(key, CONTACT_SLACK)
         self._broad = BROAD_PHASE(model, geom, self._broad_geom_data)
 
     def geometry_names_on(self, joints: set[int]) -> frozenset[str]:
@@ -151,10 +186,19 @@ class CollisionChecker:
             g.name for g in self._robot_geom.geometryObjects if g.parentJoint in joints
         )
 
+    def active_pairs(self) -> list[tuple[str, str]]:
+        """The geometry pairs checked now, by name."""
+        active = self.geom_data.activeCollisionPairs
+        return [
+            (self.names[p.first], self.names[p.second])
+            for k, p in enumerate(self.geom.collisionPairs)
+            if active[k]
+        ]
+
     @property
     def n_pairs(self) -> int:
-        """Number of geometry pairs checked."""
-        return len(self.geom.collisionPairs)
+        """Number of geometry pairs checked (the active ones)."""
+        return sum(self.geom_data.activeCollisionPairs)
 
     def in_collision(self, q: FloatArray) -> bool:
         """Whether configuration ``q`` (the model's full nq vector) collides anywhere."""
@@ -170,8 +214,9 @@ class CollisionChecker:
         """All colliding geometry pairs at ``q``, by geometry name."""
         pin.computeCollisions(self.model, self.data, self.geom, self.geom_data, q, False)
         out = []
+        active = self.geom_data.activeCollisionPairs
         for k, result in enumerate(self.geom_data.collisionResults):
-            if result.isCollision():
+            if active[k] and result.isCollision():
                 pair = self.geom.collisionPairs[k]
                 out.append((self.names[pair.first], self.names[pair.second]))
         return out

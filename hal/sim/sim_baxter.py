@@ -112,6 +112,8 @@ class SimBaxter(Robot):
         self.data = self.model.createData()
         self.scratch_data = self.model.createData()
         self.events = EventBus()
+        #: counts changes of any gripper (its snapshot is taken again when it moves on)
+        self.gripper_changes = 0
         self._step_events: list[Event] = []
         self.events.subscribe(self._step_events.append)
         self.q = pin.neutral(self.model)
@@ -154,7 +156,7 @@ class SimBaxter(Robot):
         self._gripper_keys: dict[str, bytes] = {}
         self._collision_every = c.collision_every
         self._gripper_list = list(self._grippers.values())
-        self._gripper_versions: list[int] = []
+        self._gripper_snapshot_at = -1
         self._grippers_snapshot: Mapping[str, GripperSnapshot] = MappingProxyType({})
         self._frames = _frame_names(self.model)
         self._tf_data = self.model.createData()
@@ -363,9 +365,8 @@ class SimBaxter(Robot):
         for side, arm in self._arms.items():
             arms[side] = ArmSnapshot(q[arm.sl], arm.dq, poses[side])
         # the grippers' mapping is kept while no gripper changed (most steps)
-        versions = [g.version for g in self._gripper_list]
-        if versions != self._gripper_versions:
-            self._gripper_versions = versions
+        if self.gripper_changes != self._gripper_snapshot_at:
+            self._gripper_snapshot_at = self.gripper_changes
             self._grippers_snapshot = MappingProxyType(
                 {
                     g.name: GripperSnapshot(g.width, g.holding, g.is_moving)

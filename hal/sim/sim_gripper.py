@@ -45,6 +45,10 @@ class SimGripper(Gripper):
         self.version = 0
         self._holding: str | None = None
 
+    def _changed(self) -> None:
+        self.version += 1
+        self._robot.gripper_changes += 1
+
     @property
     def width(self) -> float:
         return self._width
@@ -65,7 +69,7 @@ class SimGripper(Gripper):
         self._robot.events.emit(Event(self._robot.time, kind, self.name, message, dict(data)))
 
     def open(self) -> None:
-        self.version += 1
+        self._changed()
         self._target = self._max_width
         if self._holding is not None:
             name = self._holding
@@ -75,13 +79,13 @@ class SimGripper(Gripper):
         self._emit(EventKind.GRIPPER, f"{self.name} gripper opening", action="open")
 
     def close(self) -> None:
-        self.version += 1
+        self._changed()
         self._target = 0.0
         self._emit(EventKind.GRIPPER, f"{self.name} gripper closing", action="close")
 
     def hold(self, name: str, width: float) -> None:
         """Start already holding object ``name`` at finger distance ``width`` (set-up)."""
-        self.version += 1
+        self._changed()
         self._holding = name
         self._width = self._target = width
 
@@ -89,7 +93,7 @@ class SimGripper(Gripper):
         """Move the fingers for ``dt`` s; grasp what they close on."""
         if not self.is_moving or self._holding is not None:
             return
-        self.version += 1
+        self._changed()
         if self._target > self._width:
             self._width = min(self._target, self._width + self.speed * dt)
             if self._target - self._width < 1e-9:

@@ -226,18 +226,21 @@ def test_held_objects_collide_with_other_objects_unless_their_contact_is_allowed
     robot = _pour_robot()
     checker = robot.collisions
     assert checker is not None
-    names = {checker.names[p.first] for p in checker.geom.collisionPairs} | {
-        checker.names[p.second] for p in checker.geom.collisionPairs
-    }
-    assert {"table", "bottle", "glass"} <= names
-    pairs = {
-        frozenset((checker.names[p.first], checker.names[p.second]))
-        for p in checker.geom.collisionPairs
-    }
+    pairs = {frozenset(p) for p in checker.active_pairs()}
+    assert {"table", "bottle", "glass"} <= {n for p in pairs for n in p}
     assert frozenset(("bottle", "glass")) not in pairs  # allowed in the pour scene
     assert frozenset(("glass", "table")) in pairs  # the held glass against the table
     assert frozenset(("bottle", "table")) not in pairs  # two free objects never move
     assert not any("glass" in p and any(n.startswith("l_gripper") for n in p) for p in pairs)
+    # grasped, the bottle meets the table and the left arm, not its own hand
+    _put_right_gripper_at(robot, robot.world.locate("bottle"))
+    robot.gripper("right").close()
+    run(robot, 1.5)
+    assert robot.world.held_by("bottle") == ("right",)
+    pairs = {frozenset(p) for p in checker.active_pairs()}
+    assert frozenset(("bottle", "table")) in pairs
+    assert frozenset(("bottle", "left_lower_forearm_0")) in pairs
+    assert not any("bottle" in p and any(n.startswith("r_gripper") for n in p) for p in pairs)
 
 
 def test_two_grippers_may_hold_one_object_and_it_stays_held_until_both_let_go() -> None:
