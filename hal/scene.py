@@ -403,8 +403,12 @@ def read_scene(path: str | Path) -> SceneSpec:
     from hal.yaml_loader import Yaml12Loader
 
     path = Path(path)
-    try:  # YAML 1.2 booleans: an ``on:`` key stays a string
-        data = yaml.load(path.read_text(encoding="utf-8"), Loader=Yaml12Loader)
+    try:  # the safe loader, YAML 1.2 booleans: an ``on:`` key stays a string
+        loader = Yaml12Loader(path.read_text(encoding="utf-8"))
+        try:
+            data = loader.get_single_data()
+        finally:
+            loader.dispose()
         return SceneSpec.model_validate(data)
     except OSError as err:
         raise SceneError(f"{path}: cannot read the scene file: {err}") from err

@@ -50,7 +50,7 @@ def test_the_loader_raises_only_task_file_errors(folder: Path, raw: bytes) -> No
     except TaskFileError as err:
         message = str(err)
         assert message.startswith(str(path)), message
-        assert err.line >= 0
+        assert all(str(problem).startswith(problem.path) for problem in err.problems)
         event(f"TaskFileError: {err.detail.split(':')[0].split('(')[0][:40]}")
         return
     event("valid")

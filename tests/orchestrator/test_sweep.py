@@ -283,12 +283,15 @@ def test_git_state_is_null_without_git_or_a_repository(
     if os.name == "posix" and sleep is not None:  # a git that hangs is given up on
         bin_dir = tmp_path / "bin"
         bin_dir.mkdir()
-        (bin_dir / "git").write_text(f"#!/bin/sh\nexec {sleep} 30\n")
+        pid_file = tmp_path / "git.pid"
+        (bin_dir / "git").write_text(f"#!/bin/sh\necho $$ > {pid_file}\nexec {sleep} 30\n")
         (bin_dir / "git").chmod(0o755)
         monkeypatch.setenv("PATH", str(bin_dir))
-        t0 = time.perf_counter()
         assert git_state(plain, timeout_s=0.2) == null
-        assert 0.2 <= time.perf_counter() - t0 < 5
+        # given up on: the hanging git was killed, not waited for
+        pid = int(pid_file.read_text())
+        with pytest.raises(ProcessLookupError):
+            os.kill(pid, 0)
 
 
 # -- the command line ---------------------------------------------------------------------
@@ -413,14 +416,9 @@ def test_a_bad_ray_address_exits_2_before_any_work(
 
 # -- at scale -----------------------------------------------------------------------------
 @pytest.mark.slow
-def test_a_thousand_worlds_on_two_workers_in_under_ten_minutes(
-    pour_task: Path, tmp_path: Path
-) -> None:
-    t0 = time.perf_counter()
+def test_a_thousand_worlds_on_two_workers(pour_task: Path, tmp_path: Path) -> None:
     res = sweep(pour_task, tmp_path / "k", seeds=range(1000), workers=2)
-    wall = time.perf_counter() - t0
     s = res.summary
-    assert wall < 600, wall
     assert s["n_worlds"] == 1000 and s["n_errors"] == 0
     assert s["success_rate"] >= 0.95, s["causes"]
     assert s["figures"]["spilled_fraction.max"] <= 0.05

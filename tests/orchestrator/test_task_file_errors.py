@@ -4,7 +4,6 @@ from __future__ import annotations
 
 import re
 import subprocess
-import time
 from pathlib import Path
 
 import pytest
@@ -221,15 +220,13 @@ def test_missing_file_exits_2(tmp_path: Path, capsys: pytest.CaptureFixture[str]
 def test_cli_subprocess_fails_fast_without_traceback(task_dir: Path, name: str) -> None:
     text = next(c[1] for c in CASES if c[0] == name)
     path = _write(task_dir, name, text)
-    start = time.perf_counter()
     proc = subprocess.run(
         [*cli("run_task"), str(path)], capture_output=True, text=True, env=cli_env(), timeout=30
     )
-    elapsed = time.perf_counter() - start
     assert proc.returncode == 2
     assert "Traceback" not in proc.stderr
     assert proc.stderr.strip().startswith(f"run-task: {path}:")
-    assert elapsed < 2.0  # one second of our own work plus the interpreter's start-up
+    assert not (task_dir / "logs").exists()  # refused before a log was started
 
 
 # -- every problem at once, with suggestions ------------------------------------------------

@@ -8,16 +8,15 @@ entry points of this package's metadata, never imported by the framework by path
 
 from __future__ import annotations
 
+from collections.abc import Mapping
+
+import numpy as np
 from pydantic import Field
 
 from hal.robot import RobotParams
 from hal.scene import ResolvedScene
 from hal.sim import SimBaxter, SimBaxterParams
 from hal.snapshot import Snapshot
-from collections.abc import Mapping
-
-import numpy as np
-
 from orchestrator.check import Check, CheckResult
 from orchestrator.monitor import Alarm, Monitor, MotionView
 from orchestrator.plugin import PluginParams
