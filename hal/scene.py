@@ -25,7 +25,6 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
-from functools import lru_cache
 from pathlib import Path
 from typing import Annotated, Any, Literal
 
@@ -42,6 +41,7 @@ from pydantic import (
 from scipy.spatial.transform import Rotation
 
 from hal.exceptions import HalError, did_you_mean
+from hal.mesh import mesh_half_extents
 
 FloatArray = NDArray[np.float64]
 Vec2 = tuple[float, float]
@@ -357,34 +357,6 @@ class ResolvedScene:
 def _resolve(base: Path, name: str) -> Path:
     path = Path(name)
     return path if path.is_absolute() else base / path
-
-
-def load_mesh(path: Path, scale: tuple[float, float, float]) -> Any:
-    """The coal mesh of a mesh file (STL, OBJ, DAE), scaled, with its local bounding box.
-
-    Raises:
-        SceneError: the file is missing or unreadable.
-    """
-    import coal
-
-    if not path.is_file():
-        raise SceneError(f"mesh file not found: {path}")
-    try:
-        mesh = coal.MeshLoader().load(str(path), np.asarray(scale, dtype=float))
-    except Exception as err:  # coal raises plain exceptions for unreadable files
-        raise SceneError(f"cannot read the mesh {path}: {err}") from err
-    mesh.computeLocalAABB()
-    return mesh
-
-
-@lru_cache(maxsize=64)
-def mesh_half_extents(path: Path, scale: tuple[float, float, float]) -> tuple[float, float, float]:
-    """Half sizes (m) of a mesh's bounding box about its origin's axes: the largest
-    distance from the origin along each axis (a mesh need not be centred)."""
-    box = load_mesh(path, scale).aabb_local
-    lo, hi = np.asarray(box.min_), np.asarray(box.max_)
-    half = np.maximum(np.abs(lo), np.abs(hi))
-    return (float(half[0]), float(half[1]), float(half[2]))
 
 
 def _rounded(values: FloatArray) -> list[float]:

@@ -4,13 +4,19 @@ from __future__ import annotations
 
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
 import coal
 import numpy as np
 import pinocchio as pin
 from numpy.typing import NDArray
 
+from hal.exceptions import HalError
+from hal.mesh import MeshError, load_mesh
 from hal.sim.baxter_model import load_collision_model, remove_disabled_pairs
+
+if TYPE_CHECKING:
+    from hal.sim.sim_world import SimWorld
 
 FloatArray = NDArray[np.float64]
 
@@ -220,3 +226,25 @@ class CollisionChecker:
                 pair = self.geom.collisionPairs[k]
                 out.append((self.names[pair.first], self.names[pair.second]))
         return out
+
+
+def object_shape(world: SimWorld, name: str) -> coal.CollisionGeometry:
+    """The coal geometry of a scene object (centred on its frame; meshes from their file).
+
+    Raises:
+        HalError: a mesh file is missing or unreadable (naming the object).
+    """
+    spec = world.spec(name)
+    if spec.shape == "box":
+        assert spec.size is not None
+        return coal.Box(*spec.size)
+    if spec.shape == "cylinder":
+        assert spec.radius is not None and spec.height is not None
+        return coal.Cylinder(spec.radius, spec.height)
+    if spec.shape == "sphere":
+        assert spec.radius is not None
+        return coal.Sphere(spec.radius)
+    try:
+        return load_mesh(world.scene.mesh_path(name), spec.scale)
+    except MeshError as err:
+        raise HalError(f"object {name!r}: {err}") from err

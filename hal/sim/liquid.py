@@ -65,209 +65,13 @@ from __future__ import annotations
 
 import math
 from collections.abc import Mapping, Sequence
-from dataclasses import dataclass
 
 import numpy as np
 from numpy.typing import NDArray
 
 from hal.exceptions import HalError, UnknownNameError
-from hal.sim.vessel_geometry import ML, TABLE_SIZE, critical_volume, disc_overlap, tables
-
-#: first root of J1' (the first antisymmetric sloshing mode of a cylinder)
-_SLOSH_ROOT = 1.8412
-
-
-@dataclass(frozen=True)
-class LiquidParams:
-    """Constants of the liquid model (SI units, volumes in ml).
-
-    Attributes:
-        gravity: m/s^2.
-        discharge_coefficient: ``Cd`` of the weir law (0.6: a sharp-crested weir).
-        slosh_damping: damping ratio ``zeta`` of the sloshing pendulum.
-        max_slosh_deg: the largest tilt, degrees, of the sloshing surface from the
-            vertical (beyond it the surface breaks up).
-        stream_min_radius: ``rho0`` in m, the radius of the thinnest stream.
-        fan: ``c_fan``, the stream's lateral spread speed per exit speed.
-        shake: ``c_shake``, the stream's spread speed per speed of the turning lip.
-        max_receiver_tilt_deg: a receiver tipped more than this catches nothing.
-        slosh_band_deg: sloshing is integrated while a vessel is tilted within this many
-            degrees of its critical tilt; farther from pouring its surface is taken as
-            settled (the pendulum at rest; it restarts from rest on entering the band).
-            At least ``max_slosh_deg``: outside the band no surge can reach the lip.
-    """
-
-    gravity: float = 9.81
-    discharge_coefficient: float = 0.6
-    slosh_damping: float = 0.05
-    max_slosh_deg: float = 30.0
-    stream_min_radius: float = 0.002
-    fan: float = 0.2
-    shake: float = 1.5
-    max_receiver_tilt_deg: float = 30.0
-    slosh_band_deg: float = 45.0
-
-    def __post_init__(self) -> None:
-        for name, value in self.__dict__.items():
-            positive = name in ("gravity", "discharge_coefficient", "max_slosh_deg")
-            top = 90.0 if name.endswith("_deg") and name != "slosh_band_deg" else math.inf
-            if not (
-                math.isfinite(value) and value <= top and (value > 0 or not positive) and value >= 0
-            ):
-                allowed = "positive" if positive else "non-negative"
-                allowed += " and at most 90" if top < math.inf else ""
-                raise HalError(f"LiquidParams.{name} must be finite, {allowed}; got {value}")
-        if self.slosh_band_deg < self.max_slosh_deg:
-            raise HalError(
-                f"LiquidParams.slosh_band_deg ({self.slosh_band_deg}) must be at least "
-                f"max_slosh_deg ({self.max_slosh_deg})"
-            )
-
-
-@dataclass
-class Vessel:
-    """A container: an upright cylinder in its own frame (z = axis, origin = geometric centre).
-
-    Attributes:
-        name: its name (unique in a model).
-        radius: m, inner radius of the opening.
-        height: m.
-        capacity_ml: what it holds at most, ml (at most the cylinder's volume).
-        volume_ml: its content when the model starts, ml (the model keeps its own).
-    """
-
-    name: str
-    radius: float
-    height: float
-    capacity_ml: float
-    volume_ml: float
-
-    def __post_init__(self) -> None:
-        self.validate()
-
-    def validate(self) -> None:
-        """Raise :class:`HalError` naming the vessel if a size or volume is impossible."""
-        who = f"vessel {self.name!r}"
-        for field, value in (
-            ("radius", self.radius),
-            ("height", self.height),
-            ("capacity_ml", self.capacity_ml),
-        ):
-            if not (math.isfinite(value) and value > 0.0):
-                raise HalError(f"{who}: {field} must be a positive finite number, got {value}")
-        cylinder = math.pi * self.radius**2 * self.height * ML
-        if self.capacity_ml > cylinder * (1.0 + 1e-9):
-            raise HalError(
-                f"{who}: capacity_ml {self.capacity_ml} is more than its cylinder holds "
-                f"({cylinder:.1f} ml for radius {self.radius} m, height {self.height} m)"
-            )
-        if not (math.isfinite(self.volume_ml) and 0.0 <= self.volume_ml <= self.capacity_ml):
-            raise HalError(
-                f"{who}: volume_ml must be between 0 and capacity_ml ({self.capacity_ml}), "
-                f"got {self.volume_ml}"
-            )
-
-
-class _State:
-    """One vessel's content, motion memory and sloshing state (plain floats)."""
-
-    __slots__ = (
-        "at_rest",
-        "ax",
-        "ay",
-        "az",
-        "cached",
-        "cap",
-        "cos_c",
-        "cos_far",
-        "cx",
-        "cy",
-        "cz",
-        "height",
-        "hvx",
-        "hvy",
-        "hvz",
-        "lever",
-        "n_seen",
-        "name",
-        "nx",
-        "ny",
-        "nz",
-        "omega",
-        "pend",
-        "pose",
-        "prev_c",
-        "prev_rot",
-        "qdx",
-        "qdy",
-        "qx",
-        "qy",
-        "radius",
-        "rate",
-        "received",
-        "rim_dist",
-        "rot",
-        "settled",
-        "stale",
-        "table_lever",
-        "table_theta",
-        "theta_c",
-        "vmax",
-        "volume",
-        "wn",
-    )  # fmt: skip
-
-    def __init__(self, vessel: Vessel) -> None:
-        self.name = vessel.name
-        self.radius, self.height = float(vessel.radius), float(vessel.height)
-        self.cap, self.volume = float(vessel.capacity_ml), float(vessel.volume_ml)
-        self.vmax = math.pi * self.radius**2 * self.height * ML
-        self.rim_dist = math.hypot(self.radius, 0.5 * self.height)
-        self.table_theta, self.table_lever = tables(self.radius, self.height)
-        self.received = self.rate = 0.0
-        self.n_seen = 0
-        self.qx = self.qy = self.qdx = self.qdy = 0.0
-        self.hvx = self.hvy = self.hvz = 0.0
-        self.ax = self.ay = self.omega = 0.0
-        self.az = self.nz = 1.0
-        self.nx = self.ny = self.cx = self.cy = self.cz = 0.0
-        self.rot: list[float] = [1.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 1.0]
-        self.prev_rot = self.rot
-        self.prev_c = (0.0, 0.0, 0.0)
-        self.cached = math.nan
-        self.cos_c = self.theta_c = self.lever = self.wn = self.pend = 0.0
-        self.cos_far = 1.0
-        #: the last pose array (a read-only one: it is replaced, never changed, on a move)
-        self.pose: NDArray[np.float64] | None = None
-        self.at_rest = False
-        #: far from pouring (a settled surface); stale: its axis and centre not yet read
-        #: from ``pose``
-        self.settled = self.stale = False
-
-    def refresh(self, g: float, band: float) -> None:
-        """Critical tilt, lever and sloshing frequency for the current volume (``band``:
-        the sloshing band below the critical tilt, rad)."""
-        self.cached = v = self.volume
-        x = (v / self.vmax) ** (2.0 / 3.0) * (TABLE_SIZE - 1)
-        i = min(int(x), TABLE_SIZE - 2)
-        f = x - i
-        th, lv = self.table_theta, self.table_lever
-        self.theta_c = th[i] + f * (th[i + 1] - th[i])
-        self.lever = lv[i] + f * (lv[i + 1] - lv[i])
-        self.cos_c = math.cos(self.theta_c)
-        self.cos_far = math.cos(max(self.theta_c - band, 0.0))
-        h = max(v / self.vmax * self.height, 1e-3)
-        k = _SLOSH_ROOT / self.radius
-        self.wn = math.sqrt(g * k * math.tanh(k * h))
-        self.pend = g / (self.wn * self.wn)
-
-
-def _fresh(s: _State) -> None:
-    """Read a settled vessel's axis and centre from its last pose."""
-    assert s.pose is not None
-    r0, r1, r2 = s.pose.tolist()[:3]
-    s.ax, s.ay, s.az, s.cx, s.cy, s.cz = r0[2], r1[2], r2[2], r0[3], r1[3], r2[3]
-    s.stale = False
+from hal.sim.vessel import LiquidParams, Vessel, VesselState, fresh
+from hal.sim.vessel_geometry import ML, critical_volume, disc_overlap
 
 
 class LiquidModel:
@@ -281,16 +85,17 @@ class LiquidModel:
         HalError: a duplicate name, or a vessel with an impossible size or volume.
     """
 
-    def __init__(self, vessels: Sequence[Vessel], params: LiquidParams = LiquidParams()) -> None:
+    def __init__(self, vessels: Sequence[Vessel], params: LiquidParams | None = None) -> None:
+        params = params if params is not None else LiquidParams()
         self.params = params
-        self._states: list[_State] = []
-        self._by_name: dict[str, _State] = {}
+        self._states: list[VesselState] = []
+        self._by_name: dict[str, VesselState] = {}
         self._band = math.radians(params.slosh_band_deg)
         for vessel in vessels:
             vessel.validate()
             if vessel.name in self._by_name:
                 raise HalError(f"duplicate vessel name {vessel.name!r}")
-            state = _State(vessel)
+            state = VesselState(vessel)
             state.refresh(params.gravity, self._band)
             self._states.append(state)
             self._by_name[vessel.name] = state
@@ -300,7 +105,7 @@ class LiquidModel:
         self._tan_slosh = math.tan(math.radians(params.max_slosh_deg))
 
     # -- queries ---------------------------------------------------------------------------
-    def _get(self, name: str) -> _State:
+    def _get(self, name: str) -> VesselState:
         try:
             return self._by_name[name]
         except KeyError:
@@ -324,7 +129,7 @@ class LiquidModel:
         last update (the sloshing included)."""
         s = self._get(name)
         if s.stale:
-            _fresh(s)
+            fresh(s)
         return math.acos(max(-1.0, min(1.0, s.ax * s.nx + s.ay * s.ny + s.az * s.nz)))
 
     def critical_tilt(self, name: str) -> float:
@@ -358,7 +163,7 @@ class LiquidModel:
             raise HalError(f"dt must be a positive finite number of seconds, got {dt}")
         p = self.params
         g = p.gravity
-        flowing: list[_State] = []
+        flowing: list[VesselState] = []
         for s in self._states:
             self._move(s, dt, poses)
             if s.settled:  # tilted less than the critical tilt less the band: no outflow
@@ -369,8 +174,8 @@ class LiquidModel:
             for s in self._states:
                 s.rate = 0.0
             return False
-        outs: list[tuple[_State, float]] = []
-        deliveries: list[tuple[_State, float]] = []
+        outs: list[tuple[VesselState, float]] = []
+        deliveries: list[tuple[VesselState, float]] = []
         spilled = 0.0
         for s in self._states:
             s.rate = 0.0
@@ -398,7 +203,7 @@ class LiquidModel:
         self._spilled += spilled
         return bool(outs)
 
-    def _move(self, s: _State, dt: float, poses: Mapping[str, NDArray[np.float64]]) -> None:
+    def _move(self, s: VesselState, dt: float, poses: Mapping[str, NDArray[np.float64]]) -> None:
         """Take vessel ``s``'s new pose: axis, angular speed, sloshing, surface normal."""
         try:
             pose = poses[s.name]
@@ -487,7 +292,7 @@ class LiquidModel:
         s.nx, s.ny, s.nz = nx / norm, ny / norm, 1.0 / norm
 
     @staticmethod
-    def _still(s: _State) -> bool:
+    def _still(s: VesselState) -> bool:
         """Whether the last step did not move vessel ``s`` at all."""
         return (
             s.hvx == s.hvy == s.hvz == 0.0
@@ -500,7 +305,9 @@ class LiquidModel:
             )
         )
 
-    def _pour(self, s: _State, dt: float, g: float) -> tuple[float, list[tuple[_State, float]]]:
+    def _pour(
+        self, s: VesselState, dt: float, g: float
+    ) -> tuple[float, list[tuple[VesselState, float]]]:
         """ml leaving vessel ``s`` this step and how much of it each receiver catches."""
         p = self.params
         r, H = s.radius, s.height
@@ -545,10 +352,10 @@ class LiquidModel:
         vz = vlz
         spread = p.fan * u + p.shake * s.omega * s.rim_dist
         jet = out / dt / ML / math.pi  # m^3/s / pi
-        hits: list[tuple[float, float, _State]] = []
+        hits: list[tuple[float, float, VesselState]] = []
         for k in self._states:
             if k.stale:
-                _fresh(k)
+                fresh(k)
             if k is s or k.az < self._cos_receiver:
                 continue
             rim_z = k.cz + 0.5 * k.height * k.az
@@ -568,7 +375,7 @@ class LiquidModel:
             fraction = disc_overlap(rho, k.radius * math.sqrt(k.az), dist)
             if fraction > 0.0:
                 hits.append((rim_z, fraction, k))
-        caught: list[tuple[_State, float]] = []
+        caught: list[tuple[VesselState, float]] = []
         left = 1.0
         for _, fraction, k in sorted(hits, key=lambda hit: -hit[0]):
             share = min(fraction, left)

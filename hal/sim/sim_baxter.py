@@ -5,11 +5,9 @@ from __future__ import annotations
 import logging
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
-from functools import lru_cache
 from types import MappingProxyType
 from typing import Literal
 
-import coal
 import numpy as np
 import pinocchio as pin
 from pydantic import Field
@@ -20,9 +18,11 @@ from hal.events import Event, EventBus
 from hal.exceptions import CommandError, HalError, UnknownNameError
 from hal.gripper import Gripper
 from hal.robot import ROBOTS, LinkTree, Robot, RobotDescription, RobotParams
-from hal.scene import ResolvedScene, SceneError, load_mesh
+from hal.scene import ResolvedScene
 from hal.sim.baxter_model import load_model
-from hal.sim.collision_checker import CollisionChecker, CollisionObject
+from hal.sim.collision_checker import CollisionChecker, CollisionObject, object_shape
+from hal.sim.link_tree import frame_names, moving_ids
+from hal.sim.link_tree import link_tree as link_tree_of
 from hal.sim.motor_controller import MotorController
 from hal.sim.sim_arm import SimArm
 from hal.sim.sim_gripper import SimGripper
@@ -158,7 +158,7 @@ class SimBaxter(Robot):
         self._gripper_list = list(self._grippers.values())
         self._gripper_snapshot_at = -1
         self._grippers_snapshot: Mapping[str, GripperSnapshot] = MappingProxyType({})
-        self._frames = _frame_names(self.model)
+        self._frames = frame_names(self.model)
         self._tf_data = self.model.createData()
         self._collision_shapes = {
             name: object_shape(self._world, name) for name in self._world.object_names
@@ -188,7 +188,7 @@ class SimBaxter(Robot):
     # -- the plug-in side ------------------------------------------------------------
     @classmethod
     def describe(cls, params: RobotParams) -> RobotDescription:
-        return RobotDescription(("left", "right"), ("left", "right"), _frame_names(load_model()))
+        return RobotDescription(("left", "right"), ("left", "right"), frame_names(load_model()))
 
     @classmethod
     def from_scene(cls, params: RobotParams, scene: ResolvedScene) -> SimBaxter:
@@ -306,7 +306,7 @@ class SimBaxter(Robot):
         )
 
     def link_tree(self) -> LinkTree:
-        return _link_tree(self.model)
+        return link_tree_of(self.model)
 
     def moving_link_transforms(self, configuration: FloatArray) -> FloatArray:
         model = self.model
@@ -314,7 +314,7 @@ class SimBaxter(Robot):
         pin.forwardKinematics(model, data, np.asarray(configuration, dtype=float))
         pin.updateFramePlacements(model, data)
         oMf = data.oMf
-        parents, children = _moving_ids(model)
+        parents, children = moving_ids(model)
         P = np.array([oMf[i].homogeneous for i in parents])
         C = np.array([oMf[i].homogeneous for i in children])
         return np.linalg.inv(P) @ C
@@ -430,83 +430,3 @@ class SimBaxter(Robot):
             self._sync_collision_objects()
         snap = self._snapshot = self._take_snapshot()
         return snap
-
-
-def object_shape(world: SimWorld, name: str) -> coal.CollisionGeometry:
-    """The coal geometry of a scene object (centred on its frame; meshes from their file).
-
-    Raises:
-        HalError: a mesh file is missing or unreadable (naming the object).
-    """
-    spec = world.spec(name)
-    if spec.shape == "box":
-        assert spec.size is not None
-        return coal.Box(*spec.size)
-    if spec.shape == "cylinder":
-        assert spec.radius is not None and spec.height is not None
-        return coal.Cylinder(spec.radius, spec.height)
-    if spec.shape == "sphere":
-        assert spec.radius is not None
-        return coal.Sphere(spec.radius)
-    try:
-        return load_mesh(world.scene.mesh_path(name), spec.scale)
-    except SceneError as err:
-        raise HalError(f"object {name!r}: {err}") from err
-
-
-@lru_cache(maxsize=4)
-def _frame_names(model: pin.Model) -> tuple[str, ...]:
-    """The frames goals may name: each gripper and every link."""
-    links = [f.name for f in model.frames if f.type == pin.FrameType.BODY]
-    return tuple(sorted({"left_gripper", "right_gripper", *links}))
-
-
-@lru_cache(maxsize=4)
-def _body_parents(model: pin.Model) -> tuple[tuple[int, int], ...]:
-    """(frame id, parent body frame id or -1) of every body frame."""
-    out = []
-    for fid, frame in enumerate(model.frames):
-        if frame.type != pin.FrameType.BODY:
-            continue
-        parent = frame.parentFrame
-        while parent > 0 and model.frames[parent].type != pin.FrameType.BODY:
-            parent = model.frames[parent].parentFrame
-        out.append((fid, parent if parent > 0 else -1))
-    return tuple(out)
-
-
-@lru_cache(maxsize=4)
-def _moving_ids(model: pin.Model) -> tuple[list[int], list[int]]:
-    """Frame ids of (parent, child) of every link a joint moves in its parent."""
-    parents, children = [], []
-    for fid, parent in _body_parents(model):
-        if parent >= 0 and model.frames[fid].parentJoint != model.frames[parent].parentJoint:
-            parents.append(parent)
-            children.append(fid)
-    return parents, children
-
-
-@lru_cache(maxsize=4)
-def _link_tree(model: pin.Model) -> LinkTree:
-    names, parents, fixed = [], [], {}
-    _, moving_children = _moving_ids(model)
-    moving = set(moving_children)
-    for fid, parent in _body_parents(model):
-        frame = model.frames[fid]
-        names.append(frame.name)
-        parents.append(model.frames[parent].name if parent >= 0 else "base")
-        if fid in moving:
-            continue
-        placement = frame.placement.homogeneous
-        if parent >= 0:
-            rel = np.linalg.inv(model.frames[parent].placement.homogeneous) @ placement
-        else:
-            rel = placement
-        rel.flags.writeable = False
-        fixed[frame.name] = rel
-    return LinkTree(
-        tuple(names),
-        tuple(parents),
-        MappingProxyType(fixed),
-        tuple(model.frames[i].name for i in moving_children),
-    )

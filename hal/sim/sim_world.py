@@ -10,7 +10,8 @@ from types import MappingProxyType
 import numpy as np
 
 from hal.exceptions import HalError, UnknownNameError
-from hal.scene import ObjectSpec, ResolvedScene, SceneSpec, mesh_half_extents
+from hal.mesh import mesh_half_extents
+from hal.scene import ObjectSpec, ResolvedScene, SceneSpec
 from hal.sim.world_plugin import WORLD_PLUGINS, WorldPlugin
 from hal.snapshot import ObjectSnapshot
 from hal.world import FloatArray, World

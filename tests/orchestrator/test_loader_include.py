@@ -10,7 +10,7 @@ import pytest
 from pydantic import BaseModel, ConfigDict, NonNegativeFloat, ValidationError
 
 from orchestrator.exceptions import Problem, TaskFileError, did_you_mean
-from orchestrator.schema import loader
+from orchestrator.schema import loader, problems
 from orchestrator.schema.loader import load_task_file
 from orchestrator.schema.models import TaskFile
 from orchestrator.schema.yaml_reader import Located, read_yaml
@@ -158,8 +158,8 @@ def test_a_union_reports_the_members_the_value_came_closest_to(
 ) -> None:
     with pytest.raises(ValidationError) as info:
         _Ranged.model_validate(data)
-    kept = loader._closest_members(info.value.errors(), data)
-    assert [loader._data_loc(e["loc"], data, missing=False) for e in kept] == fields
+    kept = problems._closest_members(info.value.errors(), data)
+    assert [problems._data_loc(e["loc"], data, missing=False) for e in kept] == fields
 
 
 # -- the loader ----------------------------------------------------------------------------
