@@ -27,6 +27,7 @@ import numpy as np
 import pinocchio as pin
 
 from hal.sim import SimBaxter, SimBaxterConfig
+from hal.sim.operator.scene import pour_world
 
 
 def bench_step(n: int) -> list[float]:
@@ -45,11 +46,14 @@ def bench_step(n: int) -> list[float]:
 
 
 def bench_collision(n: int) -> tuple[list[float], list[float], list[float], int]:
-    robot = SimBaxter()
+    robot = SimBaxter(scene=pour_world().draw(None))  # the table, the bottle, the glass held
     checker = robot.collisions
     assert checker is not None
     tree_data = checker.model.createData()
     tree_geom_data = pin.GeometryData(checker.geom)
+    for k, active in enumerate(checker.geom_data.activeCollisionPairs):  # the same pairs
+        if not active:
+            tree_geom_data.deactivateCollisionPair(k)
     tree = pin.BroadPhaseManager_DynamicAABBTreeCollisionManager(
         checker.model, checker.geom, tree_geom_data
     )

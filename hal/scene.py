@@ -215,6 +215,19 @@ class SceneSpec(SceneModel):
     )
 
     @model_validator(mode="after")
+    def _one_object_per_gripper(self) -> SceneSpec:
+        held: dict[str, str] = {}
+        for name, obj in self.objects.items():
+            if obj.held_in is not None:
+                if obj.held_in in held:
+                    raise ValueError(
+                        f"objects {held[obj.held_in]!r} and {name!r} are both in "
+                        f"{obj.held_in!r}: a gripper holds one object"
+                    )
+                held[obj.held_in] = name
+        return self
+
+    @model_validator(mode="after")
     def _known_contacts(self) -> SceneSpec:
         for pair in self.allowed_contacts:
             for name in pair:

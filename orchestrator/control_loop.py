@@ -128,7 +128,9 @@ class ControlLoop:
 
     def _enter(self, name: str) -> None:
         spec = self.task.states[name]
-        context = PluginContext(name, spec.arms(), self.task.scene, self.snapshot)
+        context = PluginContext(
+            name, spec.arms(), self.task.scene, self.snapshot, self.loaded.scene_base_dir
+        )
         self.active = StateRunner(
             name, spec, self.robot, self.resolver, self.runners, self.iks, context, self._teach
         )
@@ -230,6 +232,7 @@ class ControlLoop:
         self._should_stop = should_stop
         t0 = self.robot.time
         limit = max_time if max_time is not None else self._time_budget()
+        over_budget = False
         while not self.finished:
             if should_stop is not None:
                 reason = should_stop()
@@ -237,7 +240,12 @@ class ControlLoop:
                     self.interrupt(reason)
                     break
             if self.robot.time - t0 > limit:
-                self.end_state(Ending("timeout", f"the task took longer than {limit:.0f} s"))
+                reason = f"the task took longer than {limit:.0f} s"
+                if over_budget:  # its timeout led to another state, not to a final: stop
+                    self.interrupt(reason)
+                    break
+                over_budget = True
+                self.end_state(Ending("timeout", reason))
                 continue
             self.tick()
             if realtime:

@@ -10,10 +10,12 @@ from __future__ import annotations
 
 from abc import ABC
 from dataclasses import dataclass, field
+from pathlib import Path
 from typing import ClassVar
 
 from pydantic import BaseModel, ConfigDict
 
+from hal.mesh import mesh_half_extents
 from hal.scene import SceneSpec
 from hal.snapshot import Snapshot
 
@@ -23,20 +25,38 @@ class PluginParams(BaseModel):
 
     model_config = ConfigDict(frozen=True, extra="forbid", allow_inf_nan=False)
 
+    def problems(self, scene: SceneSpec) -> list[str]:
+        """What is wrong with these parameters in ``scene`` beyond the names the
+        references check (e.g. a container that is not one); empty: nothing."""
+        return []
+
 
 @dataclass(frozen=True)
 class PluginContext:
     """Attributes:
     state: the state's name; arms: the arms its motions move (the first is its arm);
     scene: the scene (shapes, sizes, containers); entry: the snapshot at the state's
-    entry (what a check compares against).
+    entry (what a check compares against); scene_dir: the folder the scene's files
+    (meshes) are relative to.
     """
 
     state: str
     arms: tuple[str, ...]
     scene: SceneSpec
     entry: Snapshot | None = None
+    scene_dir: Path = Path(".")
     extra: dict[str, object] = field(default_factory=dict)
+
+    def half_height(self, name: str) -> float:
+        """Half of object ``name``'s extent along its z, m (a mesh's from its file)."""
+        obj = self.scene.objects[name]
+        if obj.shape == "mesh":
+            assert obj.mesh is not None
+            path = Path(obj.mesh)
+            return mesh_half_extents(
+                path if path.is_absolute() else self.scene_dir / path, obj.scale
+            )[2]
+        return obj.half_height()
 
     @property
     def arm(self) -> str:

@@ -143,6 +143,10 @@ class CollisionChecker:
                     or obj.name in other.touch
                 )
                 margin = -slack.get(frozenset((obj.name, other.name)), CONTACT_SLACK)
+                if isinstance(obj.shape, coal.BVHModelBase) or isinstance(
+                    other.shape, coal.BVHModelBase
+                ):
+                    margin = 0.0  # coal takes no negative margin for a mesh: exact contact
                 for gd in datas:
                     gd.collisionRequests[index].security_margin = margin
             for gd in datas:

@@ -70,7 +70,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from hal.exceptions import HalError, UnknownNameError
-from hal.sim.vessel import LiquidParams, Vessel, VesselState, fresh
+from hal.sim.vessel import LiquidParams, Vessel, VesselState
 from hal.sim.vessel_geometry import ML, critical_volume, disc_overlap
 
 
@@ -90,13 +90,12 @@ class LiquidModel:
         self.params = params
         self._states: list[VesselState] = []
         self._by_name: dict[str, VesselState] = {}
-        self._band = math.radians(params.slosh_band_deg)
         for vessel in vessels:
             vessel.validate()
             if vessel.name in self._by_name:
                 raise HalError(f"duplicate vessel name {vessel.name!r}")
             state = VesselState(vessel)
-            state.refresh(params.gravity, self._band)
+            state.refresh(params.gravity)
             self._states.append(state)
             self._by_name[vessel.name] = state
         self._initial = math.fsum(s.volume for s in self._states)
@@ -128,15 +127,13 @@ class LiquidModel:
         """Angle, rad, between vessel ``name``'s axis and its liquid's surface normal at the
         last update (the sloshing included)."""
         s = self._get(name)
-        if s.stale:
-            fresh(s)
         return math.acos(max(-1.0, min(1.0, s.ax * s.nx + s.ay * s.ny + s.az * s.nz)))
 
     def critical_tilt(self, name: str) -> float:
         """Tilt, rad, past which vessel ``name`` pours with its current content."""
         s = self._get(name)
         if s.volume != s.cached:
-            s.refresh(self.params.gravity, self._band)
+            s.refresh(self.params.gravity)
         return s.theta_c
 
     @property
@@ -150,10 +147,17 @@ class LiquidModel:
         return self._initial
 
     # -- the step --------------------------------------------------------------------------
-    def update(self, dt: float, poses: Mapping[str, NDArray[np.float64]]) -> bool:
+    def update(
+        self, dt: float, poses: Mapping[str, NDArray[np.float64]], trusted: bool = False
+    ) -> bool:
         """Advance ``dt`` s with every vessel at its (4, 4) pose in ``poses`` (base frame,
         m): sloshing, outflow, streams, catches and spill. Returns whether any volume
         changed.
+
+        Args:
+            trusted: the poses are a world's own (finite (4, 4) arrays, replaced and never
+                changed in place when an object moves): they are not checked, and a vessel
+                whose pose array and state did not change is not computed again.
 
         Raises:
             HalError: ``dt`` not positive, or a pose missing, of the wrong shape or not
@@ -165,9 +169,7 @@ class LiquidModel:
         g = p.gravity
         flowing: list[VesselState] = []
         for s in self._states:
-            self._move(s, dt, poses)
-            if s.settled:  # tilted less than the critical tilt less the band: no outflow
-                continue
+            self._move(s, dt, poses, trusted)
             if s.volume > 0.0 and s.ax * s.nx + s.ay * s.ny + s.az * s.nz < s.cos_c:
                 flowing.append(s)
         if not flowing:  # most steps: nothing tilted past its critical angle
@@ -203,7 +205,9 @@ class LiquidModel:
         self._spilled += spilled
         return bool(outs)
 
-    def _move(self, s: VesselState, dt: float, poses: Mapping[str, NDArray[np.float64]]) -> None:
+    def _move(
+        self, s: VesselState, dt: float, poses: Mapping[str, NDArray[np.float64]], trusted: bool
+    ) -> None:
         """Take vessel ``s``'s new pose: axis, angular speed, sloshing, surface normal."""
         try:
             pose = poses[s.name]
@@ -214,11 +218,7 @@ class LiquidModel:
             ) from None
         if pose is s.pose and s.at_rest and s.volume == s.cached:
             return  # the same read-only array, nothing swinging, nothing in or out
-        trusted = type(pose) is np.ndarray and not pose.flags.writeable and pose.shape == (4, 4)
-        if trusted and s.settled and s.volume == s.cached and pose[2, 2] > s.cos_far:
-            s.pose, s.stale = pose, True  # still settled: its axis and centre read on demand
-            return
-        if not trusted:  # a read-only (4, 4) array is a world's own pose, checked there
+        if not trusted:
             pose = np.asarray(pose, dtype=float)
             if pose.shape != (4, 4):
                 raise HalError(
@@ -228,19 +228,7 @@ class LiquidModel:
         if not trusted and not math.isfinite(sum(r0) + sum(r1) + sum(r2)):
             raise HalError(f"pose of vessel {s.name!r} is not finite: {r0}, {r1}, {r2}")
         if s.volume != s.cached:
-            s.refresh(self.params.gravity, self._band)
-        s.stale = False
-        if r2[2] > s.cos_far and s.volume > 0.0:  # far from pouring: a settled surface
-            s.settled = True
-            s.ax, s.ay, s.az, s.cx, s.cy, s.cz = r0[2], r1[2], r2[2], r0[3], r1[3], r2[3]
-            s.n_seen = 0  # the pendulum restarts from rest in the band
-            s.qx = s.qy = s.qdx = s.qdy = s.hvx = s.hvy = s.hvz = s.omega = 0.0
-            s.nx, s.ny, s.nz = 0.0, 0.0, 1.0
-            # settled: the same read-only pose next step changes nothing
-            s.pose = pose if not pose.flags.writeable else None
-            s.at_rest = True
-            return
-        s.settled = False
+            s.refresh(self.params.gravity)
         ax, ay, az = r0[2], r1[2], r2[2]
         cx, cy, cz = r0[3], r1[3], r2[3]
         depth = min(s.volume / s.vmax, 1.0) * s.height - 0.5 * s.height
@@ -259,7 +247,7 @@ class LiquidModel:
             s.n_seen = 2
         else:
             s.n_seen = 1
-        s.pose = pose if not pose.flags.writeable else None
+        s.pose = pose if trusted else None
         s.prev_rot, s.prev_c = s.rot, (s.cx, s.cy, s.cz)
         s.rot = [r0[0], r0[1], r0[2], r1[0], r1[1], r1[2], r2[0], r2[1], r2[2]]
         s.ax, s.ay, s.az, s.cx, s.cy, s.cz = ax, ay, az, cx, cy, cz
@@ -354,8 +342,6 @@ class LiquidModel:
         jet = out / dt / ML / math.pi  # m^3/s / pi
         hits: list[tuple[float, float, VesselState]] = []
         for k in self._states:
-            if k.stale:
-                fresh(k)
             if k is s or k.az < self._cos_receiver:
                 continue
             rim_z = k.cz + 0.5 * k.height * k.az

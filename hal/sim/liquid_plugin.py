@@ -58,7 +58,7 @@ class LiquidPlugin(WorldPlugin):
         self.model = LiquidModel(vessels)
 
     def update(self, dt: float) -> bool:
-        return self.model.update(dt, self.world.poses)
+        return self.model.update(dt, self.world.poses, trusted=True)  # the world's own arrays
 
     def properties(self, name: str) -> Mapping[str, float]:
         if name not in self.names:

@@ -66,6 +66,7 @@ class SimArm(Arm):
         self.timed_out = False
         self.position_speed = 0.3
         self.dq = np.zeros(7)
+        self.dq.flags.writeable = False  # shared with the robot's snapshots
 
     # -- description -----------------------------------------------------------------
     @property

@@ -31,6 +31,9 @@ from hal.snapshot import ArmSnapshot, GripperSnapshot, Snapshot
 
 logger = logging.getLogger(__name__)
 
+_ZEROS7 = np.zeros(7)
+_ZEROS7.flags.writeable = False
+
 #: Start pose of the right arm: gripper 0.2 m above the table, pointing forward, ready to
 #: grasp a bottle from above (gripper frame at about (0.62, -0.45, 0.12) m).
 RIGHT_START = (-0.513, -0.224, 0.319, 2.39, 2.028, 1.517, -0.65)
@@ -221,6 +224,10 @@ class SimBaxter(Robot):
                     f"{[round(float(v), 4) for v in shift]} m (IK residual {residual:.3g})"
                 )
             robot.teleport(side, q.tolist())
+        if robot.collisions is not None and scene.held:
+            pairs = robot.collisions.colliding_pairs(robot.q)
+            if pairs:
+                raise HalError(f"the drawn start collides: {pairs}")
         return robot
 
     def _holder_arm(self, name: str, gripper: str) -> str:
@@ -339,7 +346,10 @@ class SimBaxter(Robot):
         for name in world.object_names:
             spec = world.spec(name)
             holders = world.held_by(name)
-            touch = (all_hands if spec.graspable else frozenset()) | world.scene.spec.allowed(name)
+            # a free graspable object may meet every hand (one closes around it); a held
+            # one only its holders' hands
+            free = spec.graspable and not holders
+            touch = (all_hands if free else frozenset()) | world.scene.spec.allowed(name)
             pose = world.pose(name)
             joint = 0
             if holders:
@@ -399,7 +409,7 @@ class SimBaxter(Robot):
         self.q = self.q.copy()  # snapshots keep the old vector
         self.q[arm.idx_q] = vec
         arm.target = vec.copy()
-        arm.dq = np.zeros(7)
+        arm.dq = _ZEROS7
         self._update_kinematics()
         self._world.update(0.0, self._gripper_poses)
         if self._world.version != self._world_version:
@@ -408,6 +418,9 @@ class SimBaxter(Robot):
 
     def step(self) -> Snapshot:
         dt = self._dt
+        world = self._world
+        if world.version != self._world_version:  # moved, grasped or let go since
+            self._sync_collision_objects()
         q_old = self.q
         self._step_count += 1
         check = self._step_count % self._collision_every == 0
@@ -424,7 +437,6 @@ class SimBaxter(Robot):
         for gripper in self._gripper_list:
             if gripper.is_moving:
                 gripper.step(dt)
-        world = self._world
         world.update(dt, self._gripper_poses)
         if world.version != self._world_version:
             self._sync_collision_objects()

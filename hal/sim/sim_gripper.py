@@ -40,13 +40,10 @@ class SimGripper(Gripper):
         self.radial_tolerance = radial_tolerance
         self._width = max_width
         self._target = max_width
-        #: counts changes of width, target or holding (the robot's snapshot reuses its
-        #: gripper snapshot while it stays)
-        self.version = 0
         self._holding: str | None = None
 
     def _changed(self) -> None:
-        self.version += 1
+        """Width, target or holding changed: the robot takes its snapshot again."""
         self._robot.gripper_changes += 1
 
     @property

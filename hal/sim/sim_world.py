@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import math
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
 from types import MappingProxyType
@@ -268,8 +267,3 @@ class SimWorld(World):
             changed = plugin.update(dt) or changed
         if changed:
             self._take_plugin_state()
-
-
-def tilt(pose: FloatArray) -> float:
-    """Angle in rad between an object's z axis and the vertical."""
-    return math.acos(max(-1.0, min(1.0, float(pose[2, 2]))))

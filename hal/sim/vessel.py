@@ -30,10 +30,6 @@ class LiquidParams:
         fan: ``c_fan``, the stream's lateral spread speed per exit speed.
         shake: ``c_shake``, the stream's spread speed per speed of the turning lip.
         max_receiver_tilt_deg: a receiver tipped more than this catches nothing.
-        slosh_band_deg: sloshing is integrated while a vessel is tilted within this many
-            degrees of its critical tilt; farther from pouring its surface is taken as
-            settled (the pendulum at rest; it restarts from rest on entering the band).
-            At least ``max_slosh_deg``: outside the band no surge can reach the lip.
     """
 
     gravity: float = 9.81
@@ -44,23 +40,17 @@ class LiquidParams:
     fan: float = 0.2
     shake: float = 1.5
     max_receiver_tilt_deg: float = 30.0
-    slosh_band_deg: float = 45.0
 
     def __post_init__(self) -> None:
         for name, value in self.__dict__.items():
             positive = name in ("gravity", "discharge_coefficient", "max_slosh_deg")
-            top = 90.0 if name.endswith("_deg") and name != "slosh_band_deg" else math.inf
+            top = 90.0 if name.endswith("_deg") else math.inf
             if not (
                 math.isfinite(value) and value <= top and (value > 0 or not positive) and value >= 0
             ):
                 allowed = "positive" if positive else "non-negative"
                 allowed += " and at most 90" if top < math.inf else ""
                 raise HalError(f"LiquidParams.{name} must be finite, {allowed}; got {value}")
-        if self.slosh_band_deg < self.max_slosh_deg:
-            raise HalError(
-                f"LiquidParams.slosh_band_deg ({self.slosh_band_deg}) must be at least "
-                f"max_slosh_deg ({self.max_slosh_deg})"
-            )
 
 
 @dataclass
@@ -118,7 +108,6 @@ class VesselState:
         "cached",
         "cap",
         "cos_c",
-        "cos_far",
         "cx",
         "cy",
         "cz",
@@ -146,8 +135,6 @@ class VesselState:
         "received",
         "rim_dist",
         "rot",
-        "settled",
-        "stale",
         "table_lever",
         "table_theta",
         "theta_c",
@@ -175,17 +162,12 @@ class VesselState:
         self.prev_c = (0.0, 0.0, 0.0)
         self.cached = math.nan
         self.cos_c = self.theta_c = self.lever = self.wn = self.pend = 0.0
-        self.cos_far = 1.0
         #: the last pose array (a read-only one: it is replaced, never changed, on a move)
         self.pose: NDArray[np.float64] | None = None
         self.at_rest = False
-        #: far from pouring (a settled surface); stale: its axis and centre not yet read
-        #: from ``pose``
-        self.settled = self.stale = False
 
-    def refresh(self, g: float, band: float) -> None:
-        """Critical tilt, lever and sloshing frequency for the current volume (``band``:
-        the sloshing band below the critical tilt, rad)."""
+    def refresh(self, g: float) -> None:
+        """Critical tilt, lever and sloshing frequency for the current volume."""
         self.cached = v = self.volume
         x = (v / self.vmax) ** (2.0 / 3.0) * (TABLE_SIZE - 1)
         i = min(int(x), TABLE_SIZE - 2)
@@ -194,16 +176,7 @@ class VesselState:
         self.theta_c = th[i] + f * (th[i + 1] - th[i])
         self.lever = lv[i] + f * (lv[i + 1] - lv[i])
         self.cos_c = math.cos(self.theta_c)
-        self.cos_far = math.cos(max(self.theta_c - band, 0.0))
         h = max(v / self.vmax * self.height, 1e-3)
         k = SLOSH_ROOT / self.radius
         self.wn = math.sqrt(g * k * math.tanh(k * h))
         self.pend = g / (self.wn * self.wn)
-
-
-def fresh(s: VesselState) -> None:
-    """Read a settled vessel's axis and centre from its last pose."""
-    assert s.pose is not None
-    r0, r1, r2 = s.pose.tolist()[:3]
-    s.ax, s.ay, s.az, s.cx, s.cy, s.cz = r0[2], r1[2], r2[2], r0[3], r1[3], r2[3]
-    s.stale = False

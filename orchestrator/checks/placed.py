@@ -54,9 +54,9 @@ class PlacedCheck(Check):
         if p.on is not None:
             support = snapshot.objects[p.on].pose
             sx, sy = float(support[0, 3]), float(support[1, 3])
-            objects = self.context.scene.objects
-            top = float(support[2, 3]) + objects[p.on].half_height()
-            gap = z - objects[p.object].half_height() - top
+            half = self.context.half_height
+            top = float(support[2, 3]) + half(p.on)
+            gap = z - half(p.object) - top
             figures["gap_m"] = round(gap, 6)
             error = math.hypot(x - sx, y - sy)
             target = f"the centre of {p.on!r}"

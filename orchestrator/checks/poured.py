@@ -4,6 +4,7 @@ from __future__ import annotations
 
 from pydantic import Field, NonNegativeFloat
 
+from hal.scene import SceneSpec
 from hal.snapshot import Snapshot
 from orchestrator.check import CHECKS, Check, CheckResult
 from orchestrator.plugin import PluginParams
@@ -15,6 +16,15 @@ class PouredParams(PluginParams):
 
     into: ObjectRef = Field(description="the receiving container")
     min_ml: NonNegativeFloat = Field(description="least volume it must hold, ml")
+
+    def problems(self, scene: SceneSpec) -> list[str]:
+        out = []
+        obj = scene.objects.get(self.into)
+        if obj is not None and obj.container is None:
+            out.append(f"{self.into!r} is no container (give it a container: capacity_ml)")
+        if not any(p.plugin == "liquid" for p in scene.plugins):
+            out.append("nothing pours without the liquid world plug-in (scene plugins)")
+        return out
 
 
 @CHECKS.register("poured")

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 from pydantic import Field, model_validator
 
+from hal.scene import SceneSpec
 from hal.snapshot import Snapshot
 from orchestrator.check import CHECKS, Check, CheckResult
 from orchestrator.plugin import PluginParams
@@ -17,6 +18,11 @@ class SpilledParams(PluginParams):
         None, ge=0.0, le=1.0, description="largest spilled fraction of the start's liquid"
     )
     max_ml: float | None = Field(None, ge=0.0, description="or: largest spilled volume, ml")
+
+    def problems(self, scene: SceneSpec) -> list[str]:
+        if not any(p.plugin == "liquid" for p in scene.plugins):
+            return ["nothing spills without the liquid world plug-in (scene plugins)"]
+        return []
 
     @model_validator(mode="after")
     def _one_limit(self) -> SpilledParams:

@@ -22,6 +22,7 @@ from typing import Any
 import yaml
 from pydantic import ValidationError
 
+from hal.yaml_loader import Yaml12Loader
 from orchestrator.exceptions import Problem, TaskFileError
 from orchestrator.schema.models import TaskFile
 from orchestrator.schema.problems import dotted, pydantic_error
@@ -112,6 +113,15 @@ def include_file(located: Located, path: Path, key: str) -> tuple[str, Located] 
     return name, other
 
 
+def _yaml12(text: str) -> Any:
+    """A ``--set`` value as the task file's reader reads values (YAML 1.2 booleans)."""
+    loader = Yaml12Loader(text)
+    try:
+        return loader.get_single_data()
+    finally:
+        loader.dispose()
+
+
 def apply_overrides(located: Located, path: Path, overrides: list[str]) -> None:
     """Apply ``KEY=VALUE`` overrides (dotted keys, YAML values) to the raw data in place."""
     for item in overrides:
@@ -119,7 +129,7 @@ def apply_overrides(located: Located, path: Path, overrides: list[str]) -> None:
         if not sep or not key:
             raise TaskFileError(path, 0, "", f"--set expects KEY=VALUE, got {item!r}")
         try:
-            parsed = yaml.safe_load(value) if value.strip() else ""
+            parsed = _yaml12(value) if value.strip() else ""
         except yaml.YAMLError as err:
             raise TaskFileError(path, 0, key, f"--set value {value!r} is not YAML") from err
         node: Any = located.data

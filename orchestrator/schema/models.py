@@ -72,6 +72,14 @@ class Workspace(Frozen):
     min: Vec3 = Field((0.25, -0.95, -0.30), description="lower corner, m")
     max: Vec3 = Field((1.20, 0.95, 0.80), description="upper corner, m")
 
+    @model_validator(mode="after")
+    def _ordered(self) -> Workspace:
+        if any(lo >= hi for lo, hi in zip(self.min, self.max)):
+            raise ValueError(
+                f"min {list(self.min)} must be below max {list(self.max)} on every axis"
+            )
+        return self
+
 
 class MocapSpec(Frozen):
     """The mocap replay device of a teaching task: recorded sessions (MCAP or Vicon CSV,
@@ -228,7 +236,9 @@ class StateSpec(Frozen):
 
     @model_validator(mode="after")
     def _one_form(self) -> StateSpec:
-        if self.motions and (self.skill is not None or self.goal is not None):
+        if self.motions and (
+            self.skill is not None or self.goal is not None or self.arm is not None
+        ):
             raise ValueError("give motions, or arm with skill and goal, not both")
         return self
 

@@ -119,6 +119,14 @@ def check_graph(loaded: LoadedTask) -> list[Problem]:
                 out.append(
                     loaded.problem((*where, "on", outcome), _unknown("target", target, targets))
                 )
+            elif target == RETRY and outcome == "retries_exhausted":
+                out.append(
+                    loaded.problem(
+                        (*where, "on", outcome),
+                        "retries_exhausted cannot retry (it would never end); name a state or "
+                        "a final",
+                    )
+                )
             elif target == RETRY and state.retries == 0:
                 out.append(
                     loaded.problem((*where, "on", outcome), "target 'retry' needs retries >= 1")
@@ -157,6 +165,27 @@ def check_names(loaded: LoadedTask, robot: RobotDescription) -> list[Problem]:
                         ("states", name, "motions", arm), _unknown("arm", arm, robot.arms)
                     )
                 )
+        skills = [m.skill for m in state.motions.values() if m.skill is not None]
+        for skill in sorted({k for k in skills if skills.count(k) > 1}):
+            out.append(
+                loaded.problem(
+                    ("states", name, "motions"),
+                    f"skill {skill!r} moves two arms in one state; a skill moves one arm at a time",
+                )
+            )
+        entries: list[tuple[str, str | int, Any]] = [
+            ("checks", i, c) for i, c in enumerate(state.checks)
+        ] + [("monitors", n, p) for n, p in state.monitors if p is not None]
+        for key, index, params in entries:
+            if "arm" in type(params).model_fields and params.arm is None and not state.arms():
+                out.append(
+                    loaded.problem(
+                        ("states", name, key, index),
+                        "name the arm (the state moves none)",
+                    )
+                )
+            for message in params.problems(task.scene):
+                out.append(loaded.problem(("states", name, key, index), message))
         for path, kind, value in references(state):
             if value in allowed[kind]:
                 continue

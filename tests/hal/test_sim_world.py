@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from dataclasses import replace
+
 import numpy as np
 import pytest
 
@@ -305,10 +307,16 @@ def test_a_mesh_object_is_placed_on_its_support_and_collides(tmp_path) -> None:
     )
     robot = SimBaxter(scene=scene.draw(None, base_dir=tmp_path))
     assert robot.world.half_extents("crate") == pytest.approx((0.05, 0.05, 0.10))
-    on_table = scene.model_copy(update={"objects": {
-        "table": scene.objects["table"],
-        "crate": scene.objects["crate"].model_copy(update={"position": None, "on": "table"}),
-    }})
+    on_table = scene.model_copy(
+        update={
+            "objects": {
+                "table": scene.objects["table"],
+                "crate": scene.objects["crate"].model_copy(
+                    update={"position": None, "on": "table"}
+                ),
+            }
+        }
+    )
     resting = on_table.draw(None, base_dir=tmp_path).poses["crate"]
     assert resting[2, 3] == pytest.approx(-0.20 + 0.10)  # its bottom on the table's top
     events = collect(robot)
@@ -324,3 +332,65 @@ def test_a_missing_mesh_file_is_an_error_naming_it(tmp_path) -> None:
     scene = _scene({"crate": {"shape": "mesh", "mesh": "nope.stl", "position": [1.0, 0, 0]}})
     with pytest.raises(HalError, match=r"object 'crate': mesh file not found: .*nope\.stl"):
         SimBaxter(scene=scene.draw(None, base_dir=tmp_path))
+
+
+def test_a_mesh_object_and_a_held_object_are_checked_together(tmp_path) -> None:
+    _cube_stl(tmp_path / "slab.stl", 0.05)
+    scene = _scene(
+        {
+            "slab": {
+                "shape": "mesh",
+                "mesh": "slab.stl",
+                "scale": [7.0, 14.0, 0.5],
+                "position": [0.80, 0.0, -0.225],
+            },
+            "glass": {
+                "shape": "cylinder",
+                "radius": 0.045,
+                "height": 0.10,
+                "in": "left_gripper",
+                "graspable": True,
+            },
+        }
+    )
+    robot = SimBaxter(scene=scene.draw(None, base_dir=tmp_path))  # no negative margin on a mesh
+    assert frozenset(("slab", "glass")) in {frozenset(p) for p in robot.collisions.active_pairs()}
+    run(robot, 0.1)
+
+
+def test_a_drawn_shift_into_a_collision_is_refused() -> None:
+    nominal = pour_world().draw(None)
+    low = replace(nominal, held={"glass": ("left_gripper", np.array([0.0, 0.0, -0.203]))})
+    with pytest.raises(HalError, match="the drawn start collides"):
+        SimBaxter.from_scene(SimBaxterParams(), low)
+
+
+def test_an_object_moved_between_steps_is_checked_at_the_next_step() -> None:
+    crate = {"shape": "box", "size": [0.08, 0.08, 0.08], "position": [0.9, 0.6, 0.3]}
+    robot = SimBaxter(scene=_scene({"crate": crate}).draw(None))
+    pose = np.eye(4)
+    pose[:3, 3] = robot.gripper_pose("right")[:3, 3]
+    robot.world.set_pose("crate", pose)  # someone drops it onto the gripper
+    robot.arm("right").set_joint_velocities(np.full(7, 0.05))
+    snap = robot.step()
+    assert any(e.kind is EventKind.COLLISION_REFUSED for e in snap.events)
+
+
+def test_a_held_object_meets_the_other_arms_hand() -> None:
+    robot = _pour_robot()
+    pairs = {frozenset(p) for p in robot.collisions.active_pairs()}
+    assert frozenset(("glass", "r_gripper_l_finger_0")) in pairs  # held by the left
+    assert frozenset(("glass", "l_gripper_l_finger_0")) not in pairs  # its own fingers
+
+
+def test_a_snapshots_velocities_stay_read_only_after_a_teleport() -> None:
+    robot = _pour_robot()
+    robot.teleport("left", robot.arm("left").positions().tolist())
+    with pytest.raises(ValueError):
+        robot.snapshot().arms["left"].dq[0] = 1.0
+
+
+def test_a_gripper_holds_one_object() -> None:
+    glass = {"shape": "cylinder", "radius": 0.04, "height": 0.1, "in": "left_gripper"}
+    with pytest.raises(ValueError, match="both in 'left_gripper': a gripper holds one object"):
+        _scene({"a": glass, "b": glass})

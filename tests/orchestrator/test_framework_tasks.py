@@ -80,3 +80,55 @@ def test_misspellings_are_refused_with_exit_2_and_the_line(
     assert main([str(TASK), "--validate", "--set", override]) == 2
     err = capsys.readouterr().err
     assert message in err and f"{TASK}:" in err and "Traceback" not in err
+
+
+@pytest.mark.parametrize(
+    ("overrides", "message"),
+    [
+        (["states.reach.on.retries_exhausted=retry"], "retries_exhausted cannot retry"),
+        (
+            [
+                "states.extra={checks: [{check: holding, object: box}], on: {succeeded: done}}",
+                "states.retreat.on.succeeded=extra",
+            ],
+            "field states.extra.checks.0: name the arm (the state moves none)",
+        ),
+        (
+            ["states.lower.checks.2={check: poured, into: table, min_ml: 1}"],
+            "'table' is no container",
+        ),
+        (["robot.workspace.min=[2, 2, 2]"], "must be below max"),
+        (["states.retreat.arm=right"], "give motions, or arm with skill and goal, not both"),
+        (
+            [
+                f"skills.s={{type: gmr_dmp, demos: [{TASK.name}]}}",
+                "states.retreat.motions.left.skill=s",
+                "states.retreat.motions.right.skill=s",
+            ],
+            "skill 's' moves two arms in one state",
+        ),
+    ],
+    ids=[
+        "retry_forever",
+        "arm_needed",
+        "not_a_container",
+        "workspace",
+        "arm_and_motions",
+        "one_skill_two_arms",
+    ],
+)
+def test_what_would_fail_at_run_time_is_refused_by_validation(
+    overrides: list[str], message: str, capsys: pytest.CaptureFixture[str]
+) -> None:
+    args = [str(TASK), "--validate"]
+    for item in overrides:
+        args += ["--set", item]
+    assert main(args) == 2
+    err = capsys.readouterr().err
+    assert message in err and "Traceback" not in err
+
+
+def test_a_set_value_is_read_as_yaml_1_2(capsys: pytest.CaptureFixture[str]) -> None:
+    # 'on' is a key, not the boolean true, as in the file itself
+    ok = "states.lower.checks.0={check: placed, object: box, on: coaster, tolerance_m: 0.03}"
+    assert main([str(TASK), "--validate", "--set", ok]) == 0, capsys.readouterr().err
