@@ -9,7 +9,7 @@ may know: the state, its arms, the scene's static description.
 from __future__ import annotations
 
 from abc import ABC
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from pathlib import Path
 from typing import ClassVar
 
@@ -45,7 +45,6 @@ class PluginContext:
     scene: SceneSpec
     entry: Snapshot | None = None
     scene_dir: Path = Path(".")
-    extra: dict[str, object] = field(default_factory=dict)
 
     def half_height(self, name: str) -> float:
         """Half of object ``name``'s extent along its z, m (a mesh's from its file)."""

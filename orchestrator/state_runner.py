@@ -16,7 +16,7 @@ until each has reached it within its tolerances and its learned motion is over) 
 from __future__ import annotations
 
 from collections.abc import Callable, Mapping
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from typing import Any
 
 from hal.diff_ik import DifferentialIK
@@ -46,7 +46,6 @@ class CheckRecord:
     state: str
     check: str
     result: CheckResult
-    extra: dict[str, Any] = field(default_factory=dict)
 
     def to_dict(self) -> dict[str, Any]:
         return {
