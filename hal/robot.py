@@ -12,7 +12,8 @@ from __future__ import annotations
 
 from abc import ABC, abstractmethod
 from collections.abc import Mapping
-from dataclasses import dataclass
+from dataclasses import dataclass, field
+from pathlib import Path
 from typing import ClassVar
 
 import numpy as np
@@ -50,6 +51,23 @@ class RobotDescription:
     arms: tuple[str, ...]
     grippers: tuple[str, ...]
     frames: tuple[str, ...]
+
+
+@dataclass(frozen=True)
+class RobotModelFiles:
+    """The robot's model for viewers (Foxglove's 3-D panel, RViz).
+
+    Attributes:
+        urdf: the URDF text; its link names are those of :meth:`Robot.link_tree`.
+        assets: every file the URDF names (meshes), by the URI it names it with (e.g.
+            ``package://example-robot-data/robots/.../x.DAE``), to the file on this machine.
+        package_paths: folders that resolve the ``package://`` URIs (a viewer's package
+            path: ``package://NAME/rest`` is ``FOLDER/NAME/rest``).
+    """
+
+    urdf: str
+    assets: Mapping[str, Path] = field(default_factory=dict)
+    package_paths: tuple[str, ...] = ()
 
 
 @dataclass(frozen=True)
@@ -152,6 +170,10 @@ class Robot(ABC):
     def moving_link_transforms(self, configuration: FloatArray) -> FloatArray:
         """(m, 4, 4) transform of each of :attr:`LinkTree.moving` in its parent link at
         ``configuration`` (a :attr:`Snapshot.configuration`)."""
+
+    def model_files(self) -> RobotModelFiles | None:
+        """The robot's URDF and meshes for viewers (None: the backend has none)."""
+        return None
 
     # -- helpers shared by every backend ---------------------------------------------
     @property

@@ -10,6 +10,7 @@ from __future__ import annotations
 
 from abc import ABC, abstractmethod
 from collections.abc import Mapping
+from pathlib import Path
 
 import numpy as np
 from numpy.typing import NDArray
@@ -58,6 +59,10 @@ class World(ABC):
     def figures(self) -> Mapping[str, float]:
         """World-wide figures of the world plug-ins (e.g. ``spilled_ml``)."""
         return {}
+
+    def mesh_file(self, name: str) -> Path | None:
+        """The mesh file of object ``name`` (None: not a mesh, or the world has no file)."""
+        return None
 
     @abstractmethod
     def attach(self, name: str, gripper: str, gripper_pose: FloatArray) -> None:

@@ -78,6 +78,7 @@ def run_task(
     realtime: bool = False,
     on_loop: Callable[[ControlLoop], None] | None = None,
     argv: list[str] | None = None,
+    live_port: int | None = None,
 ) -> tuple[RunResult, Path | None]:
     """Run ``loaded`` once; returns the result and the log's path (None: no log).
 
@@ -85,6 +86,8 @@ def run_task(
         seed: draws the world from the file's ranges (None: the nominal world).
         log_path: where to write the MCAP log; ``""`` disables logging; None: default.
         on_loop: called with the control loop before the first tick (progress display).
+        live_port: serve the run to Foxglove over WebSocket on this loopback port (the
+            log's messages, as they are written; pair it with ``realtime``).
     """
     from orchestrator.logging.mcap_logger import McapLogger
 
@@ -111,7 +114,12 @@ def run_task(
         # world of a sweep (a pool worker) keeps them inline: every core runs a world
         in_worker = multiprocessing.parent_process() is not None
         logger = McapLogger.from_task(
-            path, loop, info, task.logging, writer="inline" if in_worker else "process"
+            path,
+            loop,
+            info,
+            task.logging,
+            writer="inline" if in_worker else "process",
+            live_port=live_port,
         )
     stop = _StopFlag()
     stop.install()

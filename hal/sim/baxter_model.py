@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import importlib.metadata
 import logging
+import re
 from dataclasses import dataclass
 from functools import lru_cache
 from pathlib import Path
@@ -16,6 +17,7 @@ from pathlib import Path
 import pinocchio as pin
 
 from hal.exceptions import HalError
+from hal.robot import RobotModelFiles
 
 logger = logging.getLogger(__name__)
 
@@ -59,6 +61,28 @@ def locate_baxter() -> BaxterFiles:
     # "example-robot-data" (.../share).
     share = urdf.parents[3].parent
     return BaxterFiles(urdf=urdf, srdf=srdf, package_dirs=(str(share), str(urdf.parents[3])))
+
+
+_MESH_URI = re.compile(r'filename="(package://[^"]+)"')
+
+
+@lru_cache(maxsize=1)
+def model_files() -> RobotModelFiles:
+    """Baxter's URDF for viewers, with the mesh files its ``package://`` URIs name.
+
+    Raises:
+        HalError: a mesh the URDF names is not installed.
+    """
+    files = locate_baxter()
+    text = files.urdf.read_text()
+    share = Path(files.package_dirs[0])
+    assets = {}
+    for uri in sorted(set(_MESH_URI.findall(text))):
+        path = share / uri.removeprefix("package://")
+        if not path.is_file():
+            raise HalError(f"{files.urdf}: mesh {uri} is not installed (looked for {path})")
+        assets[uri] = path
+    return RobotModelFiles(text, assets, (str(share),))
 
 
 @lru_cache(maxsize=1)

@@ -17,9 +17,9 @@ from hal.diff_ik import solve_ik
 from hal.events import Event, EventBus
 from hal.exceptions import CommandError, HalError, UnknownNameError
 from hal.gripper import Gripper
-from hal.robot import ROBOTS, LinkTree, Robot, RobotDescription, RobotParams
+from hal.robot import ROBOTS, LinkTree, Robot, RobotDescription, RobotModelFiles, RobotParams
 from hal.scene import ResolvedScene
-from hal.sim.baxter_model import load_model
+from hal.sim.baxter_model import load_model, model_files
 from hal.sim.collision_checker import CollisionChecker, CollisionObject, object_shape
 from hal.sim.link_tree import frame_names, moving_ids
 from hal.sim.link_tree import link_tree as link_tree_of
@@ -314,6 +314,9 @@ class SimBaxter(Robot):
 
     def link_tree(self) -> LinkTree:
         return link_tree_of(self.model)
+
+    def model_files(self) -> RobotModelFiles:
+        return model_files()
 
     def moving_link_transforms(self, configuration: FloatArray) -> FloatArray:
         model = self.model

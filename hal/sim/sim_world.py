@@ -4,6 +4,7 @@ from __future__ import annotations
 
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
+from pathlib import Path
 from types import MappingProxyType
 
 import numpy as np
@@ -231,6 +232,11 @@ class SimWorld(World):
             return (spec.radius, spec.radius, spec.radius)
         assert spec.mesh is not None
         return mesh_half_extents(self.scene.mesh_path(name), spec.scale)
+
+    def mesh_file(self, name: str) -> Path | None:
+        if self.spec(name).shape != "mesh":
+            return None
+        return self.scene.mesh_path(name)
 
     def grasp_width(self, name: str) -> float:
         """Finger distance in m when closed on ``name`` (its diameter, a box's smaller

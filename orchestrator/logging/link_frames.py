@@ -1,13 +1,14 @@
-"""The robot's links, each in its parent link, as one ``foxglove.FrameTransforms`` message.
+"""The robot's links, each in its parent link, as ``foxglove.FrameTransforms`` messages.
 
 Foxglove animates a URDF from a transform tree: each link relative to its parent link.
 The robot says what its tree is (:meth:`hal.robot.Robot.link_tree`: the links, their
 parents, the transforms of the links fixed in their parent) and where its moving links are
 at a configuration (:meth:`hal.robot.Robot.moving_link_transforms`), so a message needs
-only a snapshot's ``configuration``. The fixed links' texts are formatted once; a moving
-link's text is formatted again only when its transform changed (bit for bit) since the
-last message, so an arm holding still costs nothing. :meth:`LinkFrames.message` sends all
-links or only the moving ones (the log sends all once a second).
+only a snapshot's ``configuration``. The links fixed in their parent go once on
+``/tf_static`` (:meth:`LinkFrames.static_message`), the moving ones on ``/tf``
+(:meth:`LinkFrames.message`); a moving link's text is formatted again only when its
+transform changed (bit for bit) since the last message, so an arm holding still costs
+nothing.
 """
 
 from __future__ import annotations
@@ -59,19 +60,18 @@ class LinkFrames:
             % to_pose7_s(np.asarray(tree.fixed[name], dtype=float))
             for name in fixed_names
         }
-        items: list[str | int] = []  # a fixed link's text, or a moving link's number
+        fixed: list[str] = []  # the fixed links' texts
         formats: list[str] = []  # each moving link's template (7 numbers)
         rows: list[int] = []  # each moving link's row in ``moving_transforms``
         for name, parent in zip(tree.names, tree.parents):
             if parent == name:
                 continue
             if name in baked:
-                items.append(baked[name])
+                fixed.append(baked[name])
             elif name in moving_row:
-                items.append(len(formats))
                 formats.append(self._template(parent, name))
                 rows.append(moving_row[name])
-        self._items = items
+        self._fixed = fixed
         self._formats = formats
         self._rows = np.array(rows, dtype=int)
         self._texts = [""] * len(formats)
@@ -86,10 +86,19 @@ class LinkFrames:
         """How many links move in their parent (sent in every message)."""
         return len(self._formats)
 
-    def message(self, ns: int, everything: bool, configuration: FloatArray) -> bytes:
-        """``foxglove.FrameTransforms`` JSON at time ``ns`` for the robot at
-        ``configuration`` (a :attr:`hal.snapshot.Snapshot.configuration`): every link, or
-        (``everything`` False) only the moving ones."""
+    @property
+    def n_fixed(self) -> int:
+        """How many links are fixed in their parent (sent once, on ``/tf_static``)."""
+        return len(self._fixed)
+
+    def static_message(self, ns: int) -> bytes:
+        """``foxglove.FrameTransforms`` JSON at time ``ns`` of the links fixed in their
+        parent."""
+        return self._finish(ns, ",".join(self._fixed))
+
+    def message(self, ns: int, configuration: FloatArray) -> bytes:
+        """``foxglove.FrameTransforms`` JSON at time ``ns`` of the moving links, the robot
+        at ``configuration`` (a :attr:`hal.snapshot.Snapshot.configuration`)."""
         texts = self._texts
         if len(self._rows):
             T = self._transforms(configuration)[self._rows]
@@ -102,10 +111,10 @@ class LinkFrames:
             formats = self._formats
             for n in changed.tolist():
                 texts[n] = formats[n] % to_pose7_s(T[n])
-        if everything:
-            body = ",".join([t if isinstance(t, str) else texts[t] for t in self._items])
-        else:
-            body = ",".join(texts)
+        return self._finish(ns, ",".join(texts))
+
+    @staticmethod
+    def _finish(ns: int, body: str) -> bytes:
         sec, nsec = stamp(ns)
         text = '{"transforms":[' + body + "]}"
         return text.replace(_STAMP_MARK, f'{{"sec":{sec},"nsec":{nsec}}}').encode()

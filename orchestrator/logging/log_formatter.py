@@ -22,6 +22,7 @@ import numpy as np
 
 from hal.events import EventKind
 from hal.pose import to_pose7_s
+from hal.robot import RobotModelFiles
 from orchestrator.logging import messages as msg
 from orchestrator.logging.link_frames import LinkFrames
 from orchestrator.logging.log_batch import (
@@ -38,6 +39,7 @@ from orchestrator.logging.log_batch import (
     decode_batch,
 )
 from orchestrator.logging.mcap_writer import McapWriter
+from orchestrator.logging.scene_view import MESH_MEDIA_TYPES, SceneObject, SceneView
 
 #: ``foxglove.Log`` level of a HAL event (2, info, when not listed)
 LEVELS = {
@@ -54,21 +56,36 @@ class LogSetup:
     """What the formatter knows of the run (inherited by the writer process).
 
     Attributes:
-        layout: the telemetry records' layout; joint_names: every arm's joints, in order.
+        layout: the telemetry records' layout; joint_names: each arm's joints, in order.
         offset_ns: the log's time offset (log time = offset + robot time);
-        run: the ``run`` metadata (JSON texts); flush_s: longest wall time between two
+        run: the ``run`` metadata (plain strings); flush_s: longest wall time between two
         chunk ends; chunk_size: bytes that end a chunk; compression: ``""``, ``"lz4"`` or
         ``"zstd"``; links: the ``/tf`` builder (None: no ``/tf``).
+        start_ns: log time of the start (``/robot_description``, ``/tf_static``);
+        model: the robot's URDF and meshes (None: the robot has none); robot_type: its
+        name (the URDF attachment's name); embed_meshes: attach the mesh files;
+        scene: the objects as the viewer draws them; live_port: serve the messages over
+        the Foxglove WebSocket protocol on this loopback port (None: no live view).
     """
 
     layout: RecordLayout
-    joint_names: tuple[str, ...]
+    joint_names: tuple[tuple[str, ...], ...]
     offset_ns: int
     run: dict[str, str]
     flush_s: float
     chunk_size: int
     compression: str
     links: LinkFrames | None
+    start_ns: int = 0
+    model: RobotModelFiles | None = None
+    robot_type: str = "robot"
+    embed_meshes: bool = False
+    scene: tuple[SceneObject, ...] = ()
+    live_port: int | None = None
+
+
+#: topics written once at the start, which a live viewer gets on subscribing
+LATCHED = frozenset({"/robot_description", "/tf_static"})
 
 
 @dataclass(frozen=True)
@@ -98,6 +115,7 @@ class LogFormatter:
         self.writer.start(profile="", library="baxter-pbd orchestrator")
         self._add = self.writer.add_message
         self._schemas: dict[str, int] = {}
+        self._schema_texts: dict[str, bytes] = {}
         self._channels: dict[str, int] = {}
         self.offset_ns = setup.offset_ns
         layout = setup.layout
@@ -105,28 +123,74 @@ class LogFormatter:
         self._strings: list[str] = []
         self._world: _WorldLayout | None = None
         self._held: dict[tuple[str, ...], str] = {}
-        self._joint_fmt = msg.joint_state_template(setup.joint_names, len(layout.arms))
-        self._texts = [[msg.NumbersText(n) for n in layout.n_joints] for _ in range(3)]
-        self._goal_text = msg.NumbersText(7)
+        self._states = [
+            msg.CachedText(msg.joint_states_chunk(names)) for names in setup.joint_names
+        ]
+        self._commands = [
+            msg.CachedText(msg.joint_states_chunk(names, velocity_only=True))
+            for names in setup.joint_names
+        ]
+        self._goal_text = msg.CachedText(msg.POSE7_NUMS)
+        self._goal: tuple[float, ...] | None = None
         head, body = msg.pose_formatter("base").split('"pose":', 1)
         self._pose_head, self._pose_body = head + '"pose":', body
         self._poses: list[list[Any]] = [[f"/robot/{s}/ee_pose", None, ""] for s in layout.arms]
+        self._scene = SceneView(setup.scene)
         self.finished = False
         #: wall time (``time.perf_counter``) of the last chunk end
         self.last_flush = wall.perf_counter()
+        self.live: Any = None
+        if setup.live_port is not None:
+            from orchestrator.logging.live import LiveSink
+
+            assets = dict(setup.model.assets) if setup.model is not None else {}
+            self.live = LiveSink(setup.live_port, assets=assets)
         self.writer.add_metadata("run", setup.run)
+        self._start()
+
+    def _start(self) -> None:
+        """The robot's model (attachments, ``/robot_description``) and ``/tf_static``."""
+        setup = self.setup
+        ns = setup.start_ns
+        model = setup.model
+        if model is not None:
+            urdf = model.urdf.encode()
+            self.writer.add_attachment(
+                ns, ns, f"robot/{setup.robot_type}.urdf", "application/xml", urdf
+            )
+            if setup.embed_meshes:
+                for uri, path in model.assets.items():
+                    media = MESH_MEDIA_TYPES.get(path.suffix.lower(), "application/octet-stream")
+                    self.writer.add_attachment(ns, ns, uri, media, path.read_bytes())
+            body = json.dumps({"data": model.urdf}).encode()
+            self._write("/robot_description", "std_msgs/msg/String", ns, body)
+        if setup.links is not None and setup.links.n_fixed:
+            self._write(
+                "/tf_static", "foxglove.FrameTransforms", ns, setup.links.static_message(ns)
+            )
 
     def _write(self, topic: str, schema: str, ns: int, data: bytes) -> None:
         cid = self._channels.get(topic)
         if cid is None:
             sid = self._schemas.get(schema)
             if sid is None:
-                body = json.dumps(msg.SCHEMAS[schema]).encode()
+                body = self._schema_texts[schema] = json.dumps(msg.SCHEMAS[schema]).encode()
                 sid = self._schemas[schema] = self.writer.register_schema(
                     schema, "jsonschema", body
                 )
             cid = self._channels[topic] = self.writer.register_channel(topic, "json", sid)
         self._add(cid, ns, data, ns)
+        if self.live is not None:
+            self.live.write(
+                topic,
+                schema,
+                "jsonschema",
+                self._schema_texts[schema],
+                "json",
+                ns,
+                data,
+                latched=topic in LATCHED,
+            )
 
     def batch(self, data: bytes) -> bool:
         """Write one batch; True when it ended with the close item (the file is done)."""
@@ -152,12 +216,11 @@ class LogFormatter:
         elif kind == WORLD_LAYOUT:
             self._world = self._world_layout(*payload)
         elif kind == LINKS:
-            t, everything, configuration = payload
+            t, configuration = payload
             links = self.setup.links
-            if links is not None:
+            if links is not None and links.n_moving:
                 ns = off + round(t * 1e9)
-                data = links.message(ns, everything, configuration)
-                self._write("/tf", "foxglove.FrameTransforms", ns, data)
+                self._write("/tf", "foxglove.FrameTransforms", ns, links.message(ns, configuration))
         elif kind == EVENT:
             t, level, source, text, data = payload
             ns = off + round(t * 1e9)
@@ -191,30 +254,30 @@ class LogFormatter:
         for _ in layout.arms:
             poses.append(tuple(row[at : at + 7]))
             at += 7
-        positions, velocities, commands = self._texts
-        joint_values: list[object] = [sec, nsec]
-        arm_q: list[str] = []
-        arm_dq: list[str] = []
-        for q_text, dq_text, n in zip(positions, velocities, layout.n_joints):
-            arm_q.append(q_text(row[at : at + n]))
-            arm_dq.append(dq_text(row[at + n : at + 2 * n]))
+        states: list[str] = []
+        for text, n in zip(self._states, layout.n_joints):
+            q, dq = row[at : at + n], row[at + n : at + 2 * n]
+            states.append(text(tuple(v for pair in zip(q, dq) for v in pair)))
             at += 2 * n
-        joint_values += arm_q
-        joint_values += arm_dq
-        for text, n in zip(commands, layout.n_joints):
-            joint_values.append(text(row[at : at + n]))
+        commands: list[str] = []
+        for text, n in zip(self._commands, layout.n_joints):
+            commands.append(text(tuple(row[at : at + n])))
             at += n
         write = self._write
-        joints = (self._joint_fmt % tuple(joint_values)).encode()
-        write("/robot/joint_states", "baxter.JointState", ns, joints)
+        template = msg.JOINT_STATES_TEMPLATE
+        joints = (template % (sec, nsec, ",".join(states))).encode()
+        write("/robot/joint_states", "foxglove.JointStates", ns, joints)
+        sent = (template % (sec, nsec, ",".join(commands))).encode()
+        write("/robot/joint_commands", "foxglove.JointStates", ns, sent)
         head = self._pose_head % (sec, nsec)
         for entry, pose in zip(self._poses, poses):
             if pose != entry[1]:
                 entry[1], entry[2] = pose, self._pose_body % pose
             write(entry[0], "foxglove.PoseInFrame", ns, (head + entry[2]).encode())
+        self._goal = tuple(row[at : at + 7]) if row[1] and row[6] else None
         if row[1]:
             strings = self._strings
-            goal = f"[{self._goal_text(row[at : at + 7])}]" if row[6] else "null"
+            goal = f"[{self._goal_text(self._goal)}]" if self._goal is not None else "null"
             ref = f"[{msg.POSE7_NUMS % tuple(row[at + 7 : at + 14])}]" if row[7] else "null"
             status = msg.STATUS_TEMPLATE % (
                 t,
@@ -268,17 +331,26 @@ class LogFormatter:
             grippers[side] = {"width": width, "holding": strings[i], "moving": moving != 0.0}
         values: list[object] = [t]
         at = world.numbers.size
-        for n in range(len(world.objects)):
+        poses = {}
+        for n, name in enumerate(world.objects):
             pose = np.frombuffer(blob, dtype=np.float64, count=16, offset=at + 128 * n)
-            values.extend(to_pose7_s(pose.reshape(4, 4)))
+            poses[name] = pose = pose.reshape(4, 4)
+            values.extend(to_pose7_s(pose))
             values.append(self._held_text(strings[k + n]))
+        frames = self._scene.transforms(ns, poses)
+        if frames is not None:
+            self._write("/world/tf", "foxglove.FrameTransforms", ns, frames)
+        contents = dict(zip(world.containers, nums[1 + 2 * k :]))
+        update = self._scene.update(ns, contents, self._goal)
+        if update is not None:
+            self._write("/scene", "foxglove.SceneUpdate", ns, update)
         self._write(
             "/world/objects", "world.Objects", ns, (world.objects_fmt % tuple(values)).encode()
         )
         if world.containers:
             liquid = (t, *nums[1 + 2 * k :])
             self._write("/world/liquid", "world.Liquid", ns, (world.liquid_fmt % liquid).encode())
-        self._write("/robot/grippers", "baxter.Grippers", ns, msg.json_message(grippers))
+        self._write("/robot/grippers", "robot.Grippers", ns, msg.json_message(grippers))
 
     # -- the file ------------------------------------------------------------------------
     def flush(self) -> None:
@@ -288,14 +360,21 @@ class LogFormatter:
             self.last_flush = wall.perf_counter()
 
     def close(self) -> None:
-        """Write the summary and close the file."""
+        """Write the summary and close the file (and the live view)."""
         if not self.finished:
             self.writer.finish()
             self.finished = True
         self._stream.close()
+        self._close_live()
 
     def abandon(self) -> None:
         """The control process is gone: keep what arrived, without a summary."""
         if not self.finished:
             self.writer.flush()
         self._stream.close()
+        self._close_live()
+
+    def _close_live(self) -> None:
+        if self.live is not None:
+            live, self.live = self.live, None
+            live.close()

@@ -82,7 +82,6 @@ class LogSampler:
         self._record_bytes = 8 * layout.size
         self._every, self._world_every, self._links_every = every, world_every, links_every
         self.offset_ns = offset_ns
-        self._links_all_ns = -(10**18)
         self._ids: dict[Any, int] = {}
         self._active: StateRunner | None = None  # the state _plan planned for
         self._n_motions = 0
@@ -241,12 +240,7 @@ class LogSampler:
         self._put(WORLD, (blob, strings))
 
     def _link_sample(self, snap: Snapshot) -> None:
-        t = snap.time
-        ns = self.offset_ns + round(t * 1e9)
-        everything = ns - self._links_all_ns >= 1_000_000_000
-        if everything:
-            self._links_all_ns = ns
-        self._put(LINKS, (t, everything, snap.configuration))
+        self._put(LINKS, (snap.time, snap.configuration))
 
     # -- output --------------------------------------------------------------------------
     def attach(self, name: str, media_type: str, data: bytes) -> None:

@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import json
 from collections.abc import Sequence
+from pathlib import Path
 
 import numpy as np
 
@@ -28,40 +29,40 @@ def stamp(ns: int) -> tuple[int, int]:
     return divmod(ns, 1_000_000_000)
 
 
-def joint_state_template(names: Sequence[str], n_groups: int) -> str:
-    """Format string of a ``baxter.JointState`` message for these joint names, with each
-    of ``position``, ``velocity`` and ``command_velocity`` as ``n_groups`` ``%s`` slots
-    (one per arm, filled by :class:`NumbersText`):
-    ``% (sec, nsec, *positions, *velocities, *commands)``."""
-    slots = ",".join(["%s"] * n_groups)
-    return (
-        "{"
-        + _STAMP
-        + ',"name":'
-        + json.dumps(list(names)).replace("%", "%%")
-        + f',"position":[{slots}],"velocity":[{slots}],"command_velocity":[{slots}]}}'
-    )
+def joint_states_chunk(names: Sequence[str], velocity_only: bool = False) -> str:
+    """Format string of the ``joints`` items of a ``foxglove.JointStates`` message for
+    these joints: ``% (position_0, velocity_0, position_1, ...)`` (rad, rad/s), or with
+    ``velocity_only`` ``% (velocity_0, velocity_1, ...)`` (a commanded velocity)."""
+    if velocity_only:
+        item = '{"name":%s,"velocity":%%.6f}'
+    else:
+        item = '{"name":%s,"position":%%.6f,"velocity":%%.6f}'
+    return ",".join(item % _key(name) for name in names)
 
 
-class NumbersText:
-    """The text of a fixed-size group of numbers (``%.6f``, comma-separated), formatted
-    again only when they change (an arm holding still costs nothing).
+#: ``foxglove.JointStates`` JSON: ``% (sec, nsec, joints)``, ``joints`` the items' text
+JOINT_STATES_TEMPLATE = "{" + _STAMP + ',"joints":[%s]}'
+
+
+class CachedText:
+    """The text of a format string with a fixed number of values, formatted again only
+    when the values change (an arm holding still costs nothing).
 
     Args:
-        n: how many numbers.
+        fmt: the format string (``%`` slots).
     """
 
     __slots__ = ("_fmt", "_key", "_text")
 
-    def __init__(self, n: int) -> None:
-        self._fmt = _nums(n)
-        self._key: list[float] | None = None
+    def __init__(self, fmt: str) -> None:
+        self._fmt = fmt
+        self._key: tuple[float, ...] | None = None
         self._text = ""
 
-    def __call__(self, values: list[float]) -> str:
-        """Text of ``values`` (n floats)."""
+    def __call__(self, values: tuple[float, ...]) -> str:
+        """Text of ``values``."""
         if values != self._key:
-            self._text = self._fmt % tuple(values)
+            self._text = self._fmt % values
             self._key = values
         return self._text
 
@@ -142,53 +143,26 @@ def _obj(props: dict[str, object], title: str) -> dict[str, object]:
     return {"title": title, "type": "object", "properties": props}
 
 
-_TIME = {"type": "object", "properties": {"sec": {"type": "integer"}, "nsec": {"type": "integer"}}}
-_VEC3 = {"type": "object", "properties": {k: {"type": "number"} for k in "xyz"}}
-_QUAT = {"type": "object", "properties": {k: {"type": "number"} for k in "xyzw"}}
 _NUMS = {"type": "array", "items": {"type": "number"}}
-_POSE_S = {"type": "object", "properties": {"position": _VEC3, "orientation": _QUAT}}
-_TF_S = _obj(
-    {
-        "timestamp": _TIME,
-        "parent_frame_id": {"type": "string"},
-        "child_frame_id": {"type": "string"},
-        "translation": _VEC3,
-        "rotation": _QUAT,
-    },
-    "foxglove.FrameTransform",
-)
+_FOXGLOVE_DIR = Path(__file__).with_name("foxglove_schemas")
 
-#: JSON Schema of every schema name used in the logs.
+
+def _foxglove(name: str) -> dict[str, object]:
+    """Foxglove's published JSON Schema of ``foxglove.<name>`` (shipped with the package:
+    see ``foxglove_schemas/README.md``)."""
+    schema: dict[str, object] = json.loads((_FOXGLOVE_DIR / f"{name}.json").read_text())
+    return schema
+
+
+#: every schema name of the logs: Foxglove's published schemas for the ``foxglove.*``
+#: messages the viewers know, and the project's own for the rest
 SCHEMAS: dict[str, dict[str, object]] = {
-    "foxglove.PoseInFrame": _obj(
-        {"timestamp": _TIME, "frame_id": {"type": "string"}, "pose": _POSE_S},
-        "foxglove.PoseInFrame",
-    ),
-    "foxglove.FrameTransforms": _obj(
-        {"transforms": {"type": "array", "items": _TF_S}}, "foxglove.FrameTransforms"
-    ),
-    "foxglove.Log": _obj(
-        {
-            "timestamp": _TIME,
-            "level": {"type": "integer", "minimum": 0, "maximum": 5},
-            "message": {"type": "string"},
-            "name": {"type": "string"},
-            "file": {"type": "string"},
-            "line": {"type": "integer"},
-            "data": {"type": "object"},
-        },
-        "foxglove.Log",
-    ),
-    "baxter.JointState": _obj(
-        {
-            "timestamp": _TIME,
-            "name": {"type": "array", "items": {"type": "string"}},
-            "position": _NUMS,
-            "velocity": _NUMS,
-            "command_velocity": _NUMS,
-        },
-        "baxter.JointState",
-    ),
+    "foxglove.PoseInFrame": _foxglove("PoseInFrame"),
+    "foxglove.FrameTransforms": _foxglove("FrameTransforms"),
+    "foxglove.JointStates": _foxglove("JointStates"),
+    "foxglove.SceneUpdate": _foxglove("SceneUpdate"),
+    "foxglove.Log": _foxglove("Log"),
+    "std_msgs/msg/String": _obj({"data": {"type": "string"}}, "std_msgs/msg/String"),
     "task.Transition": _obj(
         {
             "time": {"type": "number", "description": "robot time in s"},
@@ -215,15 +189,15 @@ SCHEMAS: dict[str, dict[str, object]] = {
         },
         "task.Status",
     ),
-    "baxter.Grippers": {
-        **_obj({"t": {"type": "number"}}, "baxter.Grippers"),
+    "robot.Grippers": {
+        **_obj({"t": {"type": "number"}}, "robot.Grippers"),
         "additionalProperties": _obj(
             {
                 "width": {"type": "number", "description": "m"},
                 "holding": {"type": ["string", "null"]},
                 "moving": {"type": "boolean"},
             },
-            "baxter.Gripper",
+            "robot.Gripper",
         ),
     },
     "world.Objects": _obj(

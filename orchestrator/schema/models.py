@@ -274,6 +274,19 @@ class LoggingSpec(Frozen):
         float, Field(gt=0.0, le=1.0, description="longest time between two flushes, s")
     ] = 1.0
     chunk_kib: Annotated[int, Field(ge=16, le=65536, description="chunk size, KiB")] = 1024
+    compression: Literal["zstd", "lz4", "none"] = Field(
+        "zstd", description="chunk compression of the log (none: the fastest to write)"
+    )
+    format: Literal["foxglove", "ros2"] = Field(
+        "foxglove",
+        description="foxglove: one MCAP file for Foxglove (JSON, foxglove.* schemas); ros2:"
+        " also a rosbag2 bag (CDR, standard ROS 2 messages) beside it",
+    )
+    meshes: Literal["reference", "embed"] = Field(
+        "reference",
+        description="the robot's meshes: reference (package:// paths, resolved by a package"
+        " path; see docs/logs.md) or embed (attached to the log, ~20 MB for Baxter)",
+    )
 
 
 class TaskFile(Frozen):

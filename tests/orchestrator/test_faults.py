@@ -91,7 +91,8 @@ def _check_log(path: Path, result: RunResult, transitions: list[TransitionRecord
         logged = [
             json.loads(m.data) for _, _, m in reader.iter_messages(topics=["/task/transitions"])
         ]
-    outcome = {k: json.loads(v) for k, v in meta["result"].items()}
+    assert meta["result"]["outcome"] == result.outcome  # strings as they are in metadata
+    outcome = read_log(path).result
     assert outcome["outcome"] == result.outcome
     assert outcome["success"] is result.success
     assert outcome["reason"] == result.reason
@@ -370,7 +371,7 @@ def test_a_registered_skill_returning_nan_stops_safely(pour_task: Path, tmp_path
     # no NaN ever reached the HAL: every command finite, none rejected, none logged
     assert len(commands) > 100 and all(np.isfinite(c).all() for c in commands)
     assert EventKind.COMMAND_REJECTED not in loops[0].robot.events.counts
-    cmd = [m.data["command_velocity"] for m in log.topic("/robot/joint_states")]
+    cmd = [[j["velocity"] for j in m.data["joints"]] for m in log.topic("/robot/joint_commands")]
     assert np.isfinite(np.asarray(cmd, dtype=float)).all()
     # both arms stopped: nothing moves any more, the bottle is still held
     robot = loops[0].robot

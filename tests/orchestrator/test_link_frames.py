@@ -1,4 +1,5 @@
-"""/tf: the transforms built from the robot's link tree are Pinocchio's link poses."""
+"""/tf and /tf_static: the transforms built from the robot's link tree are Pinocchio's link
+poses; the fixed links go once on /tf_static, the moving ones on /tf."""
 
 from __future__ import annotations
 
@@ -34,8 +35,11 @@ def _frames(robot: SimBaxter) -> LinkFrames:
     return LinkFrames(robot.link_tree(), robot.moving_link_transforms)
 
 
-def _transforms(frames: LinkFrames, robot: SimBaxter, everything: bool) -> list[dict]:
-    data = frames.message(NS, everything, robot.snapshot().configuration)
+def _transforms(frames: LinkFrames, robot: SimBaxter, static: bool) -> list[dict]:
+    if static:
+        data = frames.static_message(NS)
+    else:
+        data = frames.message(NS, robot.snapshot().configuration)
     return json.loads(data)["transforms"]  # type: ignore[no-any-return]
 
 
@@ -68,25 +72,25 @@ def _assert_pinocchio(transforms: list[dict], robot: SimBaxter, ns: int = NS) ->
         assert tf["timestamp"] == {"sec": ns // 10**9, "nsec": ns % 10**9}
 
 
-@pytest.mark.parametrize("everything", [True, False])
-def test_link_tree_transforms_are_pinocchios_link_poses(robot: SimBaxter, everything: bool) -> None:
+@pytest.mark.parametrize("static", [True, False])
+def test_link_tree_transforms_are_pinocchios_link_poses(robot: SimBaxter, static: bool) -> None:
     frames = _frames(robot)
-    transforms = _transforms(frames, robot, everything)
-    assert len(transforms) == (56 if everything else frames.n_moving)
+    transforms = _transforms(frames, robot, static)
+    assert len(transforms) == (frames.n_fixed if static else frames.n_moving)
+    assert frames.n_fixed + frames.n_moving == 56
     _assert_pinocchio(transforms, robot)
 
 
-def test_every_link_is_sent_in_a_full_message_and_the_moving_ones_in_between(
-    robot: SimBaxter,
-) -> None:
+def test_fixed_links_are_static_and_the_moving_ones_sent_each_time(robot: SimBaxter) -> None:
     frames = _frames(robot)
-    full = {t["child_frame_id"] for t in _transforms(frames, robot, True)}
+    static = {t["child_frame_id"] for t in _transforms(frames, robot, True)}
     moving = {t["child_frame_id"] for t in _transforms(frames, robot, False)}
     tree = robot.link_tree()
-    assert full == {n for n, p in zip(tree.names, tree.parents) if n != p}
+    assert static | moving == {n for n, p in zip(tree.names, tree.parents) if n != p}
+    assert not static & moving
     assert moving == set(tree.moving)
-    assert moving < full and {"right_wrist", "r_gripper_l_finger", "head"} <= moving
-    assert "right_gripper" not in moving  # fixed to right_gripper_base
+    assert {"right_wrist", "r_gripper_l_finger", "head"} <= moving
+    assert "right_gripper" in static  # fixed to right_gripper_base
 
 
 def test_links_recomputed_only_when_they_moved_are_still_exact() -> None:
@@ -94,15 +98,14 @@ def test_links_recomputed_only_when_they_moved_are_still_exact() -> None:
     fresh one writes, and Pinocchio's poses, after the joints move."""
     robot = SimBaxter()
     used = _frames(robot)
-    used.message(NS, True, robot.snapshot().configuration)
+    used.message(NS, robot.snapshot().configuration)
     right = robot.arm("right")
     for k in range(1, 5):
         right.set_joint_velocities(np.array([0.2, 0.0, -0.1, 0.3, 0.0, 0.0, 0.0]) * k)
         robot.step()
         q = robot.snapshot().configuration
-        for everything in (False, True):
-            got = used.message(NS + k, everything, q)
-            assert got == _frames(robot).message(NS + k, everything, q)
+        got = used.message(NS + k, q)
+        assert got == _frames(robot).message(NS + k, q)
         _assert_pinocchio(json.loads(got)["transforms"], robot, NS + k)
 
 
@@ -127,17 +130,21 @@ def test_a_generic_tree_bakes_fixed_links_and_skips_what_it_cannot_place() -> No
         return T[None]
 
     frames = LinkFrames(tree, moving)
-    full = json.loads(frames.message(5, True, np.array([np.pi / 2])))["transforms"]
-    assert [(t["parent_frame_id"], t["child_frame_id"]) for t in full] == [
+    static = json.loads(frames.static_message(5))["transforms"]
+    assert [(t["parent_frame_id"], t["child_frame_id"]) for t in static] == [
         ("base", "body"),
-        ("body", 'arm "1" %d'),
         ('arm "1" %d', "tool"),
     ]
-    assert full[0]["translation"] == {"x": 0.1, "y": 0.2, "z": 0.3}
-    assert full[1]["rotation"] == pytest.approx(
+    assert static[0]["translation"] == {"x": 0.1, "y": 0.2, "z": 0.3}
+    assert static[0]["timestamp"] == {"sec": 0, "nsec": 5}
+    turned = json.loads(frames.message(5, np.array([np.pi / 2])))["transforms"]
+    assert [(t["parent_frame_id"], t["child_frame_id"]) for t in turned] == [
+        ("body", 'arm "1" %d')
+    ]
+    assert turned[0]["rotation"] == pytest.approx(
         {"x": 0.0, "y": 0.0, "z": np.sqrt(0.5), "w": np.sqrt(0.5)}, abs=1e-7
     )
-    only = json.loads(frames.message(6, False, np.array([0.0])))["transforms"]
+    only = json.loads(frames.message(6, np.array([0.0])))["transforms"]
     assert [t["child_frame_id"] for t in only] == ['arm "1" %d']
     assert only[0]["rotation"] == {"x": 0.0, "y": 0.0, "z": 0.0, "w": 1.0}
     assert len(calls) == 2

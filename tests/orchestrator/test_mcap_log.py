@@ -34,16 +34,21 @@ from .conftest import cli, cli_env
 from .mcap_parser import parse_mcap
 
 TOPICS = {
+    "/robot_description": "std_msgs/msg/String",
+    "/tf_static": "foxglove.FrameTransforms",
+    "/tf": "foxglove.FrameTransforms",
     "/task/transitions": "task.Transition",
     "/task/status": "task.Status",
-    "/robot/joint_states": "baxter.JointState",
+    "/robot/joint_states": "foxglove.JointStates",
+    "/robot/joint_commands": "foxglove.JointStates",
     "/robot/right/ee_pose": "foxglove.PoseInFrame",
     "/robot/left/ee_pose": "foxglove.PoseInFrame",
-    "/tf": "foxglove.FrameTransforms",
+    "/scene": "foxglove.SceneUpdate",
+    "/world/tf": "foxglove.FrameTransforms",
     "/events": "foxglove.Log",
     "/world/objects": "world.Objects",
     "/world/liquid": "world.Liquid",
-    "/robot/grippers": "baxter.Grippers",
+    "/robot/grippers": "robot.Grippers",
 }
 
 
@@ -69,9 +74,10 @@ def test_log_reads_back_in_the_mcap_reader_with_schemas_and_metadata(log_file: P
         transitions = [
             json.loads(m.data) for _, ch, m in reader.iter_messages(topics=["/task/transitions"])
         ]
-    assert json.loads(meta["run"]["seed"]) == 3
-    assert json.loads(meta["run"]["task"]) == "pour"
-    result = {k: json.loads(v) for k, v in meta["result"].items()}
+    assert meta["run"]["seed"] == "3"
+    assert meta["run"]["task"] == "pour"  # strings as they are, the rest as JSON
+    assert meta["result"]["outcome"] == "done" and meta["result"]["success"] == "true"
+    result = read_log(log_file).result
     assert result["outcome"] == "done" and result["poured_ml"] > 100
     assert {"outcome", "checks", "poured_ml", "spilled_ml"} <= set(result)
     assert [(c["state"], c["check"], c["passed"]) for c in result["checks"]] == [
@@ -80,6 +86,7 @@ def test_log_reads_back_in_the_mcap_reader_with_schemas_and_metadata(log_file: P
         ("pour", "spilled", True),
     ]
     assert attachments == {
+        "robot/sim_baxter.urdf",
         "task/pour.yaml",
         "task/scenes/pour.yaml",
         "skills/grasp_bottle.json",
@@ -116,8 +123,10 @@ def test_log_reads_back_in_an_independent_parser(log_file: Path) -> None:
     for _cid, _, data in parsed.messages:
         json.loads(data)  # every message is JSON
     tf = next(json.loads(d) for c, _, d in parsed.messages if parsed.channels[c][0] == "/tf")
-    assert len(tf["transforms"]) > 40
-    assert json.loads(parsed.metadata["result"]["outcome"]) == "done"
+    static = [json.loads(d) for c, _, d in parsed.messages if parsed.channels[c][0] == "/tf_static"]
+    assert len(static) == 1 and len(static[0]["transforms"]) + len(tf["transforms"]) == 56
+    assert parsed.metadata["result"]["outcome"] == "done"
+    assert parsed.compressions and set(parsed.compressions) == {"zstd"}
     assert parsed.attachments["task/pour.yaml"].startswith(b"#")
 
 
@@ -280,9 +289,11 @@ def test_the_log_holds_the_snapshots_numbers(log_file: Path) -> None:
     moving = [m for m in status if m.data["reference"] is not None]
     assert moving and all(len(m.data["reference"]) == 7 for m in moving)
     joints = run.topic("/robot/joint_states")
-    names = joints[0].data["name"]
+    names = [j["name"] for j in joints[0].data["joints"]]
     assert len(names) == 14 and names[0].startswith("left_") and names[7].startswith("right_")
-    commands = np.array([m.data["command_velocity"] for m in joints])
+    sent = run.topic("/robot/joint_commands")
+    assert [j["name"] for j in sent[0].data["joints"]] == names
+    commands = np.array([[j["velocity"] for j in m.data["joints"]] for m in sent])
     assert not commands[:, :7].any()  # the left arm is never moved by a state
     assert np.abs(commands[:, 7:]).max() > 0.05
     objects = run.topic("/world/objects")
@@ -410,8 +421,8 @@ def test_a_killed_writer_process_is_reported_when_the_log_closes(
     log = tmp_path / "killed.mcap"
     loop, logger, writer = _process_log_after(pour_task, log, 120)
     deadline = time.monotonic() + 10.0
-    while log.stat().st_size < 10_000 and time.monotonic() < deadline:  # the chunk is out
-        time.sleep(0.01)
+    while time.monotonic() < deadline and not read_log(log).topic("/robot/joint_states"):
+        time.sleep(0.01)  # until the chunk is out
     process = writer.process
     assert process.pid is not None
     os.kill(process.pid, signal.SIGKILL)  # the writer dies; the control loop goes on
