@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import base64
 import json
+import re
 import xml.etree.ElementTree as ET
 from collections import Counter, defaultdict
 from pathlib import Path
@@ -17,6 +18,7 @@ from mcap.reader import make_reader
 from hal.pose import to_pose7_s
 from hal.scene import SceneSpec
 from hal.sim import SimBaxter
+from orchestrator.logging.foxglove_layout import layout_for_task, layout_json
 from orchestrator.logging.log_reader import read_log
 from orchestrator.logging.messages import SCHEMAS
 from orchestrator.logging.scene_view import SceneView, scene_objects
@@ -274,3 +276,47 @@ def test_a_mesh_object_is_sent_once_with_its_file(tmp_path: Path) -> None:
     assert again[0]["translation"]["z"] == pytest.approx(to_pose7_s(shifted)[2])
     everything = json.loads(view.transforms(2_000_000_040, moved) or b"{}")["transforms"]
     assert len(everything) == 3  # all of them once a second
+
+
+def _values(node: object) -> list[str]:
+    """Every message path (``value``, ``topicToRender``) and 3-D topic of a layout."""
+    out: list[str] = []
+    if isinstance(node, dict):
+        for key, value in node.items():
+            if key in ("value", "topicToRender") and isinstance(value, str):
+                out.append(value)
+            elif key == "topics" and isinstance(value, dict):
+                out += list(value)
+            else:
+                out += _values(value)
+    elif isinstance(node, list):
+        for item in node:
+            out += _values(item)
+    return out
+
+
+def test_the_shipped_layout_is_generated_and_reads_what_the_log_has(log_file: Path) -> None:
+    root = Path(__file__).resolve().parents[2]
+    shipped = (root / "docs" / "foxglove_layout.json").read_text()
+    assert shipped == layout_json(layout_for_task(root / "tasks" / "pour.yaml"))
+    run = read_log(log_file)
+    logged = set(run.counts())
+    paths = _values(json.loads(shipped))
+    kinds = {"joints": 0, "field": 0}
+    for path in paths:
+        topic, _, rest = path.partition(".")
+        assert topic in logged, path
+        if not rest:
+            continue
+        data = run.topic(topic)[-1].data
+        match = re.fullmatch(r'joints\[:\]\{name=="([^"]+)"\}\.(\w+)', rest)
+        if match:
+            name, field = match.groups()
+            joint = next(j for j in data["joints"] if j["name"] == name)
+            assert field in joint, path
+            kinds["joints"] += 1
+        else:
+            for key in rest.split("."):
+                data = data[key]
+            kinds["field"] += 1
+    assert kinds["joints"] == 28 and kinds["field"] >= 5  # positions, commands; the rest
