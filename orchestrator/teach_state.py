@@ -36,14 +36,19 @@ def run_teaching(
     """Teach one demonstration; returns ``(outcome, reason)``: ``succeeded``,
     ``check_failed`` with the pipeline's message (e.g. an unusable calibration), or
     ``interrupted`` when ``on_step`` raised :class:`TeachingInterrupted` (no file written)."""
+    from hal.mocap.mapping import read_mapping
     from hal.mocap.replay import ReplaySource
     from hal.mocap.session import read_session
-    from hal.teleop.teach import teach
+    from hal.teleop.teach import teach, tracked_objects
 
     out = base_dir / teach_spec.record
     try:
-        calibration = read_session(base_dir / mocap.calibration)
-        session = read_session(base_dir / mocap.session)
+        mapping = None
+        if mocap.mapping is not None:  # outside recordings (ROS 2 bags)
+            mapping = read_mapping(base_dir / mocap.mapping)
+            mapping.require(tracked_objects(), "teaching")
+        calibration = read_session(base_dir / mocap.calibration, mapping)
+        session = read_session(base_dir / mocap.session, mapping)
         result = teach(
             robot,
             calibration,

@@ -77,7 +77,8 @@ def _session_robot(loaded: LoadedTask) -> Robot:
     assert mocap is not None
     path: Path = loaded.base_dir / mocap.session
     try:
-        session = read_session(path)
+        mapping = None if mocap.mapping is None else loaded.base_dir / mocap.mapping
+        session = read_session(path, mapping)
         if "task" not in session.metadata:
             raise TaskRuntimeError(f"{path}: no scene metadata (task, bottle, glass, start)")
         task, scene, gripper_path = scene_from_metadata(session)

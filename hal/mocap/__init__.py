@@ -1,13 +1,19 @@
-"""Motion-capture sessions: the in-memory recording, its MCAP and Vicon CSV files, replay."""
+"""Motion-capture sessions: the in-memory recording, its MCAP and Vicon CSV files, ROS 2
+bags read through a mapping file, replay."""
 
+from hal.mocap.mapping import MocapMapping, read_mapping
 from hal.mocap.mcap_io import read_session_mcap, write_session_mcap
 from hal.mocap.replay import ReplaySource
+from hal.mocap.rosbag2_io import read_rosbag2_session
 from hal.mocap.session import MocapSession, read_session
 from hal.mocap.vicon_csv import read_vicon_csv, write_vicon_csv
 
 __all__ = [
+    "MocapMapping",
     "MocapSession",
     "ReplaySource",
+    "read_mapping",
+    "read_rosbag2_session",
     "read_session",
     "read_session_mcap",
     "read_vicon_csv",

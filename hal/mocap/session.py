@@ -1,7 +1,9 @@
 """A recorded motion-capture session: per-object pose arrays at a fixed rate.
 
 Both file formats (:mod:`hal.mocap.mcap_io`, :mod:`hal.mocap.vicon_csv`) read into and
-write from :class:`MocapSession`; :class:`hal.mocap.replay.ReplaySource` streams one.
+write from :class:`MocapSession`, ROS 2 bags read into one through a mapping
+(:mod:`hal.mocap.rosbag2_io`, :mod:`hal.mocap.mapping`); :func:`read_session` picks the
+reader; :class:`hal.mocap.replay.ReplaySource` streams a session.
 Validation happens once, when a session is built, so that a bad file fails before any
 robot moves, with a message naming the file and the object.
 """
@@ -12,11 +14,15 @@ import math
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
 from numpy.typing import NDArray
 
 from hal.exceptions import MocapError
+
+if TYPE_CHECKING:
+    from hal.mocap.mapping import MocapMapping
 
 FloatArray = NDArray[np.float64]
 BoolArray = NDArray[np.bool_]
@@ -168,15 +174,58 @@ def from_arrays(
     return MocapSession(source, rate_hz, out, dict(metadata or {}))
 
 
-def read_session(path: str | Path) -> MocapSession:
-    """Read a session from ``.mcap`` or Vicon Tracker ``.csv`` (by suffix)."""
+def read_session(
+    path: str | Path, mapping: MocapMapping | str | Path | None = None
+) -> MocapSession:
+    """Read a session: the project's ``.mcap``, a Vicon Tracker ``.csv``, or a ROS 2 bag.
+
+    A ROS 2 bag (a directory with ``metadata.yaml``, a ``.mcap`` file of profile ``ros2``,
+    or a ``.db3`` file) is an outside recording: it needs ``mapping`` (a
+    :class:`~hal.mocap.mapping.MocapMapping` or its file) to say which topic is which
+    object. The project's own files ignore ``mapping``.
+
+    Raises:
+        MocapError: an unknown file type, a bag without a mapping, or what the format's
+            reader raises.
+    """
     path = Path(path)
-    if path.suffix.lower() == ".mcap":
+    suffix = path.suffix.lower()
+    if path.is_dir() or suffix == ".db3" or (suffix == ".mcap" and _mcap_profile(path) == "ros2"):
+        if path.is_dir() and not (path / "metadata.yaml").is_file():
+            raise MocapError(f"{path}: a directory, but not a ROS 2 bag (no metadata.yaml)")
+        if mapping is None:
+            raise MocapError(
+                f"{path}: a ROS 2 bag needs a mapping file to say which topic is which "
+                "tracked object (robot.mocap.mapping in a task file; docs/mocap_import.md)"
+            )
+        from hal.mocap.mapping import read_mapping
+        from hal.mocap.rosbag2_io import read_rosbag2_session
+
+        if isinstance(mapping, (str, Path)):
+            mapping = read_mapping(mapping)
+        return read_rosbag2_session(path, mapping)
+    if suffix == ".mcap":
         from hal.mocap.mcap_io import read_session_mcap
 
         return read_session_mcap(path)
-    if path.suffix.lower() == ".csv":
+    if suffix == ".csv":
         from hal.mocap.vicon_csv import read_vicon_csv
 
         return read_vicon_csv(path)
-    raise MocapError(f"{path}: unknown mocap file type {path.suffix!r}; expected .mcap or .csv")
+    if not path.exists():
+        raise MocapError(f"{path}: mocap recording not found")
+    raise MocapError(
+        f"{path}: unknown mocap file type {path.suffix!r}; expected .mcap, .csv, or a ROS 2 "
+        "bag (a directory with metadata.yaml, or a .db3 file)"
+    )
+
+
+def _mcap_profile(path: Path) -> str | None:
+    """The profile in an MCAP file's header (None: not readable as MCAP)."""
+    from mcap.reader import make_reader
+
+    try:
+        with path.open("rb") as stream:
+            return str(make_reader(stream).get_header().profile)
+    except Exception:  # unreadable: the project's reader says why
+        return None

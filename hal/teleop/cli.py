@@ -12,6 +12,8 @@
     teaches from recorded session files on a fresh simulated Baxter. The calibration may be
     MCAP or Vicon CSV (a CSV has no metadata: give ``--shoulder-window T0 T1`` and
     ``--straight-window T0 T1``); the task session must be MCAP with the scene metadata.
+    Either may be a ROS 2 bag with ``--mapping MAP.yaml`` (docs/mocap_import.md; the scene
+    metadata then comes from the bag's ``custom_data``).
 
 Exit status 0 on success, 2 on a framework error (e.g. a failed calibration: nothing is
 written), with a one-line message on stderr.
@@ -28,6 +30,7 @@ from collections.abc import Sequence
 from pathlib import Path
 
 from hal.exceptions import FrameworkError
+from hal.mocap.mapping import read_mapping
 from hal.mocap.mcap_io import write_session_mcap
 from hal.mocap.replay import ReplaySource
 from hal.mocap.session import MocapSession, read_session
@@ -43,7 +46,7 @@ from hal.teleop.simulated import (
     robot_reference,
     scene_from_metadata,
 )
-from hal.teleop.teach import MODES, teach
+from hal.teleop.teach import MODES, teach, tracked_objects
 
 logger = logging.getLogger("hal.teleop")
 
@@ -95,13 +98,17 @@ def _sessions(args: argparse.Namespace) -> int:
 
 
 def _teach(args: argparse.Namespace) -> int:
-    cal_session = read_session(args.calibration)
+    mapping = None
+    if args.mapping is not None:  # outside recordings (ROS 2 bags)
+        mapping = read_mapping(args.mapping)
+        mapping.require(tracked_objects(), "teaching")
+    cal_session = read_session(args.calibration, mapping)
     calibration: Calibration | MocapSession = cal_session
     if args.shoulder_window or args.straight_window:
         calibration = calibrate(
             cal_session, shoulder_window=args.shoulder_window, straight_window=args.straight_window
         )
-    session = read_session(args.session)
+    session = read_session(args.session, mapping)
     if "task" not in session.metadata:
         raise FrameworkError(f"{args.session}: no task metadata (task, bottle, glass, start)")
     task, scene, path = scene_from_metadata(session)
@@ -151,6 +158,11 @@ def build_parser() -> argparse.ArgumentParser:
     tea.add_argument("--session", required=True)
     tea.add_argument("--out", required=True)
     tea.add_argument("--mode", choices=MODES, default="cartesian")
+    tea.add_argument(
+        "--mapping",
+        default=None,
+        help="mapping file for ROS 2 bags given as --calibration/--session (docs/mocap_import.md)",
+    )
     for phase in ("shoulder", "straight"):
         tea.add_argument(
             f"--{phase}-window",

@@ -21,7 +21,7 @@ from hal.diff_ik import solve_ik
 from hal.mocap.session import MocapSession
 from hal.mocap_source import MocapFrame, MocapSource
 from hal.robot import Robot
-from hal.teleop.body_frame import SIDES
+from hal.teleop.body_frame import SIDES, elbow_object, wrist_object
 from hal.teleop.calibration import Calibration, calibrate
 from hal.teleop.cartesian import CartesianConfig, CartesianTeleop
 from hal.teleop.joint_mapping import JointMappingConfig, JointMappingTeleop
@@ -39,6 +39,12 @@ class TeachResult:
     demonstration: Demonstration
     calibration: Calibration
     path: Path | None
+
+
+def tracked_objects(sides: Sequence[str] = SIDES) -> tuple[str, ...]:
+    """The tracked objects teaching ``sides`` reads: ``body``, then per side the elbow and
+    the wrist (``elbow_right``, ``wrist_right``, ...)."""
+    return ("body", *(n for s in sides for n in (elbow_object(s), wrist_object(s))))
 
 
 def make_teleop(

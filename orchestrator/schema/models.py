@@ -82,13 +82,19 @@ class Workspace(Frozen):
 
 
 class MocapSpec(Frozen):
-    """The mocap replay device of a teaching task: recorded sessions (MCAP or Vicon CSV,
-    relative to the task file). ``scene_from_session``: place the objects and the arms as
-    the task session's metadata says (the scene the operator saw)."""
+    """The mocap replay device of a teaching task: recorded sessions (MCAP, Vicon CSV or,
+    with a ``mapping``, ROS 2 bags; relative to the task file). ``scene_from_session``:
+    place the objects and the arms as the task session's metadata says (the scene the
+    operator saw)."""
 
     calibration: str = Field(description="the calibration session (straight arms)")
     session: str = Field(description="the task session to teleoperate from")
     scene_from_session: bool = Field(True, description="set the scene up from the session")
+    mapping: str | None = Field(
+        None,
+        description="mapping file of outside recordings (ROS 2 bags: which topic is which "
+        "tracked object; docs/mocap_import.md), relative to the task file",
+    )
 
 
 class RobotCommon(Frozen):

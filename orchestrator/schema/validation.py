@@ -273,15 +273,16 @@ def check_files(loaded: LoadedTask) -> list[Problem]:
         from hal.exceptions import MocapError
         from hal.mocap.session import read_session
 
+        mapping = None if mocap.mapping is None else loaded.base_dir / mocap.mapping
         for key, name in (("calibration", mocap.calibration), ("session", mocap.session)):
             path = loaded.base_dir / name
-            if not path.is_file():
+            if not path.exists():  # a file, or a ROS 2 bag's directory
                 out.append(
                     loaded.problem(("robot", "mocap", key), f"mocap session not found: {path}")
                 )
                 continue
             try:
-                read_session(path)
+                read_session(path, mapping)
             except MocapError as err:
                 out.append(
                     loaded.problem(("robot", "mocap", key), f"unusable mocap session: {err}")

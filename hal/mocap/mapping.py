@@ -1,0 +1,321 @@
+"""How an outside recording becomes a mocap session: the mapping file (docs/mocap_import.md).
+
+One YAML format for every recording the project did not write itself; ``source`` says which
+importer reads it (ROS 2 bags now: :mod:`hal.mocap.rosbag2_io`)::
+
+    version: 1
+    source: ros2_bag            # allowed: ros2_bag
+    rate_hz: 100                # resample to this rate (default: the recording's median rate)
+    units: m                    # of the positions: m | cm | mm
+    axes: {x: x, y: -z, z: y}   # session axis: recorded axis (a rotation: Y-up to Z-up here)
+    objects:                    # tracked object of the session -> where it comes from
+      body: {topic: /vrpn/Body/pose}
+      wrist_left: {topic: /tf, frame: LeftWrist}
+
+The file is read with the safe loader (YAML 1.2 booleans, no tags, no duplicate keys) into
+the frozen :class:`MocapMapping`; an error names the file, the line, the field and the
+allowed values.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from pathlib import Path
+from typing import Annotated, Any, Literal
+
+import numpy as np
+import yaml
+from pydantic import (
+    BaseModel,
+    ConfigDict,
+    Field,
+    PrivateAttr,
+    StringConstraints,
+    ValidationError,
+    model_validator,
+)
+
+from hal.exceptions import MocapError, did_you_mean
+from hal.mocap.session import FloatArray
+from hal.yaml_loader import Yaml12Loader
+
+#: importers of outside recordings, by ``source`` (bvh and c3d are planned)
+SOURCES = ("ros2_bag",)
+#: metres per unit of the recorded positions
+UNITS = {"m": 1.0, "cm": 0.01, "mm": 0.001}
+#: what a session axis may be taken from
+AXIS_NAMES = ("x", "y", "z", "-x", "-y", "-z")
+#: a mapping file is a few lines: refuse anything much larger (or an alias bomb)
+MAX_BYTES = 1_000_000
+MAX_NODES = 100_000
+
+PathKey = tuple[str | int, ...]
+AxisName = Literal["x", "y", "z", "-x", "-y", "-z"]
+ObjectName = Annotated[str, StringConstraints(pattern=r"^[^\s/]+$")]
+
+
+class MappingModel(BaseModel):
+    """Base of the mapping's models: immutable, unknown keys refused, numbers finite."""
+
+    model_config = ConfigDict(frozen=True, extra="forbid", allow_inf_nan=False)
+
+
+class ObjectSource(MappingModel):
+    """Where one tracked object's poses come from in the recording."""
+
+    topic: str = Field(
+        min_length=1,
+        description="ROS 2 topic: geometry_msgs/msg/PoseStamped, TransformStamped, or "
+        "tf2_msgs/msg/TFMessage",
+    )
+    frame: str | None = Field(
+        None,
+        min_length=1,
+        description="child_frame_id of the object's transforms (required on a TFMessage "
+        "topic, optional on a TransformStamped one, not allowed on a PoseStamped one)",
+    )
+
+
+class Axes(MappingModel):
+    """Per session axis, the recorded axis it is (a sign flips it); a proper rotation."""
+
+    x: AxisName = "x"
+    y: AxisName = "y"
+    z: AxisName = "z"
+
+    @model_validator(mode="after")
+    def _a_rotation(self) -> Axes:
+        det = float(np.linalg.det(self.matrix()))
+        given = f"{{x: {self.x}, y: {self.y}, z: {self.z}}}"
+        if round(det) == 0:
+            raise ValueError(
+                f"axes {given} is not a rotation: each of x, y, z must appear exactly once"
+            )
+        if round(det) < 0:
+            raise ValueError(
+                f"axes {given} is a mirror (determinant -1), not a rotation; flip the sign "
+                "of one axis (a left-handed recording cannot be imported)"
+            )
+        return self
+
+    def matrix(self) -> FloatArray:
+        """(3, 3) rotation taking recorded vectors to session vectors."""
+        out = np.zeros((3, 3))
+        for row, name in enumerate((self.x, self.y, self.z)):
+            out[row, "xyz".index(name[-1])] = -1.0 if name.startswith("-") else 1.0
+        return out
+
+    @property
+    def identity(self) -> bool:
+        return (self.x, self.y, self.z) == ("x", "y", "z")
+
+
+class MocapMapping(MappingModel):
+    """A mapping file, validated (see the module docstring and docs/mocap_import.md).
+
+    Attributes:
+        version: format version (1).
+        source: the importer, one of :data:`SOURCES`.
+        rate_hz: frame rate of the session in Hz (None: the recording's median rate).
+        units: unit of the recorded positions, one of :data:`UNITS`.
+        axes: the axis conversion (default: none).
+        objects: tracked object name -> where its poses come from.
+    """
+
+    version: Literal[1] = Field(description="format version")
+    source: Literal["ros2_bag"] = Field(description="the importer: ros2_bag")
+    rate_hz: float | None = Field(None, gt=0.0, le=10_000.0, description="frame rate, Hz")
+    units: Literal["m", "cm", "mm"] = Field("m", description="unit of the positions")
+    axes: Axes = Field(Axes(), description="session axis: recorded axis")
+    objects: dict[ObjectName, ObjectSource] = Field(
+        min_length=1, description="tracked object -> source"
+    )
+
+    _file: Path | None = PrivateAttr(None)
+    _lines: dict[PathKey, int] = PrivateAttr(default_factory=dict)
+
+    @property
+    def file(self) -> Path | None:
+        """The mapping file (None for a mapping built in memory)."""
+        return self._file
+
+    @property
+    def scale(self) -> float:
+        """Metres per recorded position unit."""
+        return UNITS[self.units]
+
+    def where(self, *key: str | int) -> str:
+        """``FILE:LINE`` of field ``key`` (or of its nearest parent), for messages."""
+        name = str(self._file) if self._file is not None else "<mapping>"
+        p: PathKey = tuple(key)
+        while p and p not in self._lines:
+            p = p[:-1]
+        line = self._lines.get(p)
+        return f"{name}:{line}" if line else name
+
+    def require(self, names: Sequence[str], purpose: str) -> None:
+        """Raise :class:`MocapError` unless every object of ``names`` is mapped.
+
+        ``purpose`` says who needs them (``"teaching"``), for the message.
+        """
+        missing = [n for n in names if n not in self.objects]
+        if missing:
+            raise MocapError(
+                f"{self.where('objects')}: field objects: no {', '.join(map(repr, missing))}; "
+                f"{purpose} needs {', '.join(names)}; mapped: {', '.join(self.objects)}"
+            )
+
+    def to_dict(self) -> dict[str, Any]:
+        """JSON-able form (the session metadata's ``mapping``), with the file name."""
+        out: dict[str, Any] = {"file": str(self._file) if self._file is not None else None}
+        out.update(self.model_dump(mode="json", exclude_none=True))
+        return out
+
+
+def read_mapping(path: str | Path) -> MocapMapping:
+    """Read and validate a mapping file.
+
+    Raises:
+        MocapError: a missing or unreadable file, a YAML error, a tag, a duplicate key, an
+            unknown key, a bad value (an unknown ``source``, axes that are not a rotation);
+            the message is ``FILE:LINE: field F: what is wrong; allowed: ...``.
+    """
+    path = Path(path)
+    try:
+        raw = path.read_bytes()
+    except FileNotFoundError:
+        raise MocapError(f"{path}: mapping file not found") from None
+    except OSError as err:
+        raise MocapError(f"{path}: cannot read the mapping file ({err.strerror})") from err
+    if len(raw) > MAX_BYTES:
+        raise MocapError(f"{path}: mapping file larger than {MAX_BYTES} bytes")
+    try:
+        text = raw.decode("utf-8")
+    except UnicodeDecodeError as err:
+        raise MocapError(f"{path}: not UTF-8 text ({err.reason})") from err
+    data, lines = _load(path, text)
+    try:
+        mapping = MocapMapping.model_validate(data)
+    except ValidationError as err:
+        # an unknown key first: it is usually the misspelt name of the missing one
+        first = min(err.errors(), key=lambda e: e["type"] != "extra_forbidden")
+        loc: PathKey = tuple(first["loc"])
+        line = _line(lines, loc)
+        where = f"{path}:{line}" if line else str(path)
+        field = ".".join(str(p) for p in loc if p != "[key]") or "(top)"
+        raise MocapError(f"{where}: field {field}: {_message(first, loc)}") from err
+    mapping._file = path
+    mapping._lines = lines
+    return mapping
+
+
+# -- YAML with lines --------------------------------------------------------------------
+
+
+def _load(path: Path, text: str) -> tuple[Any, dict[PathKey, int]]:
+    """The plain data of ``text`` and the 1-based line of every field path."""
+    try:
+        loader = Yaml12Loader(text)
+    except yaml.reader.ReaderError as err:
+        raise MocapError(f"{path}: character {err.character:#06x} is not allowed in YAML") from err
+    try:
+        node = loader.get_single_node()
+    except yaml.MarkedYAMLError as err:
+        mark = err.problem_mark or err.context_mark
+        where = f"{path}:{mark.line + 1}" if mark is not None else str(path)
+        raise MocapError(f"{where}: YAML syntax error: {err.problem or err.context}") from err
+    except (yaml.YAMLError, RecursionError) as err:
+        raise MocapError(f"{path}: not a readable YAML file ({err})") from err
+    finally:
+        loader.dispose()
+    if node is None:
+        raise MocapError(f"{path}: the mapping file is empty (expected a mapping)")
+    lines: dict[PathKey, int] = {}
+    count = [0]
+
+    def build(node: yaml.Node, where: PathKey) -> Any:
+        count[0] += 1
+        line = node.start_mark.line + 1
+        if count[0] > MAX_NODES or len(where) > 50:
+            raise MocapError(f"{path}:{line}: document too large or too deeply nested")
+        lines.setdefault(where, line)
+        if isinstance(node, yaml.MappingNode):
+            out: dict[str, Any] = {}
+            for key_node, value_node in node.value:
+                key = str(key_node.value) if isinstance(key_node, yaml.ScalarNode) else None
+                if key is None or key_node.tag == "tag:yaml.org,2002:merge":
+                    raise MocapError(f"{path}:{key_node.start_mark.line + 1}: keys must be names")
+                here = (*where, key)
+                if key in out:
+                    raise MocapError(
+                        f"{path}:{key_node.start_mark.line + 1}: field "
+                        f"{'.'.join(map(str, here))}: duplicate key {key!r} "
+                        f"(first at line {lines[here]})"
+                    )
+                lines[here] = key_node.start_mark.line + 1
+                out[key] = build(value_node, here)
+            return out
+        if isinstance(node, yaml.SequenceNode):
+            return [build(item, (*where, i)) for i, item in enumerate(node.value)]
+        try:
+            return _SCALARS.construct_object(node, deep=True)
+        except (yaml.constructor.ConstructorError, ValueError) as err:
+            raise MocapError(
+                f"{path}:{line}: value {node.value!r} not allowed (tag {node.tag}): plain "
+                "data only (maps, lists, strings, numbers, true/false, null)"
+            ) from err
+
+    data = build(node, ())
+    if not isinstance(data, dict):
+        raise MocapError(f"{path}:{node.start_mark.line + 1}: expected a mapping of keys")
+    return data, lines
+
+
+_SCALARS = yaml.constructor.SafeConstructor()
+
+
+def _line(lines: dict[PathKey, int], loc: PathKey) -> int:
+    p = loc
+    while p and p not in lines:
+        p = p[:-1]
+    return lines.get(p, 0)
+
+
+def _allowed_keys(parent: PathKey) -> tuple[str, ...]:
+    """The keys a mapping at ``parent`` takes."""
+    if parent == ():
+        model: type[BaseModel] = MocapMapping
+    elif parent == ("axes",):
+        model = Axes
+    else:
+        model = ObjectSource
+    return tuple(model.model_fields)
+
+
+def _message(error: Any, loc: PathKey) -> str:
+    """One pydantic error as a sentence with the allowed values."""
+    kind, value = error["type"], error.get("input")
+    if kind == "extra_forbidden":
+        allowed = _allowed_keys(loc[:-1])
+        return (
+            f"unknown key {loc[-1]!r}; allowed: {', '.join(allowed)}"
+            f"{did_you_mean(loc[-1], allowed)}"
+        )
+    if kind == "missing":
+        return f"missing required key {loc[-1]!r}"
+    if kind == "string_pattern_mismatch" and loc[-1] == "[key]":
+        return f"object name {value!r}: expected a name without '/' or spaces"
+    if kind == "too_short" and loc == ("objects",):
+        return "no objects: expected at least one tracked object and its topic"
+    if kind == "literal_error":
+        allowed = {
+            "version": ("1",),
+            "source": SOURCES,
+            "units": tuple(UNITS),
+        }.get(str(loc[-1]), AXIS_NAMES)
+        if loc[-1] == "source" and value in ("bvh", "c3d"):
+            return f"source {value!r} is not supported yet; allowed: {', '.join(allowed)}"
+        return (
+            f"unknown value {value!r}; allowed: {', '.join(allowed)}{did_you_mean(value, allowed)}"
+        )
+    return str(error["msg"]).removeprefix("Value error, ")
