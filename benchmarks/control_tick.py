@@ -2,7 +2,7 @@
 MCAP logging) and the realtime factor of the whole pour job with full logging.
 
     python benchmarks/control_tick.py [--task tasks/pour.yaml] [--runs 9] [--set KEY=VALUE]
-                                      [--compression none|lz4|zstd]
+                                      [--compression zstd|lz4|none]
 
 Prints JSON: ``tick_us_median``, ``tick_us_p90``, ``realtime_factor`` (simulated seconds
 per wall second of the whole job, logging included: from the control loop's construction
@@ -13,7 +13,12 @@ shared machine does not decide it; ``realtime_factor_aggregate`` is all runs' si
 time over all their wall time, ``realtime_factor_min`` the slowest run), the same with
 the in-process writer (``_inline``, the
 runs interleaved with the others; ``realtime_factor_ratio`` is process over inline) and
-the no-logging figures. Each run writes a new log file, as ``run-task`` does. When the
+the no-logging figures, and the same with uncompressed chunks (``_uncompressed``).
+``log_bytes_per_robot_minute`` (and ``_uncompressed``) is the size of the log's chunks
+per simulated minute (the attachments, stored once, not counted);
+``size_ratio_uncompressed_over_compressed`` and
+``realtime_factor_compressed_over_uncompressed`` compare the two in the same run. Each run
+writes a new log file, as ``run-task`` does. When the
 task's demonstrations are missing, synthetic ones (minimum-jerk) are used and the JSON
 says so. ``breakdown_us`` is the mean time per tick of each part (skill step, IK, sim step
 and its collision check, the state's checks, logging, the rest of the tick), measured in
@@ -157,12 +162,23 @@ def breakdown(
     return out
 
 
+def _message_bytes(path: Path) -> int:
+    """Bytes of a log's chunks as stored (its messages; the attachments, the URDF among
+    them, stored once outside the chunks, are not counted)."""
+    from mcap.reader import make_reader
+
+    with path.open("rb") as f:
+        summary = make_reader(f).get_summary()
+    assert summary is not None
+    return sum(c.compressed_size for c in summary.chunk_indexes)
+
+
 def main() -> None:
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     p.add_argument("--task", type=Path, default=ROOT / "tasks" / "pour.yaml")
     p.add_argument("--runs", type=int, default=9)
     p.add_argument("--set", dest="overrides", action="append", default=[])
-    p.add_argument("--compression", choices=["none", "lz4", "zstd"], default="none")
+    p.add_argument("--compression", choices=["none", "lz4", "zstd"], default="zstd")
     args = p.parse_args()
     compression = "" if args.compression == "none" else args.compression
     with tempfile.TemporaryDirectory() as tmp:
@@ -171,9 +187,10 @@ def main() -> None:
         one_run(loaded, None)  # warm-up: trains or loads the skills
         out: dict[str, object] = {"task": str(args.task), "synthetic_demos": synthetic}
         variants = [
-            ("", scratch / "bench.mcap", "process"),
-            ("_inline", scratch / "inline.mcap", "inline"),
-            ("_no_log", None, "inline"),
+            ("", scratch / "bench.mcap", "process", compression),
+            ("_uncompressed", scratch / "plain.mcap", "process", ""),
+            ("_inline", scratch / "inline.mcap", "inline", compression),
+            ("_no_log", None, "inline", compression),
         ]
         ticks: dict[str, list[float]] = defaultdict(list)
         factors: dict[str, list[float]] = defaultdict(list)
@@ -183,11 +200,11 @@ def main() -> None:
         cpus: dict[str, list[float]] = defaultdict(list)
         writer_cpu = 0.0
         for _ in range(args.runs):  # interleaved: a change of the machine's load hits all
-            for label, log, writer in variants:
+            for label, log, writer, packing in variants:
                 if log is not None:  # a new file each run, as run-task writes one
                     log.unlink(missing_ok=True)
                 children = resource.getrusage(resource.RUSAGE_CHILDREN)
-                t, s, w, success, cpu = one_run(loaded, log, compression, writer=writer)
+                t, s, w, success, cpu = one_run(loaded, log, packing, writer=writer)
                 if label == "":
                     after = resource.getrusage(resource.RUSAGE_CHILDREN)
                     writer_cpu += (after.ru_utime + after.ru_stime) - (
@@ -199,7 +216,7 @@ def main() -> None:
                 walls[label] += w
                 oks[label] = oks[label] and success
                 cpus[label].append(cpu / s)  # CPU s per simulated s
-        for label, _, _ in variants:
+        for label, _, _, _ in variants:
             times = sorted(ticks[label])
             out[f"tick_us_median{label}"] = round(statistics.median(times) * 1e6, 1)
             out[f"tick_us_p90{label}"] = round(times[int(0.9 * len(times))] * 1e6, 1)
@@ -219,6 +236,15 @@ def main() -> None:
         out["ticks_per_run"] = len(ticks[""]) // args.runs
         out["compression"] = args.compression
         out["log_bytes"] = (scratch / "bench.mcap").stat().st_size
+        minutes = sims[""] / args.runs / 60.0
+        per_minute = _message_bytes(scratch / "bench.mcap") / minutes
+        plain_per_minute = _message_bytes(scratch / "plain.mcap") / minutes
+        out["log_bytes_per_robot_minute"] = round(per_minute)
+        out["log_bytes_per_robot_minute_uncompressed"] = round(plain_per_minute)
+        out["size_ratio_uncompressed_over_compressed"] = round(plain_per_minute / per_minute, 2)
+        out["realtime_factor_compressed_over_uncompressed"] = round(
+            statistics.median(factors[""]) / statistics.median(factors["_uncompressed"]), 2
+        )
         out["breakdown_us"] = breakdown(loaded, scratch / "bench.mcap", compression)
         out["breakdown_us_inline"] = breakdown(
             loaded, scratch / "inline.mcap", compression, "inline"
