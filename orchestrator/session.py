@@ -71,6 +71,25 @@ class _StopFlag:
             signal.signal(sig, old)
 
 
+def ros2_bag_path(log: Path) -> Path:
+    """The rosbag2 folder a ``logging.format: ros2`` run writes beside its log."""
+    return log.with_name(log.stem + "_ros2")
+
+
+def write_ros2_bag(log: Path) -> Path:
+    """The rosbag2 bag of the finished (or, after an error, the flushed) log ``log``; a
+    bag an earlier run wrote there is replaced, with a warning."""
+    import shutil
+
+    from orchestrator.logging.ros2 import export_ros2
+
+    bag = ros2_bag_path(log)
+    if (bag / "metadata.yaml").is_file():
+        logging.getLogger(__name__).warning("replacing the earlier bag %s", bag)
+        shutil.rmtree(bag)
+    return export_ros2(log, bag)
+
+
 def run_task(
     loaded: LoadedTask,
     seed: int | None = None,
@@ -147,3 +166,5 @@ def run_task(
             if result is not None:
                 logger.close(result)
             logger.reap()  # the writer process's exit, after the finished file
+            if path is not None and task.logging.format == "ros2":
+                write_ros2_bag(path)

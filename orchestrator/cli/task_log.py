@@ -1,9 +1,11 @@
 """``task-log LOG.mcap``: inspect, export, plot and recover run logs.
 
 Subcommands: ``summary`` (default), ``transitions [--json]``, ``export --topics ...
---format csv|json -o OUT``, ``plot -o PNG``, ``recover -o FIXED`` (exit 0 if nothing was
-lost, 3 if the tail was lost), as ``task-log COMMAND LOG ...`` or ``task-log LOG COMMAND
-...``. Exit 2 for a missing or unreadable file.
+--format csv|json -o OUT``, ``export --ros2 [--topics ...] -o DIR`` (a rosbag2 bag),
+``plot -o PNG``, ``recover -o FIXED`` (exit 0 if nothing was lost, 3 if the tail was
+lost), as ``task-log COMMAND LOG ...`` or ``task-log LOG COMMAND ...``. LOG is a run log
+or a ROS 2 bag of one (its folder or its ``.mcap`` file). Exit 2 for a missing or
+unreadable file.
 """
 
 from __future__ import annotations
@@ -27,15 +29,22 @@ def build_parser() -> argparse.ArgumentParser:
     t = sub.add_parser("transitions", help="the state changes")
     t.add_argument("log")
     t.add_argument("--json", action="store_true")
-    e = sub.add_parser("export", help="messages of chosen topics as CSV or JSON")
+    e = sub.add_parser(
+        "export", help="messages of chosen topics as CSV or JSON, or the log as a ROS 2 bag"
+    )
     e.add_argument("log")
-    e.add_argument("--topics", required=True, help="comma-separated topics")
+    e.add_argument("--topics", help="comma-separated topics (with --ros2: default all)")
     e.add_argument("--format", choices=("csv", "json"), default="csv")
+    e.add_argument(
+        "--ros2",
+        action="store_true",
+        help="write a rosbag2 bag (metadata.yaml and an MCAP file, CDR) in the folder -o",
+    )
     e.add_argument(
         "-o",
         "--output",
         required=True,
-        help="file (one topic, or JSON) or folder (CSV of several topics)",
+        help="file (one topic, or JSON) or folder (CSV of several topics, a ROS 2 bag)",
     )
     pl = sub.add_parser("plot", help="3-D path by state and pose over time (PNG)")
     pl.add_argument("log")
@@ -167,6 +176,15 @@ def main(argv: list[str] | None = None) -> int:
     from orchestrator.logging.log_reader import LogError, read_log
 
     try:
+        if args.command == "export" and args.ros2:
+            from orchestrator.logging.ros2 import export_ros2
+
+            chosen = [t for t in args.topics.split(",") if t] if args.topics else None
+            print(export_ros2(args.log, args.output, chosen))
+            return EXIT_OK
+        if args.command == "export" and not args.topics:
+            print("task-log: export needs --topics (or --ros2)", file=sys.stderr)
+            return EXIT_INVALID
         if args.command == "recover":
             from orchestrator.logging.recover import recover_log
 
@@ -198,7 +216,7 @@ def main(argv: list[str] | None = None) -> int:
             from orchestrator.logging.plots import plot_run
 
             print(plot_run(log, args.output, args.arm))
-    except (LogError, ValueError) as err:
+    except (LogError, ValueError, OSError) as err:
         print(f"task-log: {err}", file=sys.stderr)
         return EXIT_INVALID
     return EXIT_OK
