@@ -6,6 +6,8 @@ from __future__ import annotations
 import base64
 import json
 import re
+import shutil
+import subprocess
 import xml.etree.ElementTree as ET
 from collections import Counter, defaultdict
 from pathlib import Path
@@ -320,3 +322,41 @@ def test_the_shipped_layout_is_generated_and_reads_what_the_log_has(log_file: Pa
                 data = data[key]
             kinds["field"] += 1
     assert kinds["joints"] == 28 and kinds["field"] >= 5  # positions, commands; the rest
+
+
+@pytest.fixture(scope="session")
+def ts_reader(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    """MCAP's official TypeScript reader (@mcap/core, from the npm registry) in a folder."""
+    node, npm = shutil.which("node"), shutil.which("npm")
+    if node is None or npm is None:
+        pytest.skip("node and npm are needed for MCAP's TypeScript reader")
+    folder = tmp_path_factory.mktemp("ts_reader")
+    for name in ("package.json", "package-lock.json", "read_log.mjs"):
+        shutil.copy(Path(__file__).with_name("js") / name, folder / name)
+    subprocess.run(
+        [npm, "ci", "--no-audit", "--no-fund", "--silent"],
+        cwd=folder,
+        check=True,
+        timeout=600,
+        capture_output=True,
+    )
+    return folder
+
+
+def test_the_official_typescript_reader_reads_the_log(log_file: Path, ts_reader: Path) -> None:
+    out = subprocess.run(
+        ["node", str(ts_reader / "read_log.mjs"), str(log_file)],
+        check=True,
+        timeout=300,
+        capture_output=True,
+        text=True,
+    )
+    seen = json.loads(out.stdout)
+    run = read_log(log_file)
+    schemas = {m.topic: m.schema for m in run.messages}
+    assert seen["compressions"] == ["zstd"]
+    assert {t: (v["schema"], v["count"]) for t, v in seen["topics"].items()} == {
+        t: (schemas[t], n) for t, n in run.counts().items()
+    }
+    assert sorted(seen["metadata"]) == ["result", "run"]
+    assert set(seen["attachments"]) == set(run.attachments)
