@@ -13,6 +13,14 @@ File layout (JSON-encoded MCAP, readable by any MCAP reader and by Foxglove):
 * ``/demo/joint_states`` (schema ``demo.JointState``): ``t``, ``name``, ``position`` [rad]
   and ``velocity`` [rad/s];
 * a metadata record named ``demonstration`` holding :attr:`Demonstration.metadata`.
+
+:func:`read_demonstration` refuses a file that is not a usable recording of one arm, naming
+the file, the sample and what is wrong (:func:`check_demonstration`): unit quaternions
+(``| |q| - 1 | <=`` :data:`QUATERNION_TOLERANCE`), strictly increasing times at a rate
+between 1 Hz and 10 kHz (:data:`SAMPLE_PERIOD_RANGE_S`), positions within
+:data:`MAX_POSITION_M` of the base, finite numbers. Whether a *set* of demonstrations
+belongs together (same task, arm, frame; no outlier) is the learner's question
+(:mod:`skills.demonstration_set`).
 """
 
 from __future__ import annotations
@@ -27,6 +35,16 @@ from numpy.typing import NDArray
 from hal.exceptions import DemonstrationError
 
 FloatArray = NDArray[np.float64]
+
+#: largest accepted ``| |q| - 1 |`` of an orientation sample (the recorders write unit
+#: quaternions to ~1e-16; a 0.99 norm or a zero quaternion is a broken sample)
+QUATERNION_TOLERANCE = 1e-3
+#: farthest accepted end-effector position from the robot base, in metres (Baxter reaches
+#: ~1.3 m: a sample beyond this is a glitch or the wrong unit)
+MAX_POSITION_M = 10.0
+#: accepted median sample period, in seconds: 1 Hz .. 10 kHz (outside: times in the wrong
+#: unit, e.g. microseconds read as seconds)
+SAMPLE_PERIOD_RANGE_S = (1e-4, 1.0)
 
 _POSE_SCHEMA = {
     "type": "object",
@@ -149,7 +167,8 @@ def read_demonstration(path: str | Path) -> Demonstration:
 
     Raises:
         DemonstrationError: the file is missing, not MCAP, truncated, lacks a topic, or
-            holds rows of the wrong length, non-numbers, NaN or inf.
+            holds rows of the wrong length, non-numbers, NaN or inf, or fails
+            :func:`check_demonstration` (names the file, the field and the sample).
     """
     from mcap.reader import make_reader
 
@@ -166,26 +185,38 @@ def read_demonstration(path: str | Path) -> Demonstration:
     names: list[str] = []
     frame_id = "base"
     metadata: dict[str, object] = {}
+    topics: dict[str, list[bytes]] = {
+        "/demo/ee_pose": [],
+        "/demo/ee_velocity": [],
+        "/demo/joint_states": [],
+    }
     try:
         with path.open("rb") as stream:
             reader = make_reader(stream)
             # written in time order per topic; reading in file order skips the reader's
             # time-ordering heap (several times faster)
             for _schema, channel, message in reader.iter_messages(log_time_order=False):
-                msg = json.loads(message.data.decode())
-                if channel.topic == "/demo/ee_pose":
-                    t.append(message.log_time * 1e-9)
-                    p, o = msg["pose"]["position"], msg["pose"]["orientation"]
-                    pos.append([p["x"], p["y"], p["z"]])
-                    ori.append([o["x"], o["y"], o["z"], o["w"]])
-                    frame_id = msg.get("frame_id", frame_id)
-                elif channel.topic == "/demo/ee_velocity":
-                    lin.append(msg["linear"])
-                    ang.append(msg["angular"])
-                elif channel.topic == "/demo/joint_states":
-                    names = list(msg["name"])
-                    q.append(msg["position"])
-                    dq.append(msg["velocity"])
+                datas = topics.get(channel.topic)
+                if datas is not None:
+                    datas.append(message.data)
+                    if channel.topic == "/demo/ee_pose":
+                        t.append(message.log_time * 1e-9)
+            # one JSON document a topic: a third of the time of one per message
+            poses, twists, joints = (
+                json.loads(b"[" + b",".join(datas) + b"]") for datas in topics.values()
+            )
+            for msg in poses:
+                p, o = msg["pose"]["position"], msg["pose"]["orientation"]
+                pos.append([p["x"], p["y"], p["z"]])
+                ori.append([o["x"], o["y"], o["z"], o["w"]])
+                frame_id = msg.get("frame_id", frame_id)
+            for msg in twists:
+                lin.append(msg["linear"])
+                ang.append(msg["angular"])
+            for msg in joints:
+                names = list(msg["name"])
+                q.append(msg["position"])
+                dq.append(msg["velocity"])
             for record in reader.iter_metadata():
                 if record.name == "demonstration":
                     metadata = {k: json.loads(v) for k, v in record.metadata.items()}
@@ -200,8 +231,6 @@ def read_demonstration(path: str | Path) -> Demonstration:
             f"{path}: topics disagree in length (ee_pose {len(t)}, ee_velocity {len(lin)}, "
             f"joint_states {len(q)})"
         )
-    if np.any(np.diff(t) < 0):
-        raise DemonstrationError(f"{path}: /demo/ee_pose is not in time order")
     if not all(isinstance(n, str) for n in names):
         raise DemonstrationError(f"{path}: /demo/joint_states: joint names must be strings")
     arrays = {}
@@ -227,8 +256,69 @@ def read_demonstration(path: str | Path) -> Demonstration:
         arrays[field_name] = arr
     t0 = t[0]
     try:
-        return Demonstration(
+        demo = Demonstration(
             t=np.asarray(t) - t0, joint_names=names, metadata=metadata, frame_id=frame_id, **arrays
         )
     except DemonstrationError as err:
         raise DemonstrationError(f"{path}: {err}") from err
+    check_demonstration(demo, str(path))
+    return demo
+
+
+def check_demonstration(demo: Demonstration, source: str = "demonstration") -> None:
+    """Refuse a demonstration that is not a usable recording (the first problem found).
+
+    Args:
+        demo: the demonstration, e.g. as read from a file.
+        source: what to name in the message (the file).
+
+    Raises:
+        DemonstrationError: ``"<source>: <field>: sample K (t = T s): <what is wrong>"`` for
+            times that do not increase, a sample period outside
+            :data:`SAMPLE_PERIOD_RANGE_S`, NaN or inf, a position farther than
+            :data:`MAX_POSITION_M` from the base or a quaternion that is not unit.
+    """
+    t = np.asarray(demo.t, dtype=float)
+
+    def at(k: int) -> str:
+        return f"sample {k} (t = {t[k]:.3f} s)"
+
+    if not np.isfinite(t).all():
+        k = int(np.argmax(~np.isfinite(t)))
+        raise DemonstrationError(f"{source}: time: NaN or inf at sample {k}")
+    steps = np.diff(t)
+    if len(steps) and steps.min() <= 0.0:
+        k = int(np.argmax(steps <= 0.0)) + 1
+        what = "repeats" if steps[k - 1] == 0.0 else "goes back from"
+        raise DemonstrationError(
+            f"{source}: time: {at(k)} {what} the time of sample {k - 1} "
+            "(expected strictly increasing times)"
+        )
+    if len(steps):
+        period = float(np.median(steps))
+        lo, hi = SAMPLE_PERIOD_RANGE_S
+        if not lo <= period <= hi:
+            raise DemonstrationError(
+                f"{source}: time: median sample period {period:.3g} s, expected {lo:g} to "
+                f"{hi:g} s (1 Hz to 10 kHz; times in the wrong unit?)"
+            )
+    for name in ("position", "orientation", "linear_velocity", "angular_velocity", "q", "dq"):
+        arr = np.asarray(getattr(demo, name), dtype=float)
+        bad = ~np.isfinite(arr).all(axis=1) if arr.size else np.zeros(len(t), dtype=bool)
+        if bad.any():
+            raise DemonstrationError(f"{source}: {name}: NaN or inf at {at(int(np.argmax(bad)))}")
+    distance = np.linalg.norm(np.asarray(demo.position, dtype=float), axis=1)
+    if len(distance) and distance.max() > MAX_POSITION_M:
+        k = int(np.argmax(distance > MAX_POSITION_M))
+        raise DemonstrationError(
+            f"{source}: position: {at(k)} is {distance[k]:.4g} m from the base, expected "
+            f"within {MAX_POSITION_M:g} m (a glitch, or not metres?)"
+        )
+    norm = np.linalg.norm(np.asarray(demo.orientation, dtype=float), axis=1)
+    off = np.abs(norm - 1.0) > QUATERNION_TOLERANCE
+    if off.any():
+        k = int(np.argmax(off))
+        raise DemonstrationError(
+            f"{source}: orientation: {at(k)} has a quaternion of norm {norm[k]:.4g}, expected "
+            f"a unit quaternion (| |q| - 1 | <= {QUATERNION_TOLERANCE:g})"
+        )

@@ -104,7 +104,9 @@ def train_runners(loaded: LoadedTask) -> dict[str, SkillRunner]:
     """A runner for every skill of the task, trained on demand or loaded from the cache.
 
     Raises:
-        TaskFileError: training failed (names the skill in the file and the cause).
+        TaskFileError: training failed (names the skill in the file and the cause), or the
+            skill is not a pose skill (the control loop steps pose7 skills): before the
+            robot moves, not in the middle of a motion.
     """
     from skills import SkillError, get_or_train
 
@@ -115,6 +117,12 @@ def train_runners(loaded: LoadedTask) -> dict[str, SkillRunner]:
             skill = get_or_train(name, spec.type, dict(spec.params), files, models_dir(loaded))
         except SkillError as err:
             raise loaded.error(("skills", name), f"cannot train the skill: {err}") from err
+        if getattr(skill, "is_pose", False) is not True:
+            raise loaded.error(
+                ("skills", name),
+                f"the trained {spec.type!r} skill is not a pose skill (pose7 "
+                "[x, y, z, qx, qy, qz, qw]); the robot's control loop steps pose skills only",
+            )
         log.info("skill %s ready (%d demonstrations)", name, len(files))
         runners[name] = SkillRunner(name, skill, spec.type)
     return runners

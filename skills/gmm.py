@@ -9,11 +9,19 @@ regularised). Two choices a robotics user would expect and sklearn does not make
 * the default initialisation splits the samples into K equal slices of the first column
   (the phase), the classic time-based init for GMR: deterministic and free of k-means'
   tendency to cluster by the output with the largest magnitude.
+
+Threads: every fit runs with the native thread pools (OpenMP of scikit-learn's k-means,
+BLAS) limited to one thread (:func:`threadpoolctl.threadpool_limits`): the mixtures are
+small, and the pools' start-up and synchronisation cost more than they save (a cold
+``run-task`` of the pour job twice as fast; the models bit-identical). The environment
+variable ``BAXTER_PBD_THREADS`` sets the limit: a whole number of threads, ``0`` for no
+limit (the libraries' defaults, e.g. one thread per core).
 """
 
 from __future__ import annotations
 
 import logging
+import os
 import warnings
 from collections.abc import Sequence
 from dataclasses import dataclass
@@ -29,6 +37,28 @@ if TYPE_CHECKING:
 
 FloatArray = NDArray[np.float64]
 log = logging.getLogger(__name__)
+#: the environment variable limiting the fits' native threads (0: no limit)
+THREADS_ENV = "BAXTER_PBD_THREADS"
+
+
+def fit_threads() -> int | None:
+    """The fits' thread limit from ``BAXTER_PBD_THREADS``: 1 when unset, None for ``0``.
+
+    Raises:
+        SkillError: a value that is not a whole number >= 0.
+    """
+    text = os.environ.get(THREADS_ENV, "").strip()
+    if not text:
+        return 1
+    try:
+        n = int(text)
+    except ValueError:
+        n = -1
+    if n < 0:
+        raise SkillError(
+            f"{THREADS_ENV}: expected a whole number of threads >= 0 (0: no limit), got {text!r}"
+        )
+    return n or None
 
 
 @dataclass(frozen=True)
@@ -68,8 +98,9 @@ def _fit_one(
         init_params="kmeans",
         **kwargs,  # type: ignore[arg-type]
     )
-    # small (D, D) matrices: BLAS threads only add synchronisation (seconds under load)
-    with warnings.catch_warnings(record=True) as caught, threadpool_limits(1, "blas"):
+    # small (D, D) matrices: the native pools' threads (k-means' OpenMP, BLAS) only add
+    # start-up and synchronisation (seconds under load); every pool, not only BLAS
+    with warnings.catch_warnings(record=True) as caught, threadpool_limits(fit_threads()):
         warnings.simplefilter("always", ConvergenceWarning)
         gm.fit(X)
     if any(issubclass(w.category, ConvergenceWarning) for w in caught):

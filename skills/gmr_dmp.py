@@ -50,6 +50,7 @@ from typing import Any
 
 import numpy as np
 
+from hal.demonstration import QUATERNION_TOLERANCE
 from hal.pose import align_hemisphere, normalize
 from skills.exceptions import SkillError
 from skills.gmm import fit_gmm
@@ -83,7 +84,9 @@ class GMRDMP(RolloutMixin, Skill):
         alpha_z: DMP damping of the forcing formulation; ``beta_z = alpha_z / 4``.
         goal_scaling: ``"similarity"``, ``"amplitude"`` or ``"none"`` (forcing formulation).
         orientation: ``"geodesic"`` or ``"quaternion"`` (pose skills only).
-        pose: treat 7-D data as pose7; ``None`` detects it (7 columns, unit last four).
+        pose: whether the data are pose7 ``[x, y, z, qx, qy, qz, qw]``; ``None``: by the
+            layout, 7 columns are pose7 (their quaternions must then be unit, else
+            :class:`SkillError`; ``pose=False`` learns 7 columns as plain numbers).
         gmr_mode: ``"joint"`` or ``"per_component"``.
         n_samples: phase samples per demonstration after resampling (thesis: 200).
         smoothing_sigma: Gaussian smoothing of the raw samples, in samples (0 = none).
@@ -93,11 +96,15 @@ class GMRDMP(RolloutMixin, Skill):
         tol_rot: orientation tolerance [rad].
     """
 
-
     @property
     def duration(self) -> float:
         """The learned motion's duration in s: the demonstrations' mean."""
         return float(self.tau_)
+
+    @property
+    def is_pose(self) -> bool:
+        """Whether the trained skill steps pose7 (False: untrained, or plain numbers)."""
+        return bool(getattr(self, "pose_", False)) and getattr(self, "n_dims_", 0) == 7
 
     def __init__(
         self,
@@ -172,13 +179,13 @@ class GMRDMP(RolloutMixin, Skill):
         """
         ts, ys = validate_demonstrations(T, Y)
         n_dims = ys[0].shape[1]
-        is_pose = self.pose
-        if is_pose is None:
-            is_pose = n_dims == 7 and all(
-                np.allclose(np.linalg.norm(y[:, 3:], axis=1), 1.0, atol=1e-3) for y in ys
-            )
+        # declared, or the layout (7 columns): never a numeric test over the data, which one
+        # bad sample would turn into a 7-D non-pose skill
+        is_pose = n_dims == 7 if self.pose is None else self.pose
         if is_pose and n_dims != 7:
             raise SkillError(f"expected pose demonstrations with 7 elements, got {n_dims}")
+        if is_pose:
+            _check_unit_quaternions(ys)
         lin, rot = [], []
         for t, y in zip(ts, ys):
             if is_pose:
@@ -220,9 +227,7 @@ class GMRDMP(RolloutMixin, Skill):
                     for d in disp
                 )
             ]
-            data = forcing_targets(
-                lin, geo_rot, taus, self.alpha_z, self.alpha_z / 4.0, inv, n_pos
-            )
+            data = forcing_targets(lin, geo_rot, taus, self.alpha_z, self.alpha_z / 4.0, inv, n_pos)
         self.model_ = self._fit(data)
         self.training_data_ = data  # (n, 1 + n_out) rows [s, targets]; not saved with the model
         self.start_ = np.mean([y[0] for y in ys], axis=0)
@@ -267,8 +272,14 @@ class GMRDMP(RolloutMixin, Skill):
     def to_arrays(self) -> dict[str, FloatArray]:
         """Learned state as float arrays (NPZ-able, exact round trip)."""
         arrays = gmr_to_arrays(self._require_model())
-        scalars = [self.n_dims_, float(self.pose_), self.tau_, self.dt_, self.extent_,
-                   self.amplitude_]
+        scalars = [
+            self.n_dims_,
+            float(self.pose_),
+            self.tau_,
+            self.dt_,
+            self.extent_,
+            self.amplitude_,
+        ]
         arrays["scalars"] = np.array(scalars, dtype=float)
         arrays["start"] = np.asarray(self.start_, dtype=float)
         arrays["goal"] = np.asarray(self.goal_, dtype=float)
@@ -277,16 +288,66 @@ class GMRDMP(RolloutMixin, Skill):
 
     @classmethod
     def from_arrays(cls, params: dict[str, Any], arrays: dict[str, FloatArray]) -> GMRDMP:
-        """Rebuild a trained primitive from :meth:`get_params` and :meth:`to_arrays`."""
+        """Rebuild a trained primitive from :meth:`get_params` and :meth:`to_arrays`.
+
+        Raises:
+            SkillError: a missing array, one of the wrong shape (for the stored dimensions
+                and layout), NaN or inf, or a stored pose flag the parameters contradict.
+        """
         prim = cls(**params)
+        scalars = _array(arrays, "scalars", (6,))
         n_dims, pose, prim.tau_, prim.dt_, prim.extent_, prim.amplitude_ = (
-            float(v) for v in arrays["scalars"]
+            float(v) for v in scalars
         )
+        if not (n_dims == int(n_dims) >= 1 and pose in (0.0, 1.0)):
+            raise SkillError(f"expected scalars [n_dims >= 1, pose 0 or 1, ...], got {scalars}")
         prim.n_dims_ = int(n_dims)
         prim.pose_ = bool(pose)
+        if (prim.pose_ and prim.n_dims_ != 7) or prim.pose not in (None, prim.pose_):
+            raise SkillError(
+                f"stored pose={prim.pose_} with {prim.n_dims_} dimensions contradicts "
+                f"pose={prim.pose}"
+            )
+        n_pos = 3 if prim.pose_ else prim.n_dims_
+        if not (prim.tau_ > 0.0 and prim.dt_ > 0.0):
+            raise SkillError(f"expected a positive duration and period, got {scalars}")
+        prim.start_ = _array(arrays, "start", (prim.n_dims_,)).copy()
+        prim.goal_ = _array(arrays, "goal", (prim.n_dims_,)).copy()
+        prim.direction_ = _array(arrays, "direction", (n_pos,)).copy()
+        n_out = 6 if prim.pose_ else prim.n_dims_
         prim.model_ = gmr_from_arrays(arrays)
-        prim.start_ = np.array(arrays["start"], dtype=float)
-        prim.goal_ = np.array(arrays["goal"], dtype=float)
-        prim.direction_ = np.array(arrays["direction"], dtype=float)
+        if isinstance(prim.model_, PerComponentGMR) != (prim.gmr_mode == "per_component"):
+            raise SkillError(f"the stored mixture does not fit gmr_mode={prim.gmr_mode!r}")
+        if prim.model_.n_outputs != n_out:
+            raise SkillError(
+                f"expected a mixture with {n_out} outputs for {prim.n_dims_}-D "
+                f"{'pose' if prim.pose_ else 'data'}, got {prim.model_.n_outputs}"
+            )
         prim.configure(start=prim.start_, goal=prim.goal_)
         return prim
+
+
+def _array(arrays: dict[str, FloatArray], name: str, shape: tuple[int, ...]) -> FloatArray:
+    """``arrays[name]`` as floats, checked: present, of ``shape``, finite."""
+    if name not in arrays:
+        raise SkillError(f"model arrays lack {name!r}")
+    a = np.asarray(arrays[name], dtype=float)
+    if a.shape != shape:
+        raise SkillError(f"expected model array {name!r} of shape {shape}, got {a.shape}")
+    if not np.isfinite(a).all():
+        raise SkillError(f"model array {name!r} holds NaN or inf")
+    return a
+
+
+def _check_unit_quaternions(ys: Sequence[FloatArray]) -> None:
+    """Pose7 demonstrations' quaternion columns are unit (to :data:`QUATERNION_TOLERANCE`)."""
+    for i, y in enumerate(ys):
+        norm = np.linalg.norm(y[:, 3:], axis=1)
+        off = np.abs(norm - 1.0) > QUATERNION_TOLERANCE
+        if off.any():
+            k = int(np.argmax(off))
+            raise SkillError(
+                f"expected unit quaternions in columns 3-6 of pose demonstration {i}, got "
+                f"norm {norm[k]:.4g} at sample {k} (pose=False learns 7 columns as plain "
+                "numbers)"
+            )

@@ -18,7 +18,6 @@ from collections.abc import Sequence
 
 import numpy as np
 from numpy.typing import NDArray
-from scipy.ndimage import gaussian_filter1d
 
 from skills.exceptions import SkillError
 
@@ -44,13 +43,13 @@ def validate_demonstrations(
     """
     ys = [np.asarray(y, dtype=float) for y in Y]
     if len(ys) < MIN_DEMONSTRATIONS:
-        raise SkillError(
-            f"expected at least {MIN_DEMONSTRATIONS} demonstrations, got {len(ys)}"
-        )
+        raise SkillError(f"expected at least {MIN_DEMONSTRATIONS} demonstrations, got {len(ys)}")
     t_arr = T if not isinstance(T, np.ndarray) or T.ndim != 1 else None
-    ts = [np.asarray(T, dtype=float)] * len(ys) if t_arr is None else [
-        np.asarray(t, dtype=float) for t in T
-    ]
+    ts = (
+        [np.asarray(T, dtype=float)] * len(ys)
+        if t_arr is None
+        else [np.asarray(t, dtype=float) for t in T]
+    )
     if len(ts) != len(ys):
         raise SkillError(f"expected {len(ys)} time arrays (one per demonstration), got {len(ts)}")
     n_dims = ys[0].shape[-1] if ys[0].ndim == 2 else None
@@ -87,6 +86,10 @@ def smooth(y: FloatArray, sigma: float) -> FloatArray:
     """Gaussian smoothing along time of an (n, d) array; ``sigma`` in samples, 0 = none."""
     if sigma <= 0.0:
         return np.array(y, dtype=float)
+    # imported here: scipy.ndimage takes ~0.2 s to import, and a run whose skills come
+    # from the model cache never smooths
+    from scipy.ndimage import gaussian_filter1d
+
     return gaussian_filter1d(np.asarray(y, dtype=float), sigma, axis=0, mode="nearest")
 
 

@@ -93,3 +93,10 @@ class Skill(ABC):
     def duration(self) -> float:
         """The learned motion's duration in s (0: not known)."""
         return 0.0
+
+    @property
+    def is_pose(self) -> bool:
+        """Whether the trained skill steps pose7 ``[x, y, z, qx, qy, qz, qw]`` with (6,)
+        twists - what the robot's control loop needs; a skill says so from what it declares
+        and learned, never from the numbers. The default: False."""
+        return False

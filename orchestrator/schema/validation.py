@@ -1,13 +1,14 @@
 """Semantic checks of a validated task file, all of them reported at once.
 
 After the pydantic models accept a file, :func:`check_task` checks what the models alone
-cannot: the state graph, the outcomes, every name (skills, arms, scene objects, robot
-frames, the names inside checks' and monitors' parameters), the skills' types and
-parameters, the files it names. :func:`check_goals` checks the goals on a built robot:
-each must lie in the workspace and be reachable (inverse kinematics). ``run-task
---validate`` and a plain ``run-task`` run the same checks; a run checks its goals on the
-very robot it then runs (one robot per run). Every problem names the file, the line and
-the field, the bad value and the allowed ones.
+cannot: the names that become file names (the task's, the skills': names, not paths), the
+state graph, the outcomes, every name (skills, arms, scene objects, robot frames, the names
+inside checks' and monitors' parameters), the skills' types and parameters, the files it
+names. :func:`check_goals` checks the goals on a built robot: each must lie in the
+workspace and be reachable (inverse kinematics). ``run-task --validate`` and a plain
+``run-task`` run the same checks; a run checks its goals on the very robot it then runs
+(one robot per run). Every problem names the file, the line and the field, the bad value
+and the allowed ones.
 """
 
 from __future__ import annotations
@@ -67,6 +68,23 @@ def _demo_files(loaded: LoadedTask, skill: str) -> tuple[list[Path], list[Proble
             )
         files.update(p for p in found if p.is_file())
     return sorted(files), problems
+
+
+def check_file_names(loaded: LoadedTask) -> list[Problem]:
+    """The names that become file names are names, not paths: the task's (its logs'
+    names start with it) and every skill's (its model files' stem in ``models_dir``);
+    see :mod:`skills.names` for what is allowed."""
+    from skills.names import name_problem
+
+    out: list[Problem] = []
+    problem = name_problem(loaded.task.name)
+    if problem is not None:
+        out.append(loaded.problem(("name",), f"task name: {problem}"))
+    for name in loaded.task.skills:
+        problem = name_problem(name)
+        if problem is not None:
+            out.append(loaded.problem(("skills", name), f"skill name: {problem}"))
+    return out
 
 
 def check_graph(loaded: LoadedTask) -> list[Problem]:
@@ -308,7 +326,7 @@ def check_task(loaded: LoadedTask) -> None:
     """
     from orchestrator.world_setup import describe_robot
 
-    problems = check_graph(loaded)
+    problems = check_file_names(loaded) + check_graph(loaded)
     try:
         description = describe_robot(loaded.task.robot)
     except FrameworkError as err:
