@@ -6,7 +6,10 @@ Prints one JSON object::
 
 ``step_us_median``: one :meth:`SimBaxter.step` with both arms under velocity control
 (commands renewed every step, as a 100 Hz controller does), forward kinematics of both
-grippers, grippers and world updated, no collision check. ``collision_check_us_median``:
+grippers, grippers and world updated, no collision check; ``step_checked_us_median``: the
+same in the pour world with the collision check of every step (collision_every 1), the
+normal case of a run; ``set_velocities_us_median``: one ``set_joint_velocities`` with a
+float64 (7,) array (the control loop's fast path). ``collision_check_us_median``:
 one full check of every collision pair (arms, torso, head, pedestal, table) with
 Pinocchio + coal, through coal's naive broad phase (all pairs of bounding boxes);
 ``collision_check_pairwise_us_median``: the same check pair by pair (Pinocchio's plain
@@ -43,6 +46,25 @@ def bench_step(n: int) -> list[float]:
         robot.step()
         times.append(time.perf_counter() - t0)
     return times
+
+
+def bench_step_checked(n: int) -> tuple[list[float], list[float]]:
+    robot = SimBaxter(scene=pour_world().draw(None))
+    assert robot.collisions is not None
+    left, right = robot.arm("left"), robot.arm("right")
+    rng = np.random.default_rng(0)
+    commands = rng.uniform(-0.05, 0.05, size=(n, 2, 7))
+    times, sets = [], []
+    for k in range(n):
+        t0 = time.perf_counter()
+        left.set_joint_velocities(commands[k, 0])
+        t1 = time.perf_counter()
+        right.set_joint_velocities(commands[k, 1])
+        t2 = time.perf_counter()
+        robot.step()
+        times.append(time.perf_counter() - t2)
+        sets.append(t1 - t0)
+    return times, sets
 
 
 def bench_collision(n: int) -> tuple[list[float], list[float], list[float], int]:
@@ -87,12 +109,16 @@ def main() -> None:
     parser.add_argument("--checks", type=int, default=3000)
     args = parser.parse_args()
     steps = bench_step(args.steps)
+    checked, sets = bench_step_checked(args.steps)
     checks, pairwise, trees, n_pairs = bench_collision(args.checks)
     print(
         json.dumps(
             {
                 "step_us_median": round(float(np.median(steps)) * 1e6, 2),
                 "step_us_p90": round(float(np.percentile(steps, 90)) * 1e6, 2),
+                "step_checked_us_median": round(float(np.median(checked)) * 1e6, 2),
+                "step_checked_us_p90": round(float(np.percentile(checked, 90)) * 1e6, 2),
+                "set_velocities_us_median": round(float(np.median(sets)) * 1e6, 3),
                 "collision_check_us_median": round(float(np.median(checks)) * 1e6, 2),
                 "collision_check_us_p90": round(float(np.percentile(checks, 90)) * 1e6, 2),
                 "collision_check_pairwise_us_median": round(float(np.median(pairwise)) * 1e6, 2),

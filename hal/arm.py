@@ -2,15 +2,19 @@
 
 from __future__ import annotations
 
+import math
+import numbers
+import operator
 from abc import ABC, abstractmethod
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from enum import Enum
+from typing import Any
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from hal.exceptions import CommandError, UnknownNameError
+from hal.exceptions import CommandError, UnknownJointError, UnknownNameError
 
 FloatArray = NDArray[np.float64]
 
@@ -101,23 +105,36 @@ class Arm(ABC):
         """Command joint positions [rad] (``raw=True``: Baxter's raw position mode).
 
         Targets outside the joint limits are clipped to them (and an event says so).
+        ``q``: what :meth:`as_joint_vector` allows; ``raw``: True or False.
 
         Raises:
-            CommandError: wrong length, NaN or inf; the arm then holds its position.
-            UnknownNameError: a mapping names a joint this arm does not have.
+            CommandError: anything else (wrong length, NaN or inf, not real numbers, a
+                masked array, ``raw`` not a bool); the command is refused, a
+                ``command_rejected`` event says so and the arm holds its position.
+            UnknownJointError: a mapping names a joint this arm does not have (a
+                :class:`CommandError` and an :class:`UnknownNameError`; refused the same).
         """
 
     @abstractmethod
     def set_joint_velocities(self, dq: ArrayLike | Mapping[str, float]) -> None:
         """Command joint velocities [rad/s]; they time out to zero unless renewed.
 
+        ``dq``: what :meth:`as_joint_vector` allows.
+
         Raises:
-            CommandError: wrong length, NaN or inf; the arm then holds its position.
+            CommandError: anything else (as :meth:`set_joint_positions`); the command is
+                refused, a ``command_rejected`` event says so and the arm holds its
+                position (velocity zero).
         """
 
     @abstractmethod
     def set_position_speed(self, ratio: float) -> None:
-        """Speed of the position mode as a fraction (0, 1] of the velocity limits."""
+        """Speed of the position mode as a fraction (0, 1] of the velocity limits.
+
+        Raises:
+            CommandError: ``ratio`` is not a real number in (0, 1] (a bool, NaN, a
+                string, ...); refused like a bad joint command: the arm holds.
+        """
 
     @abstractmethod
     def stop(self) -> None:
@@ -153,28 +170,146 @@ class Arm(ABC):
     def as_joint_vector(
         self, values: ArrayLike | Mapping[str, float], what: str, base: FloatArray
     ) -> FloatArray:
-        """Turn a command into a (7,) float vector, checking length and finiteness.
+        """Turn a command into a (n,) float64 vector of finite real numbers (a new array).
 
-        A mapping may name a subset of the joints; the others keep ``base``'s values.
+        Allowed (:data:`ALLOWED_VECTOR`): a sequence (list, tuple, ...) of n real numbers;
+        a 1-D array of n integers or floats (or an object numpy turns into one through
+        ``__array__``); a mapping from joint names (full or short, each joint at most once)
+        to real numbers, the joints it leaves out keeping ``base``'s values. Real numbers
+        are ints and floats (Python's or numpy's), never bools, complex numbers, strings
+        or None; masked arrays are refused (a masked entry is not a number).
+
+        Raises:
+            UnknownJointError: a mapping names a joint this arm does not have (the
+                message lists the valid joints).
+            CommandError: anything else that is not allowed; the message names the arm,
+                ``what`` and what is allowed.
         """
+        n = len(self.joint_names)
         if isinstance(values, Mapping):
-            vec = np.array(base, dtype=float, copy=True)
-            for joint, value in values.items():
-                vec[self.joint_index(str(joint))] = float(value)
+            vec = self._mapping_vector(values, what, base)
+        elif isinstance(values, np.ndarray) or (
+            hasattr(values, "__array__")
+            and not isinstance(values, (Sequence, str, bytes, bytearray))
+        ):
+            vec = self._array_vector(values, what)
+        elif isinstance(values, Sequence) and not isinstance(values, (str, bytes, bytearray)):
+            if len(values) != n:
+                raise CommandError(f"{self._expected(what)}, got {len(values)}")
+            floats = []
+            for name, value in zip(self.joint_names, values):
+                number = real_number(value)
+                if number is None:
+                    raise CommandError(self._not_a_number(what, name, value))
+                floats.append(number)
+            vec = np.array(floats, dtype=np.float64)
         else:
-            vec = np.asarray(values, dtype=float).reshape(-1) if not np.isscalar(values) else None  # type: ignore[assignment]
-            if vec is None or vec.shape != (len(self.joint_names),):
-                got = np.shape(values)
-                raise CommandError(
-                    f"{self.name} arm: expected {what} with {len(self.joint_names)} elements "
-                    f"({', '.join(self.joint_names)}), got shape {got}"
-                )
+            raise CommandError(
+                f"{self.name} arm: {what} must be {ALLOWED_VECTOR.format(n=n)}; "
+                f"got {describe(values)}"
+            )
         if not np.all(np.isfinite(vec)):
             bad = [self.joint_names[i] for i in np.flatnonzero(~np.isfinite(vec))]
             raise CommandError(
                 f"{self.name} arm: {what} must be finite numbers; NaN or inf for {', '.join(bad)}"
             )
         return vec
+
+    def _expected(self, what: str) -> str:
+        return (
+            f"{self.name} arm: expected {what} with {len(self.joint_names)} elements "
+            f"({', '.join(self.joint_names)})"
+        )
+
+    def _not_a_number(self, what: str, joint: str, value: object) -> str:
+        return (
+            f"{self.name} arm: {what} must be real numbers (int or float; not bool, complex, "
+            f"str or None); {joint} is {describe(value)}"
+        )
+
+    def _array_vector(self, values: object, what: str) -> FloatArray:
+        """An array command (or one numpy converts) as a new (n,) float64 vector."""
+        if isinstance(values, np.ma.MaskedArray):
+            raise CommandError(
+                f"{self.name} arm: {what} must not be a masked array (a masked entry is not "
+                f"a number); allowed: {ALLOWED_VECTOR.format(n=len(self.joint_names))}"
+            )
+        if isinstance(values, np.ndarray):
+            array = values
+        else:
+            try:
+                array = np.asarray(values)
+            except (TypeError, ValueError, OverflowError) as err:
+                raise CommandError(
+                    f"{self.name} arm: {what}: {describe(values)} is not an array of real "
+                    f"numbers ({err})"
+                ) from err
+        if array.dtype.kind not in _REAL_KINDS:
+            raise CommandError(
+                f"{self.name} arm: {what} must be real numbers (an array of integers or "
+                f"floats), got an array of dtype {array.dtype}"
+            )
+        if array.shape != (len(self.joint_names),):
+            raise CommandError(f"{self._expected(what)}, got shape {array.shape}")
+        with np.errstate(over="ignore"):  # a long double beyond float64: inf, refused below
+            return np.array(array, dtype=np.float64)
+
+    def _mapping_vector(
+        self, values: Mapping[Any, object], what: str, base: FloatArray
+    ) -> FloatArray:
+        """A mapping command (joint name to value) as a new (n,) float64 vector."""
+        index: dict[str, int] = {}
+        for k, name in enumerate(self.joint_names):
+            index[name] = index[name.split("_", 1)[-1]] = k
+        vec = np.array(base, dtype=np.float64)
+        named: dict[int, object] = {}
+        for key, value in values.items():
+            i = index.get(key, -1) if isinstance(key, str) else -1
+            if i < 0:
+                raise UnknownJointError(self.name, what, key, self.joint_names)
+            if i in named:
+                raise CommandError(
+                    f"{self.name} arm: {what} name {self.joint_names[i]} twice "
+                    f"(as {named[i]!r} and {key!r}); name each joint once"
+                )
+            named[i] = key
+            number = real_number(value)
+            if number is None:
+                raise CommandError(self._not_a_number(what, self.joint_names[i], value))
+            vec[i] = number
+        return vec
+
+
+#: what a joint-vector command may be (:meth:`Arm.as_joint_vector`), ``n`` the joints
+ALLOWED_VECTOR = (
+    "{n} real numbers: a sequence, a 1-D array of integers or floats, or a mapping "
+    "from joint names to numbers"
+)
+
+#: numpy dtype kinds of real numbers: signed and unsigned integers, floats
+_REAL_KINDS = frozenset("iuf")
+
+
+def real_number(value: object) -> float | None:
+    """``value`` as a float when it is a real number (an int or float, Python's or
+    numpy's, any :class:`numbers.Real`) and not a bool; else None. An int too large for a
+    float becomes +-inf (refused as not finite)."""
+    if isinstance(value, (bool, np.bool_)) or not isinstance(value, numbers.Real):
+        return None
+    try:
+        return float(value)
+    except OverflowError:  # an int beyond float's range
+        return math.inf if operator.gt(value, 0) else -math.inf
+    except (TypeError, ValueError):
+        return None
+
+
+def describe(value: object) -> str:
+    """A bad value as a message shows it: ``'abc' (str)`` (its repr, cut to 40 characters)."""
+    text = repr(value)
+    if len(text) > 40:
+        text = text[:37] + "..."
+    return f"{text} ({type(value).__name__})"
 
 
 def side_joint_names(side: str, short: Sequence[str] = BAXTER_JOINTS) -> tuple[str, ...]:

@@ -53,7 +53,21 @@ class UnknownNameError(HalError, KeyError):
 
 
 class CommandError(HalError, ValueError):
-    """A command that cannot be executed as given (wrong length, NaN or inf, bad mode)."""
+    """A command that cannot be executed as given (wrong length, NaN or inf, not real
+    numbers, bad mode)."""
+
+
+class UnknownJointError(UnknownNameError, CommandError):
+    """A command that names a joint the arm does not have: both an unknown name (the
+    message lists the valid joints) and a rejected command.
+
+    The message starts with the arm and the command's argument, e.g.
+    ``right arm: joint positions: unknown joint 'right_e7'; valid joints: right_e0, ...``.
+    """
+
+    def __init__(self, arm: str, what: str, name: object, valid: Iterable[str]) -> None:
+        super().__init__("joint", name, valid)
+        self.args = (f"{arm} arm: {what}: {self.args[0]}",)
 
 
 class MocapError(HalError):

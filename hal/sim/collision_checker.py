@@ -1,8 +1,16 @@
-"""Self- and object-collision checking on the robot's URDF collision geometry (coal)."""
+"""Self- and object-collision checking on the robot's URDF collision geometry (coal).
+
+Configurations are checked one at a time (:meth:`CollisionChecker.in_collision`), and the
+straight joint-space segment between two configurations by subdivision
+(:meth:`CollisionChecker.first_collision`), with a bound on how far any point of the
+robot moves along it (:attr:`CollisionChecker.reach`). What the swept check guarantees
+is stated there.
+"""
 
 from __future__ import annotations
 
-from collections.abc import Mapping, Sequence
+import math
+from collections.abc import Iterable, Mapping, Sequence
 from dataclasses import dataclass
 from typing import TYPE_CHECKING
 
@@ -34,6 +42,82 @@ def _pair_indices(geom: pin.GeometryModel) -> list[tuple[int, int]]:
 #: resting on another touches it without colliding
 CONTACT_SLACK = 1e-3
 
+#: Resolution of the swept check (m): along a checked segment, no point of the robot or of
+#: a held object moves more than this between two checked configurations. Chosen below
+#: the thinnest moving part of Baxter's collision model (the 6 mm plate of a finger tip;
+#: the links are 0.06-0.12 m across), so no part of Baxter can pass through an obstacle
+#: between two checked configurations (a held object thinner than this could); a 100 Hz
+#: step of the pour job moves at most 25 mm by the bound (median 1.3 mm, 72 % of the
+#: steps below this), and a step below CLEARANCE takes one check where it is clear.
+RESOLUTION = 0.005
+
+#: Clearance (m) that :meth:`CollisionChecker.is_clear` asks for: every checked pair at
+#: least this much farther apart than it needs to be. Any configuration whose
+#: displacement bound from a clear one is below it is free.
+CLEARANCE = 0.02
+
+_PRISMATIC = frozenset(
+    ("JointModelPX", "JointModelPY", "JointModelPZ", "JointModelPrismaticUnaligned")
+)
+_REVOLUTE = frozenset(
+    ("JointModelRX", "JointModelRY", "JointModelRZ", "JointModelRevoluteUnaligned")
+)
+
+
+def shape_radius(shape: coal.CollisionGeometry) -> float:
+    """The largest distance (m) from a shape's own origin to any of its points (a bound:
+    the farthest corner of its local bounding box)."""
+    shape.computeLocalAABB()
+    box = shape.aabb_local
+    lo, hi = np.asarray(box.min_), np.asarray(box.max_)
+    return float(np.linalg.norm(np.maximum(np.abs(lo), np.abs(hi))))
+
+
+def farthest_points(
+    model: pin.Model, parts: Iterable[tuple[int, float]], far: FloatArray | None = None
+) -> FloatArray:
+    """(njoints,) for each joint, a bound (m) on the distance from its origin to any point
+    it carries, in every configuration: the parts on its subtree (the links after it, their
+    fingers, held objects), given as (joint a part is fixed to, largest distance in m from
+    that joint's origin to a point of the part), carried up the chain by the triangle
+    inequality; ``far``: bounds to extend (a copy is returned)."""
+    out = np.zeros(model.njoints) if far is None else np.array(far)
+    for joint, distance in parts:
+        j = joint
+        while j > 0:
+            out[j] = max(out[j], distance)
+            distance += float(np.linalg.norm(model.jointPlacements[j].translation))
+            jm = model.joints[j]
+            if jm.shortname() in _PRISMATIC:
+                lo, hi = model.lowerPositionLimit[jm.idx_q], model.upperPositionLimit[jm.idx_q]
+                distance += max(abs(float(lo)), abs(float(hi)))
+            j = model.parents[j]
+    return out
+
+
+def configuration_reach(model: pin.Model, far: FloatArray) -> FloatArray:
+    """(nq,) how far a unit of each configuration coordinate can move a point: for a
+    revolute joint the bound ``far`` (:func:`farthest_points`) of its distance to what it
+    carries (m/rad), for a prismatic joint 1 (m/m). Along a straight joint-space segment
+    from ``q0`` to ``q1`` every point then moves at most ``sum(|q1 - q0| * reach)`` m (its
+    speed is at most the sum of the joints' terms).
+
+    Raises:
+        HalError: the model has a joint that is neither revolute nor prismatic.
+    """
+    reach = np.zeros(model.nq)
+    for j in range(1, model.njoints):
+        jm = model.joints[j]
+        kind = jm.shortname()
+        if kind not in _PRISMATIC and kind not in _REVOLUTE:
+            raise HalError(
+                f"joint {model.names[j]!r} is a {kind}; the swept collision check takes "
+                "revolute and prismatic joints"
+            )
+        reach[jm.idx_q] = 1.0 if kind in _PRISMATIC else far[j]
+    reach.flags.writeable = False
+    return reach
+
 
 @dataclass(frozen=True)
 class CollisionObject:
@@ -63,6 +147,11 @@ class CollisionChecker:
     against the other objects when one of the two is held (free objects do not move in a
     kinematic world); an object held by a joint is never checked against that arm's
     hand and fingers. Object pairs allow :data:`CONTACT_SLACK` of contact.
+
+    Besides the check of one configuration (:meth:`in_collision`, the pairs by name:
+    :meth:`colliding_pairs`), the straight joint-space segment between two configurations
+    is checked by subdivision (:meth:`first_collision`), and a configuration can be checked
+    with a clearance (:meth:`is_clear`).
 
     Args:
         model: the robot's Pinocchio model.
@@ -94,6 +183,23 @@ class CollisionChecker:
         self.data = model.createData()
         self._broad_data = model.createData()
         self._robot_joints = [g.parentJoint for g in robot.geometryObjects]
+        self._robot_far = farthest_points(
+            model,
+            [
+                (
+                    g.parentJoint,
+                    float(np.linalg.norm(g.placement.translation)) + shape_radius(g.geometry),
+                )
+                for g in robot.geometryObjects
+            ],
+        )
+        #: (nq,) displacement bound per configuration coordinate (:func:`configuration_reach`)
+        #: of the robot and the objects it holds (updated by :meth:`set_objects`)
+        self.reach = configuration_reach(model, self._robot_far)
+        #: counts the changes of the objects (a configuration found free before a change
+        #: may collide after it)
+        self.version = 0
+        self._clear_data = model.createData()
         self._object_names: list[str] | None = None
         self._object_shapes: list[object] = []
         self.set_objects(objects)
@@ -125,7 +231,7 @@ class CollisionChecker:
         joints = self._robot_joints + [o.joint for o in objects]
         names = self.names
         slack = slack or {}
-        datas = (self.geom_data, self._broad_geom_data)
+        datas = (self.geom_data, self._broad_geom_data, self._clear_geom_data)
         for index, i, j in self._object_pairs:  # i < j, j an object
             obj = objects[j - n_robot]
             if i < n_robot:  # against the robot: not what it may touch, not its own body
@@ -147,14 +253,25 @@ class CollisionChecker:
                     other.shape, coal.BVHModelBase
                 ):
                     margin = 0.0  # coal takes no negative margin for a mesh: exact contact
-                for gd in datas:
+                for gd in datas[:2]:
                     gd.collisionRequests[index].security_margin = margin
+                self._clear_geom_data.collisionRequests[index].security_margin = margin + CLEARANCE
             for gd in datas:
                 if gd.activeCollisionPairs[index] != active:
                     if active:
                         gd.activateCollisionPair(index)
                     else:
                         gd.deactivateCollisionPair(index)
+
+        held = [
+            (o.joint, float(np.linalg.norm(o.pose[:3, 3])) + shape_radius(o.shape))
+            for o in objects
+            if o.joint != 0
+        ]
+        self.reach = configuration_reach(
+            self.model, farthest_points(self.model, held, self._robot_far)
+        )
+        self.version += 1
 
     def _build(self, objects: Sequence[CollisionObject]) -> None:
         """The collision model with ``objects`` and every pair they can take part in."""
@@ -189,6 +306,12 @@ class CollisionChecker:
         # step) takes 15 and the pair-by-pair loop 105 (benchmarks/hal_step.py).
         self._broad_geom_data = pin.GeometryData(geom)
         self._broad = BROAD_PHASE(model, geom, self._broad_geom_data)
+        # the same with every pair's margin grown by CLEARANCE (set_objects sets the
+        # objects' pairs): a pair closer than that counts as colliding
+        self._clear_geom_data = pin.GeometryData(geom)
+        for request in self._clear_geom_data.collisionRequests:
+            request.security_margin = CLEARANCE
+        self._clear_broad = BROAD_PHASE(model, geom, self._clear_geom_data)
 
     def geometry_names_on(self, joints: set[int]) -> frozenset[str]:
         """Names of the robot geometries fixed to any of ``joints``."""
@@ -213,6 +336,48 @@ class CollisionChecker:
     def in_collision(self, q: FloatArray) -> bool:
         """Whether configuration ``q`` (the model's full nq vector) collides anywhere."""
         return bool(pin.computeCollisions(self.model, self._broad_data, self._broad, q, True))
+
+    def is_clear(self, q: FloatArray) -> bool:
+        """Whether every checked pair at ``q`` is at least :data:`CLEARANCE` farther apart
+        than it needs to be (then so is nothing at a configuration whose
+        :meth:`displacement_bound` from ``q`` is below :data:`CLEARANCE`: it is free)."""
+        return not pin.computeCollisions(self.model, self._clear_data, self._clear_broad, q, True)
+
+    def displacement_bound(self, q0: FloatArray, q1: FloatArray) -> float:
+        """Bound (m) on how far any point of the robot or of a held object moves, relative
+        to any other, along the straight joint-space segment from ``q0`` to ``q1``:
+        ``sum(|q1 - q0| * reach)`` (:func:`configuration_reach`)."""
+        return float(np.abs(np.subtract(q1, q0)) @ self.reach)
+
+    def first_collision(self, q0: FloatArray, q1: FloatArray, bound: float) -> FloatArray | None:
+        """The first configuration found in collision on the straight joint-space segment
+        from ``q0`` (free, not checked again) to ``q1`` (nq,), or None: the segment is free
+        to the resolution below. ``bound``: its :meth:`displacement_bound`.
+
+        The segment is cut into ``k = ceil(bound / RESOLUTION)`` equal steps and the
+        configuration at the end of each is checked, ``q1`` last; when ``k > 1`` and
+        ``bound < CLEARANCE``, first ``q1`` with the clearance (:meth:`is_clear`): if it
+        is clear, the whole segment is free (one check instead of ``k``).
+
+        Guaranteed: between two checked configurations no point of the robot or of a held
+        object moves more than :data:`RESOLUTION` relative to any other, so a collision on
+        the segment is missed only if, at a checked configuration found free, the two parts
+        were within ``RESOLUTION / 2`` of each other, and no part thicker than
+        :data:`RESOLUTION` (every moving part of Baxter) passes through an obstacle
+        unseen. A segment found free through the clearance is free everywhere (no
+        resolution). The bound is conservative: it sums every joint's worst case.
+        """
+        k = math.ceil(bound / RESOLUTION)
+        if k <= 1:
+            return q1 if self.in_collision(q1) else None
+        if bound < CLEARANCE and self.is_clear(q1):
+            return None
+        step = np.subtract(q1, q0) * (1.0 / k)
+        for i in range(1, k + 1):
+            q = q1 if i == k else q0 + step * i
+            if self.in_collision(q):
+                return q
+        return None
 
     def in_collision_pairwise(self, q: FloatArray) -> bool:
         """:meth:`in_collision` by testing every pair in turn (no broad phase)."""

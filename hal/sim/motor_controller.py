@@ -3,9 +3,27 @@
 Per step and arm: the command becomes a joint velocity (velocity mode: the last command,
 or zero once it is older than the timeout; position modes: toward the target at a limited
 speed), velocities are clipped to the URDF limits, positions to the joint limits, and a
-configuration that collides is refused for the arm that causes it. Each of these is
-reported on the robot's event bus when it starts and at most once a second while it
-lasts, so a log shows every episode without a flood of identical lines.
+motion that collides anywhere along the step is refused for the arm that causes it. Each
+of these is reported on the robot's event bus when it starts and at most once a second
+while it lasts, so a log shows every episode without a flood of identical lines.
+
+Collisions. A step moves the arms along the straight joint-space segment from the last
+configuration to the new one (constant velocity over the step). The segment is checked
+(:meth:`~hal.sim.collision_checker.CollisionChecker.first_collision`): one check of the new
+configuration when no point moves more than
+:data:`~hal.sim.collision_checker.RESOLUTION` (the normal case at 100 Hz), else checks
+spaced by that resolution, so a large step (a low rate, a raw position target) cannot
+jump through an obstacle. A refused arm stays where it was, and where it was is free: so
+the arms' motion never ends a step in collision, whatever the rate. (Only what is not an
+arm motion can put the robot in collision: a teleport, an object moved onto it, fingers
+closing on an object they cannot grasp; from there the arms' motion is refused.)
+
+``collision_every`` n > 1 lets the check be skipped, but only where it is provably not
+needed: when a check finds the new configuration clear by
+:data:`~hal.sim.collision_checker.CLEARANCE` (every pair that much farther apart than it
+must be), the next n - 1 steps are not checked while their displacement bound from that
+configuration stays below the clearance (they are then free, all along their segments);
+anything else is checked as with n = 1. Near an obstacle every step is checked.
 """
 
 from __future__ import annotations
@@ -16,6 +34,8 @@ import numpy as np
 
 from hal.arm import ControlMode, FloatArray
 from hal.events import Event, EventBus, EventKind
+from hal.exceptions import HalError
+from hal.sim.collision_checker import CLEARANCE, RESOLUTION
 
 if TYPE_CHECKING:
     from hal.sim.collision_checker import CollisionChecker
@@ -52,6 +72,9 @@ class MotorController:
         events: where events go.
         velocity_timeout: s after which an unrenewed velocity command counts as zero.
         collisions: the collision checker, or None to move without checking.
+        collision_every: up to ``collision_every - 1`` steps in a row go unchecked while a
+            clearance certificate holds (see the module docstring); 1: check every step
+            that moves.
     """
 
     def __init__(
@@ -61,11 +84,23 @@ class MotorController:
         events: EventBus,
         velocity_timeout: float,
         collisions: CollisionChecker | None,
+        collision_every: int = 1,
     ) -> None:
+        if collision_every < 1:
+            raise HalError(f"collision_every must be at least 1, got {collision_every}")
         self.arms = arms
         self.events = events
         self.velocity_timeout = velocity_timeout
         self.collisions = collisions
+        self.collision_every = collision_every
+        self._moved = np.zeros(nq)  # scratch of the displacement bound
+        # the clearance certificate (collision_every > 1): a configuration found clear,
+        # the checker's version then (-1: none), steps skipped since, steps until the
+        # next attempt after one that failed
+        self._clear_at = np.zeros(nq)
+        self._clear_version = -1
+        self._skipped = 0
+        self._clear_retry = 0
         self._timeout_s = velocity_timeout + 1e-9
         self._zeros7 = np.zeros(7)
         self._zeros7.flags.writeable = False
@@ -84,32 +119,78 @@ class MotorController:
         self._limit_active = False
         self._collision_active = False
         self._neg_vmax = {arm.name: -arm.velocity_limit for arm in arms}
-        self._ranges = [(arm.sl.start, arm.sl.stop) for arm in arms]
 
     # -- one step ------------------------------------------------------------------------
-    def next_configuration(
-        self, q: FloatArray, dt: float, now: float, check_collisions: bool
-    ) -> FloatArray:
+    def next_configuration(self, q: FloatArray, dt: float, now: float) -> FloatArray:
         """The configuration after ``dt`` s from ``q`` (nq,), all safety rules applied."""
         dq = self._dq
         for arm in self.arms:
             dq[arm.sl] = self._arm_velocity(arm, q, dt, now)
         q_next = q + dq * dt
         q_new = np.minimum(np.maximum(q_next, self._lower), self._upper)
-        new = q_new.tolist()
-        if self._limit_active or new != q_next.tolist():
+        if self._limit_active or q_new.tolist() != q_next.tolist():
             self._limit_events(q_new, q_next, now)
-        if self.collisions is None or not check_collisions:
+        checker = self.collisions
+        if checker is None:
             return q_new
-        old = q.tolist()
-        moved = [arm for arm, (a, b) in zip(self.arms, self._ranges) if new[a:b] != old[a:b]]
-        if moved and self.collisions.in_collision(q_new):
-            return self._refuse_colliding(q, q_new, moved, now)
+        moved = self._moved  # in place: this runs every step
+        np.subtract(q_new, q, out=moved)
+        np.abs(moved, out=moved)
+        bound = moved.dot(checker.reach)  # m, see CollisionChecker.displacement_bound
+        if bound == 0.0:  # no arm moves (the fingers and the head do not move here)
+            hit = None
+        elif self.collision_every > 1:
+            hit = self._check_sparsely(q, q_new, bound)
+        elif bound <= RESOLUTION:  # the normal case: one check
+            hit = q_new if checker.in_collision(q_new) else None
+        else:
+            hit = checker.first_collision(q, q_new, bound)
+        if hit is not None:
+            return self._refuse_colliding(q, q_new, hit, now)
         if self._collision_active:
             self._collision_active = False
             for arm in self.arms:
                 self._throttles[(arm.name, EventKind.COLLISION_REFUSED)].active = False
         return q_new
+
+    def _check_sparsely(self, q: FloatArray, q_new: FloatArray, bound: float) -> FloatArray | None:
+        """:meth:`next_configuration`'s check with ``collision_every > 1``: the first
+        configuration in collision on the step's segment from ``q`` to ``q_new``, or None;
+        no check while the clearance certificate covers both ends (up to
+        ``collision_every - 1`` steps in a row)."""
+        checker = self.collisions
+        assert checker is not None
+        if (
+            self._clear_version == checker.version
+            and self._skipped < self.collision_every - 1
+            and self._in_clear_ball(q_new)
+            and self._in_clear_ball(q)
+        ):  # the segment lies in the ball (it is convex): free
+            self._skipped += 1
+            return None
+        if self._clear_retry > 0:
+            self._clear_retry -= 1
+        elif bound < CLEARANCE:
+            if checker.is_clear(q_new):  # the segment lies in q_new's ball: free
+                np.copyto(self._clear_at, q_new)
+                self._clear_version = checker.version
+                self._skipped = 0
+                return None
+            self._clear_retry = self.collision_every - 1  # near something: check each step
+        self._clear_version = -1
+        if bound <= RESOLUTION:
+            return q_new if checker.in_collision(q_new) else None
+        return checker.first_collision(q, q_new, bound)
+
+    def _in_clear_ball(self, q: FloatArray) -> bool:
+        """Whether ``q``'s displacement bound from the certificate's configuration is below
+        :data:`CLEARANCE` (then ``q`` is free: see CollisionChecker.is_clear)."""
+        checker = self.collisions
+        assert checker is not None
+        moved = self._moved
+        np.subtract(q, self._clear_at, out=moved)
+        np.abs(moved, out=moved)
+        return bool(moved.dot(checker.reach) < CLEARANCE)
 
     def _arm_velocity(self, arm: SimArm, q: FloatArray, dt: float, now: float) -> FloatArray:
         """The joint velocity applied for ``arm`` this step, in rad/s."""
@@ -179,17 +260,21 @@ class MotorController:
         self._limit_active = active
 
     def _refuse_colliding(
-        self, q_old: FloatArray, q_new: FloatArray, moved: list[SimArm], now: float
+        self, q_old: FloatArray, q_new: FloatArray, hit: FloatArray, now: float
     ) -> FloatArray:
-        """``q_new`` with the motion of the arm(s) causing the collision undone."""
-        assert self.collisions is not None
-        pairs = self.collisions.colliding_pairs(q_new)
+        """``q_new`` with the motion of the arm(s) causing the collision undone (they stay
+        at ``q_old``); ``hit``: a configuration in collision on the step's segment."""
+        checker = self.collisions
+        assert checker is not None
+        pairs = checker.colliding_pairs(hit)
+        moved = [arm for arm in self.arms if q_new[arm.sl].tolist() != q_old[arm.sl].tolist()]
         refused = []
         if len(moved) == 2:  # blame an arm whose own motion collides
             for arm in moved:
                 solo = q_old.copy()
                 solo[arm.sl] = q_new[arm.sl]
-                if self.collisions.in_collision(solo):
+                bound = checker.displacement_bound(q_old, solo)
+                if checker.first_collision(q_old, solo, bound) is not None:
                     refused.append(arm)
         if not refused:  # only their motion together collides: stop both
             refused = list(moved)

@@ -10,7 +10,15 @@ import numpy as np
 import pinocchio as pin
 from numpy.typing import ArrayLike
 
-from hal.arm import Arm, ControlMode, FloatArray, JointState, side_joint_names
+from hal.arm import (
+    Arm,
+    ControlMode,
+    FloatArray,
+    JointState,
+    describe,
+    real_number,
+    side_joint_names,
+)
 from hal.events import Event, EventKind
 from hal.exceptions import CommandError, HalError
 
@@ -102,18 +110,28 @@ class SimArm(Arm):
         return np.array(self._robot.q[self.sl])
 
     # -- commands ----------------------------------------------------------------------
-    def _reject(self, err: CommandError) -> CommandError:
+    def reject(self, err: CommandError) -> None:
+        """Refuse a command: hold the arm where it is (velocity zero, position target the
+        current position) and report ``err`` (a ``command_rejected`` event)."""
         self.stop()
         self._robot.events.emit(
             Event(self._robot.time, EventKind.COMMAND_REJECTED, self.name, str(err))
         )
-        return err
 
     def set_joint_positions(self, q: ArrayLike | Mapping[str, float], raw: bool = False) -> None:
+        # a mapping changes some joints of the position target; under velocity control
+        # the last target is stale: the others hold where they are
+        base = self.q if self._mode is ControlMode.VELOCITY else self.target
         try:
-            target = self.as_joint_vector(q, "joint positions", self.target)
+            target = self.as_joint_vector(q, "joint positions", base)
+            if not isinstance(raw, (bool, np.bool_)):
+                raise CommandError(
+                    f"{self.name} arm: raw (the position mode) must be True or False, "
+                    f"got {describe(raw)}"
+                )
         except CommandError as err:
-            raise self._reject(err) from None
+            self.reject(err)
+            raise
         clipped = np.clip(target, self._lower, self._upper)
         if np.any(clipped != target):
             bad = [self.joint_names[i] for i in np.flatnonzero(clipped != target)]
@@ -143,16 +161,23 @@ class SimArm(Arm):
             try:
                 command = self.as_joint_vector(dq, "joint velocities", np.zeros(7))
             except CommandError as err:
-                raise self._reject(err) from None
+                self.reject(err)
+                raise
         self.velocity_command = command
         self.velocity_stamp = self._robot.time
         self.timed_out = False
         self._mode = ControlMode.VELOCITY
 
     def set_position_speed(self, ratio: float) -> None:
-        if not (0.0 < ratio <= 1.0) or not np.isfinite(ratio):
-            raise CommandError(f"{self.name} arm: position speed must be in (0, 1], got {ratio}")
-        self.position_speed = float(ratio)
+        value = real_number(ratio)
+        if value is None or not 0.0 < value <= 1.0:  # NaN fails the comparison too
+            err = CommandError(
+                f"{self.name} arm: position speed (ratio) must be a real number in (0, 1] "
+                f"(a fraction of the velocity limits), got {describe(ratio)}"
+            )
+            self.reject(err)
+            raise err
+        self.position_speed = value
 
     def stop(self) -> None:
         self.target = self.q

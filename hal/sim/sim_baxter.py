@@ -10,6 +10,7 @@ from typing import Literal
 
 import numpy as np
 import pinocchio as pin
+from numpy.typing import ArrayLike
 from pydantic import Field
 
 from hal.arm import Arm, FloatArray
@@ -51,8 +52,10 @@ class SimBaxterConfig:
         velocity_timeout: a velocity command not renewed within this many s decays to 0
             (Baxter's motor controller does the same; 0.2 s on the real robot).
         check_collisions: refuse motions that collide (arms, torso, head, pedestal and
-            the scene's objects).
-        collision_every: check every n-th step (1: every step).
+            the scene's objects), anywhere along a step.
+        collision_every: n > 1 lets up to n - 1 steps in a row go unchecked, but only
+            while a clearance certificate proves them free (far from everything; see
+            :mod:`hal.sim.motor_controller`); a step never ends in collision either way.
         q_left, q_right: initial joint positions in rad.
     """
 
@@ -74,7 +77,12 @@ class SimBaxterParams(RobotParams):
         0.2, gt=0.0, le=5.0, description="s after which an unrenewed velocity command stops"
     )
     check_collisions: bool = Field(True, description="refuse motions that collide")
-    collision_every: int = Field(1, ge=1, le=10, description="check every n-th control step")
+    collision_every: int = Field(
+        1,
+        ge=1,
+        le=10,
+        description="skip up to n-1 collision checks in a row where a clearance proves them free",
+    )
     initial: dict[Literal["left", "right"], Joints7] = Field(
         {}, description="start joint positions per arm, rad (default: the framework's)"
     )
@@ -92,8 +100,10 @@ class SimBaxter(Robot):
        position mode at the full limits;
     2. velocities beyond the URDF's limits are clipped (``velocity_clipped`` event);
     3. the new positions are kept inside the joint limits (``position_clipped`` event);
-    4. if the new configuration collides, the offending arm's motion is refused and it
-       holds still (``collision_refused`` event naming the geometry pairs).
+    4. if the step's motion collides anywhere along its joint-space segment (checked by
+       subdivision for large steps, :mod:`hal.sim.motor_controller`), the offending arm's
+       motion is refused and it holds still (``collision_refused`` event naming the
+       geometry pairs).
 
     Then the grippers move and the world follows (held objects, world plug-ins).
 
@@ -111,6 +121,9 @@ class SimBaxter(Robot):
         c = self.config
         if not c.rate_hz > 0:
             raise HalError(f"rate_hz must be positive, got {c.rate_hz}")
+        every = c.collision_every
+        if isinstance(every, bool) or not isinstance(every, (int, np.integer)) or every < 1:
+            raise HalError(f"collision_every must be an integer of at least 1, got {every!r}")
         self.model = load_model()
         self.data = self.model.createData()
         self.scratch_data = self.model.createData()
@@ -157,7 +170,6 @@ class SimBaxter(Robot):
             (side, fid, self._arms[side].sl) for side, fid in self._gripper_fids.items()
         ]
         self._gripper_keys: dict[str, bytes] = {}
-        self._collision_every = c.collision_every
         self._gripper_list = list(self._grippers.values())
         self._gripper_snapshot_at = -1
         self._grippers_snapshot: Mapping[str, GripperSnapshot] = MappingProxyType({})
@@ -170,7 +182,12 @@ class SimBaxter(Robot):
             CollisionChecker(self.model) if c.check_collisions else None
         )
         self.controller = MotorController(
-            self._arm_list, self.model.nq, self.events, c.velocity_timeout, self.collisions
+            self._arm_list,
+            self.model.nq,
+            self.events,
+            c.velocity_timeout,
+            self.collisions,
+            c.collision_every,
         )
         self._update_kinematics()
         if scene is not None:
@@ -403,12 +420,34 @@ class SimBaxter(Robot):
         return self._snapshot
 
     # -- simulation-only helpers -------------------------------------------------------
-    def teleport(self, side: str, q: Sequence[float]) -> None:
-        """Put arm ``side`` at ``q`` at once, without a command (tests, set-up)."""
+    def teleport(self, side: str, q: ArrayLike | Mapping[str, float]) -> None:
+        """Put arm ``side`` at ``q`` at once, without a command (tests, set-up).
+
+        Collisions are not checked (a test may set up a state no motion could reach);
+        from a configuration in collision, motion is refused.
+
+        Raises:
+            UnknownNameError: no arm ``side``.
+            CommandError: ``q`` is not what :meth:`~hal.arm.Arm.as_joint_vector` allows
+                or is outside the joint limits; the arm stays where it is and holds (a
+                ``command_rejected`` event).
+        """
         arm = self.sim_arm(side)
-        vec = arm.as_joint_vector(q, "joint positions", arm.q)
-        if np.any(vec < arm.lower) or np.any(vec > arm.upper):
-            raise CommandError(f"{side} arm: teleport target outside the joint limits")
+        try:
+            vec = arm.as_joint_vector(q, "teleport target", arm.q)
+            outside = (vec < arm.lower) | (vec > arm.upper)
+            if outside.any():
+                joints = ", ".join(
+                    f"{arm.joint_names[i]} {vec[i]:.4g} not in [{arm.lower[i]:.4g}, "
+                    f"{arm.upper[i]:.4g}]"
+                    for i in np.flatnonzero(outside)
+                )
+                raise CommandError(
+                    f"{side} arm: teleport target outside the joint limits ({joints} rad)"
+                )
+        except CommandError as err:
+            arm.reject(err)
+            raise
         self.q = self.q.copy()  # snapshots keep the old vector
         self.q[arm.idx_q] = vec
         arm.target = vec.copy()
@@ -426,8 +465,7 @@ class SimBaxter(Robot):
             self._sync_collision_objects()
         q_old = self.q
         self._step_count += 1
-        check = self._step_count % self._collision_every == 0
-        q_new = self.controller.next_configuration(q_old, dt, self._time, check)
+        q_new = self.controller.next_configuration(q_old, dt, self._time)
         if q_new is q_old:
             q_new = q_old.copy()
         vel = (q_new - q_old) * (1.0 / dt)
