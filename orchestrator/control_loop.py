@@ -96,6 +96,7 @@ class ControlLoop:
         self.check_records: list[CheckRecord] = []
         self.ticks: Signal[ControlLoop] = Signal()
         self._should_stop: Callable[[], str | None] | None = None
+        self._end: Ending | None = None  # an observer's end_run, until the state ends
         self.machine.subscribe(self._on_transition)
         self.active: StateRunner | None = None
         self._enter(self.task.initial)
@@ -148,6 +149,8 @@ class ControlLoop:
             self._take(self.robot.snapshot())
             self._notify_tick()
             reason = self._should_stop() if self._should_stop is not None else None
+            if self._end is not None:
+                reason = self._end.reason
             if reason:
                 raise TeachingInterrupted(reason)
 
@@ -162,6 +165,9 @@ class ControlLoop:
             on_step,
             {"task": self.task.name, "state": state.name},
         )
+        end = self._end
+        if end is not None:  # stopped by an observer: the state ends with its outcome
+            return end if outcome == INTERRUPTED else Ending(end.outcome, f"{end.reason}; {reason}")
         return Ending(outcome, reason)
 
     # -- the loop ------------------------------------------------------------------------
@@ -179,9 +185,12 @@ class ControlLoop:
         self.resolver.update(snapshot)
 
     def tick(self) -> None:
-        """One control period."""
+        """One control period (none after :meth:`end_run`: the active state ends)."""
         active = self.active
         if active is None:
+            return
+        if self._end is not None:
+            self.end_state(self._end)
             return
         ending = active.update()
         if ending is not None:
@@ -214,6 +223,21 @@ class ControlLoop:
         """Stop the arms and end in the default failure outcome (Ctrl-C)."""
         if self.active is not None:
             self.end_state(Ending(INTERRUPTED, reason))
+        for arm in self.robot.arms.values():
+            arm.stop()
+
+    def end_run(self, outcome: str, reason: str) -> None:
+        """Stop the arms now and end the run with ``outcome`` at the next tick: the active
+        state ends with it, and the machine goes to its default failure final (as
+        :meth:`interrupt` does with ``interrupted``). What an observer calls when the run
+        cannot go on, e.g. the log's writer failed (``log_error``) or the log is full
+        (``log_full``); the first call counts."""
+        if self._end is None and not self.finished:
+            events = self.machine.machine.events
+            if outcome not in events:  # an outcome no state names: the default failure
+                for name in self.task.states:
+                    self.machine.machine.add_transition(outcome, name, self.machine.default_failure)
+            self._end = Ending(outcome, reason)
         for arm in self.robot.arms.values():
             arm.stop()
 

@@ -11,16 +11,18 @@ from __future__ import annotations
 import json
 import logging
 import multiprocessing
+import os
 import signal
 import sys
 from collections.abc import Callable
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from datetime import datetime, timezone
 from pathlib import Path
 from types import FrameType
 from typing import Any
 
 from orchestrator.control_loop import ControlLoop, RunResult
+from orchestrator.logging.log_batch import LOG_ERROR, LogWriterError
 from orchestrator.schema.loader import LoadedTask
 from orchestrator.schema.validation import check_goals
 from orchestrator.skill_runner import train_runners
@@ -39,10 +41,36 @@ def package_version() -> str:
         return "unknown"
 
 
+def log_dir(loaded: LoadedTask) -> Path:
+    """The folder of ``logging.dir``, relative to the task file like every path in it,
+    normalised (``tasks/../logs`` is ``logs``): relative to the working dir when it is
+    under it, else absolute."""
+    folder = (loaded.base_dir / loaded.task.logging.dir).resolve()
+    try:
+        return folder.relative_to(Path.cwd().resolve())
+    except (ValueError, OSError):  # not under it (or no working dir any more)
+        return folder
+
+
 def default_log_path(loaded: LoadedTask) -> Path:
-    """``<logging.dir>/<task>-<UTC timestamp>.mcap`` (dir relative to the working dir)."""
+    """``<logging.dir>/<task>-<UTC timestamp>.mcap`` (see :func:`log_dir`).
+
+    Raises:
+        LogPathError: the task's name would take the file out of ``logging.dir`` (a
+            ``/`` in it) or is not a file name.
+    """
+    from orchestrator.logging.mcap_logger import LogPathError
+
     stamp = datetime.now(timezone.utc).strftime("%Y%m%dT%H%M%S%fZ")
-    return Path(loaded.task.logging.dir) / f"{loaded.task.name}-{stamp}.mcap"
+    name = f"{loaded.task.name}-{stamp}.mcap"
+    folder = log_dir(loaded)
+    separators = {os.sep, os.altsep or os.sep, "\0"}
+    if any(c in name for c in separators):
+        raise LogPathError(
+            f"the task's name {loaded.task.name!r} would put its log outside logging.dir"
+            f" ({folder}); name the task without '/' or give --log FILE"
+        )
+    return folder / name
 
 
 @dataclass
@@ -101,48 +129,68 @@ def run_task(
 ) -> tuple[RunResult, Path | None]:
     """Run ``loaded`` once; returns the result and the log's path (None: no log).
 
+    The log's path is checked first, before anything is built, and locked before the
+    first byte is written (another run writing it: refused at once). A log that fails
+    during the run (a full disk, a killed writer process) or reaches its size limit ends
+    it through the machine's failure final with the outcome ``log_error`` or
+    ``log_full``, the reason naming the file; a write that fails after the job's final
+    outcome (the summary) makes the result ``log_error``.
+
     Args:
         seed: draws the world from the file's ranges (None: the nominal world).
         log_path: where to write the MCAP log; ``""`` disables logging; None: default.
         on_loop: called with the control loop before the first tick (progress display).
         live_port: serve the run to Foxglove over WebSocket on this loopback port (the
             log's messages, as they are written; pair it with ``realtime``).
+
+    Raises:
+        LogPathError: the log path cannot be written, or another run writes it.
     """
-    from orchestrator.logging.mcap_logger import McapLogger
+    from orchestrator.logging.mcap_logger import LogLock, McapLogger, check_log_path
 
     task = loaded.task
+    path = None if log_path == "" else Path(log_path or default_log_path(loaded))
+    if path is not None:
+        check_log_path(path)  # a bad path fails before anything is built; nothing written
     scene = draw_scene(loaded, seed)
     robot = build_robot_in(loaded, scene)
     check_goals(loaded, robot)  # the checks of --validate, on the robot that runs
     runners = train_runners(loaded)
     loop = ControlLoop(loaded, robot, runners)
     logger = None
-    path = None if log_path == "" else Path(log_path or default_log_path(loaded))
     if path is not None:
-        info = {
-            "task": task.name,
-            "task_file": str(loaded.path),
-            "seed": seed,
-            "version": package_version(),
-            "world": scene.draw_record(),
-            "rate_hz": robot.rate_hz,
-            "argv": argv if argv is not None else sys.argv,
-            "started": datetime.now(timezone.utc).isoformat(),
-        }
-        # the log's formatting and writing go to a forked process on the other core; a
-        # world of a sweep (a pool worker) keeps them inline: every core runs a world
-        in_worker = multiprocessing.parent_process() is not None
-        logger = McapLogger.from_task(
-            path,
-            loop,
-            info,
-            task.logging,
-            writer="inline" if in_worker else "process",
-            live_port=live_port,
-        )
+        lock = LogLock.take(path)  # before the first byte; held until the file is finished
+        try:
+            info = {
+                "task": task.name,
+                "task_file": str(loaded.path),
+                "seed": seed,
+                "version": package_version(),
+                "world": scene.draw_record(),
+                "rate_hz": robot.rate_hz,
+                "argv": argv if argv is not None else sys.argv,
+                "started": datetime.now(timezone.utc).isoformat(),
+            }
+            # the log's formatting and writing go to a forked process on the other core; a
+            # world of a sweep (a pool worker) keeps them inline: every core runs a world
+            in_worker = multiprocessing.parent_process() is not None
+            logger = McapLogger.from_task(
+                path,
+                loop,
+                info,
+                task.logging,
+                writer="inline" if in_worker else "process",
+                live_port=live_port,
+                lock=lock,  # the logger's from here on (released when the file is done)
+            )
+        except BaseException:
+            if logger is None:
+                lock.release()
+            raise
     stop = _StopFlag()
     stop.install()
     result: RunResult | None = None
+    late: LogWriterError | None = None  # a failure found when the file was finished
     try:
         if logger is not None:  # in the try: a failure here still finishes the log
             logger.attach(f"task/{loaded.path.name}", "application/yaml", loaded.text.encode())
@@ -155,7 +203,6 @@ def run_task(
         if on_loop is not None:
             on_loop(loop)
         result = loop.run(realtime=realtime, should_stop=stop)
-        return result, path
     except BaseException as err:
         if logger is not None:
             logger.close(loop.result(), error=f"{type(err).__name__}: {err}")
@@ -164,7 +211,25 @@ def run_task(
         stop.restore()
         if logger is not None:
             if result is not None:
-                logger.close(result)
+                try:
+                    logger.close(result)
+                except LogWriterError as err:
+                    late = err
             logger.reap()  # the writer process's exit, after the finished file
             if path is not None and task.logging.format == "ros2":
-                write_ros2_bag(path)
+                if logger.failure is None and late is None:
+                    write_ros2_bag(path)
+                else:
+                    log.warning("no ROS 2 bag of %s: the log was not finished", path)
+    assert result is not None
+    failure = late if late is not None else logger.failure if logger is not None else None
+    ending = loop.last_ending
+    if failure is not None and failure.outcome == LOG_ERROR:
+        if ending is None or ending.outcome != LOG_ERROR:  # found after the job's final
+            result = replace(
+                result,
+                outcome=LOG_ERROR,
+                success=False,
+                reason=f"{failure} (the job had ended: {result.outcome}, {result.reason})",
+            )
+    return result, path

@@ -88,7 +88,7 @@ final:
   failed: failure
 
 logging:
-  dir: logs
+  dir: ../logs                      # relative to this file: the repository's logs/
   telemetry_hz: 100
   world_hz: 20
   links_hz: 10

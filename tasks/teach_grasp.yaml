@@ -35,4 +35,4 @@ final:
   done: success
   failed: failure
 
-logging: {dir: logs, telemetry_hz: 50, world_hz: 10, links_hz: 10}
+logging: {dir: ../logs, telemetry_hz: 50, world_hz: 10, links_hz: 10}

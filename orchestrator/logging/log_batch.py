@@ -31,8 +31,51 @@ STRING, WORLD, WORLD_LAYOUT, LINKS, EVENT, TRANSITION, ATTACH, FLUSH, CLOSE = ra
 _LENGTHS = struct.Struct("<QQ")
 
 
+#: the outcomes a run ends with when its log cannot go on: a write failed (a full disk, a
+#: killed writer process), the log reached its size limit
+LOG_ERROR, LOG_FULL = "log_error", "log_full"
+
+
 class LogWriterError(OrchestratorError):
-    """The log's writer could not start or failed (its process died)."""
+    """The log's writer could not start or failed (a write error, its process died).
+
+    Attributes:
+        outcome: what the run ends with (:data:`LOG_ERROR`).
+    """
+
+    outcome = LOG_ERROR
+
+
+class LogFullError(LogWriterError):
+    """The log reached its size limit; the writer goes on (the run's end, the ``result``
+    and the summary are still written)."""
+
+    outcome = LOG_FULL
+
+
+def write_error(path: object, err: BaseException) -> str:
+    """One line: the log ``path`` could not be written (``err``) and what is kept."""
+    if isinstance(err, OSError) and err.errno is not None:
+        what = f"[Errno {err.errno}] {err.strerror}"
+    else:
+        what = f"{type(err).__name__}: {err}" if str(err) else type(err).__name__
+    return f"cannot write the log {path}: {what}; {kept(path)}"
+
+
+def kept(path: object) -> str:
+    """What a log cut short still holds, and how to rebuild it."""
+    return (
+        "messages up to the last flush are kept "
+        f"(`task-log recover {path} -o FIXED.mcap` rebuilds an indexed file)"
+    )
+
+
+def full_message(path: object, max_bytes: int) -> str:
+    """One line: the log ``path`` reached ``max_bytes``."""
+    return (
+        f"the log {path} reached its size limit of {max_bytes / 1e6:.6g} MB"
+        f" ({max_bytes} bytes); the run is stopped and the log finished"
+    )
 
 
 class BatchWriter(Protocol):
@@ -42,15 +85,17 @@ class BatchWriter(Protocol):
         """Write (or queue) one batch.
 
         Raises:
-            LogWriterError: the writer is gone.
+            LogFullError: the log reached its size limit (once; the batch is written, and
+                so are the later ones).
+            LogWriterError: the writer failed (once; later batches are dropped).
         """
 
     def close(self, data: bytes, quiet: bool) -> None:
         """Write the last batch (it ends with the close item) and return when the file is
-        finished.
+        finished (or, after a failure :meth:`send` raised, at once).
 
         Raises:
-            LogWriterError: the writer failed (unless ``quiet``: then logged).
+            LogWriterError: the writer failed now (unless ``quiet``: then logged).
         """
 
     def reap(self, timeout: float) -> None:

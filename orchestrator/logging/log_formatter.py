@@ -374,6 +374,16 @@ class LogFormatter:
         self._stream.close()
         self._close_live()
 
+    def fail(self) -> None:
+        """A write failed: close the file as it is (what reached it stays; nothing more is
+        written) and the live view."""
+        self.finished = True
+        try:
+            self._stream.close()  # flushes what it holds, which fails again: dropped
+        except OSError:
+            pass
+        self._close_live()
+
     def _close_live(self) -> None:
         if self.live is not None:
             live, self.live = self.live, None

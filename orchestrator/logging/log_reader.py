@@ -1,27 +1,27 @@
-"""Reading run logs back: messages by topic, metadata, attachments, robust to truncation.
+"""Reading run logs back: messages by topic, metadata, attachments, robust to damage.
 
-A finished log is read through its index (:func:`mcap.reader.make_reader`); a log cut
-short (a killed process) is streamed record by record until the damage
-(:class:`mcap.stream_reader.StreamReader`), so everything before the last partial chunk
-is still available. Times are robot seconds (log time minus the run's time offset).
-A ROS 2 bag of a log (:func:`orchestrator.logging.ros2.export_ros2`) reads back as the
-same :class:`RunLog`.
+Every log, finished, cut short (a killed process, a full disk) or damaged, is read
+record by record (:class:`~orchestrator.logging.recover.RecordScan`): each record is
+parsed by the ``mcap`` library's record classes and kept when it is whole (chunks and
+attachments checked against their CRCs); at a damaged record the scan resynchronises on
+the next valid one, so only the damaged chunks are lost. Only a file with no MCAP in it
+at all is a :class:`LogError`. Times are robot seconds (log time minus the run's time
+offset). A ROS 2 bag of a log (:func:`orchestrator.logging.ros2.export_ros2`) reads back
+as the same :class:`RunLog`.
 """
 
 from __future__ import annotations
 
 import json
-import struct
 from collections import Counter
-from collections.abc import Iterator, Mapping
+from collections.abc import Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import TYPE_CHECKING, Any
+from typing import Any
+
+from mcap.records import Attachment, Channel, Header, Message, Metadata, Schema
 
 from orchestrator.exceptions import OrchestratorError
-
-if TYPE_CHECKING:
-    from mcap.records import Attachment, Channel, Message, Schema
 
 
 class LogError(OrchestratorError):
@@ -45,7 +45,8 @@ class RunLog:
 
     Attributes:
         messages: decoded messages in file order; metadata: name -> decoded dict;
-        attachments: name -> bytes; complete: the file had its summary and end magic.
+        attachments: name -> bytes; complete: the file is whole (its summary, footer and
+        end magic too, nothing damaged); damage: a line per damaged region skipped.
     """
 
     path: Path
@@ -53,10 +54,15 @@ class RunLog:
     metadata: dict[str, dict[str, Any]] = field(default_factory=dict)
     attachments: dict[str, bytes] = field(default_factory=dict)
     complete: bool = True
+    damage: list[str] = field(default_factory=list)
 
     @property
     def offset_ns(self) -> int:
-        return int(self.metadata.get("run", {}).get("time_offset_ns", 0))
+        run = self.metadata.get("run")
+        try:
+            return int(run.get("time_offset_ns", 0)) if isinstance(run, dict) else 0
+        except (TypeError, ValueError):  # a damaged value
+            return 0
 
     def topic(self, topic: str) -> list[Record]:
         """Messages of ``topic`` in time order."""
@@ -83,26 +89,9 @@ def _decode_meta(raw: Mapping[str, str]) -> dict[str, Any]:
     for k, v in raw.items():
         try:
             out[k] = json.loads(v)
-        except ValueError:
+        except (ValueError, RecursionError):
             out[k] = v
     return out
-
-
-def iter_stream(path: Path) -> Iterator[Any]:
-    """MCAP records of ``path`` in file order, stopping quietly at a truncation.
-
-    Yields the records and, last, the tuple ``("truncated", error)`` if the file ended
-    early.
-    """
-    from mcap.exceptions import McapError
-    from mcap.stream_reader import StreamReader
-
-    with path.open("rb") as stream:
-        reader = StreamReader(stream, validate_crcs=True)
-        try:
-            yield from reader.records
-        except (McapError, EOFError, ValueError, OSError, struct.error) as err:
-            yield ("truncated", err)
 
 
 @dataclass
@@ -112,7 +101,8 @@ class McapRecords:
     Attributes:
         profile: the header's profile (``""``: the default run log, ``"ros2"``: a bag);
         schemas, channels: by id; messages: in file order; metadata: name -> its map of
-        (undecoded) strings; complete: the file had its data end and was not cut short.
+        (undecoded) strings; complete: the file is whole (its summary, footer and end
+        magic too, nothing damaged); damage: a line per damaged region that was skipped.
     """
 
     path: Path
@@ -123,46 +113,37 @@ class McapRecords:
     metadata: dict[str, dict[str, str]] = field(default_factory=dict)
     attachments: list[Attachment] = field(default_factory=list)
     complete: bool = True
+    damage: list[str] = field(default_factory=list)
 
 
 def read_records(path: str | Path) -> McapRecords:
-    """Every record of an MCAP file (finished or truncated), unparsed.
+    """Every intact record of an MCAP file (finished, cut short or damaged: see
+    :class:`~orchestrator.logging.recover.RecordScan`), unparsed.
 
     Raises:
-        LogError: no such file, or not an MCAP file.
+        LogError: no such file, or not an MCAP file at all.
     """
-    from mcap.records import Attachment, Channel, DataEnd, Footer, Header, Message, Metadata
-    from mcap.records import Schema as SchemaRecord
+    from orchestrator.logging.recover import not_mcap, scan_file
 
     path = Path(path)
-    if not path.is_file():
-        raise LogError(f"{path}: log file not found")
     out = McapRecords(path)
-    ended = False
-    for record in iter_stream(path):
-        if isinstance(record, tuple):
-            if not out.messages and not out.schemas and not out.metadata:
-                reason = " ".join(str(record[1]).split())
-                raise LogError(f"{path}: not an MCAP log ({reason})")
-            out.complete = False
-            break
-        if isinstance(record, Header):
-            out.profile = record.profile
-        elif isinstance(record, SchemaRecord):
-            out.schemas[record.id] = record
-        elif isinstance(record, Channel):
-            out.channels[record.id] = record
-        elif isinstance(record, Message):
-            out.messages.append(record)
-        elif isinstance(record, Metadata):
-            out.metadata[record.name] = dict(record.metadata)
-        elif isinstance(record, Attachment):
-            out.attachments.append(record)
-        elif isinstance(record, DataEnd):
-            ended = True
-        elif isinstance(record, Footer):
-            break
-    out.complete = out.complete and ended
+    with scan_file(path) as scan:
+        for record in scan:
+            if isinstance(record, Header):
+                out.profile = record.profile
+            elif isinstance(record, Schema):
+                out.schemas[record.id] = record
+            elif isinstance(record, Channel):
+                out.channels[record.id] = record
+            elif isinstance(record, Message):
+                out.messages.append(record)
+            elif isinstance(record, Metadata):
+                out.metadata[record.name] = dict(record.metadata)
+            elif isinstance(record, Attachment):
+                out.attachments.append(record)
+        if not scan.found:
+            raise not_mcap(path)
+        out.complete, out.damage = scan.complete, scan.damage
     return out
 
 
@@ -184,7 +165,7 @@ def read_log(path: str | Path) -> RunLog:
         from orchestrator.logging.ros2 import read_bag
 
         return read_bag(path, records)
-    log = RunLog(path, complete=records.complete)
+    log = RunLog(path, complete=records.complete, damage=records.damage)
     for name, raw in records.metadata.items():
         log.add_metadata(name, raw)
     for a in records.attachments:
@@ -196,7 +177,9 @@ def read_log(path: str | Path) -> RunLog:
         topic, schema = channels.get(m.channel_id, ("?", ""))
         try:
             data = json.loads(m.data)
-        except ValueError:
+        except (ValueError, RecursionError):
+            data = None
+        if not isinstance(data, dict):
             data = {"raw": m.data.hex()}
         log.messages.append(Record((m.log_time - offset) * 1e-9, topic, schema, data, m.log_time))
     return log

@@ -12,6 +12,13 @@ or the forked writer process
 (:class:`~orchestrator.logging.writer_process.ProcessWriter`); no message is formatted
 here. In the pour job this costs the control thread ~4 us a tick measured alone, 10-15 us
 within the loop (``benchmarks/control_tick.py``'s ``breakdown_us``).
+
+When the writer cannot go on (a write failed, its process died:
+:class:`~orchestrator.logging.log_batch.LogWriterError`) or the log reached its size limit
+(:class:`~orchestrator.logging.log_batch.LogFullError`), the sampler asks the loop to end
+the run with the error's outcome (``log_error``, ``log_full``) and its one-line reason
+(:meth:`~orchestrator.control_loop.ControlLoop.end_run`: the arms stop at once, the active
+state ends at the next tick); after a failure it samples nothing more.
 """
 
 from __future__ import annotations
@@ -36,6 +43,7 @@ from orchestrator.logging.log_batch import (
     WORLD,
     WORLD_LAYOUT,
     BatchWriter,
+    LogFullError,
     LogWriterError,
     RecordLayout,
     encode_batch,
@@ -99,6 +107,9 @@ class LogSampler:
         self._last_send = self._clock()
         self._seen: Snapshot = loop.snapshot  # its events came before the log
         self.closed = False
+        #: the writer's failure (None: none so far); full: the log reached its limit
+        self.failure: LogWriterError | None = None
+        self.full = False
 
     # -- batches -------------------------------------------------------------------------
     def _put(self, kind: int, payload: Any) -> None:
@@ -118,7 +129,18 @@ class LogSampler:
         return data
 
     def _send(self) -> None:
-        self.writer.send(self._batch())
+        data = self._batch()
+        if self.failure is not None:
+            return
+        try:
+            self.writer.send(data)
+        except LogFullError as err:
+            if not self.full:
+                self.full = True
+                self.loop.end_run(err.outcome, str(err))
+        except LogWriterError as err:
+            self.failure = err
+            self.loop.end_run(err.outcome, str(err))
 
     def _intern(self, key: Any, text: str) -> int:
         """The id of a JSON text (sent once)."""
@@ -136,7 +158,7 @@ class LogSampler:
 
     def on_tick(self, loop: ControlLoop) -> None:
         """Copy the tick's numbers (decimated to the configured rates)."""
-        if self.closed:
+        if self.closed or self.failure is not None:
             return
         snap = loop.snapshot
         if snap is not self._seen:
@@ -256,10 +278,10 @@ class LogSampler:
 
     def close(self, result: dict[str, str] | None, quiet: bool = False) -> None:
         """Send the rest and the ``result`` metadata (JSON texts); returns when the file is
-        finished.
+        finished (at once after a failure).
 
         Raises:
-            LogWriterError: the writer failed (unless ``quiet``: then logged).
+            LogWriterError: the writer failed now (unless ``quiet``: then logged).
         """
         if self.closed:
             return

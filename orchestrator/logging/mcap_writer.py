@@ -94,6 +94,12 @@ class McapWriter:
         self._start_time = 0
         self._end_time = 0
 
+    @property
+    def size(self) -> int:
+        """Bytes written to the stream and held by the open chunk (uncompressed): what the
+        file holds once the chunk ends, at most."""
+        return self._offset + len(self._records)
+
     # -- records outside the hot path ----------------------------------------------------
     def _write(self, data: bytes | bytearray) -> None:
         self._stream.write(data)
