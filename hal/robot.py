@@ -33,10 +33,20 @@ FloatArray = NDArray[np.float64]
 
 
 class RobotParams(BaseModel):
-    """Parameters every robot backend takes (a backend's :attr:`Robot.Params` extends it)."""
+    """Parameters every robot backend takes (a backend's :attr:`Robot.Params` extends it).
+
+    Task files refuse a boolean for a number here as everywhere
+    (:class:`orchestrator.schema.models.TaskFile`).
+    """
 
     model_config = ConfigDict(frozen=True, extra="forbid", allow_inf_nan=False)
-    rate_hz: float = Field(100.0, gt=0.0, le=1000.0, description="control rate in Hz")
+    rate_hz: float = Field(
+        100.0,
+        ge=1.0,
+        le=1000.0,
+        description="control rate in Hz, 1 to 1000 (a step is 1 / rate_hz s of motion; "
+        "the log's rates are at most this)",
+    )
 
 
 @dataclass(frozen=True)

@@ -379,22 +379,26 @@ def _rounded(values: FloatArray) -> list[float]:
 def read_scene(path: str | Path) -> SceneSpec:
     """A scene file (YAML, safe loader), validated.
 
+    Only a regular file of at most :data:`hal.yaml_loader.MAX_FILE_BYTES` is read, with
+    the loader's bounds on aliases and nesting (:mod:`hal.yaml_loader`).
+
     Raises:
-        SceneError: the file is missing, not YAML, or not a valid scene.
+        SceneError: the file is missing, not a regular file, too large, not YAML, or not
+            a valid scene.
     """
     import yaml
     from pydantic import ValidationError
 
-    from hal.yaml_loader import Yaml12Loader
+    from hal.yaml_loader import InputFileError, load_yaml, read_limited
 
     path = Path(path)
     try:  # the safe loader, YAML 1.2 booleans: an ``on:`` key stays a string
-        loader = Yaml12Loader(path.read_text(encoding="utf-8"))
-        try:
-            data = loader.get_single_data()
-        finally:
-            loader.dispose()
+        data = load_yaml(read_limited(path, what="scene file").decode("utf-8"))
         return SceneSpec.model_validate(data)
+    except InputFileError as err:
+        raise SceneError(f"{path}: {err}") from err
+    except UnicodeDecodeError as err:
+        raise SceneError(f"{path}: the scene file is not UTF-8 text ({err.reason})") from err
     except OSError as err:
         raise SceneError(f"{path}: cannot read the scene file: {err}") from err
     except yaml.YAMLError as err:

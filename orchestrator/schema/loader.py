@@ -11,6 +11,14 @@ to the task file, instead of holding a mapping (``scene: scenes/pour.yaml``): th
 read with the same safe reader and put in its place before the ``--set`` overrides, and
 the problems of every field under it name that file and its lines. An included file does
 not include in turn (a ``scene:`` key inside it is just a key).
+
+Every input is bounded: the task file and an included file must be regular files of at
+most :data:`~hal.yaml_loader.MAX_FILE_BYTES` (``/dev/zero``, a FIFO or a folder is one
+message, never read); a ``--set`` value is read with the task file's safe reader and its
+bounds (aliases, nesting, nodes: :mod:`orchestrator.schema.yaml_reader`), at most
+:data:`MAX_SET_CHARS` characters, its key at most :data:`MAX_SET_KEY` characters and
+:data:`~orchestrator.schema.yaml_reader.MAX_DEPTH` parts, at most :data:`MAX_OVERRIDES` of
+them; every message quotes an excerpt of a long value (:mod:`orchestrator.schema.problems`).
 """
 
 from __future__ import annotations
@@ -22,15 +30,26 @@ from typing import Any
 import yaml
 from pydantic import ValidationError
 
-from hal.yaml_loader import Yaml12Loader
+from hal.yaml_loader import MAX_FILE_BYTES, InputFileError, check_file
 from orchestrator.exceptions import Problem, TaskFileError
 from orchestrator.schema.models import TaskFile
-from orchestrator.schema.problems import dotted, pydantic_error
+from orchestrator.schema.problems import dotted, excerpt, pydantic_error, shown
 from orchestrator.schema.validation import check_goals, check_task
-from orchestrator.schema.yaml_reader import Located, PathKey, read_yaml
+from orchestrator.schema.yaml_reader import MAX_DEPTH, Located, PathKey, read_yaml
+
+# the task file's own reader for --set values: the same tags, duplicate keys, alias and
+# node bounds (shared across the values of one load), nesting counted from the key's depth
+from orchestrator.schema.yaml_reader import _Builder as _ValueBuilder
+from orchestrator.schema.yaml_reader import _Loader as _ValueLoader
 
 #: top-level fields whose value may be the name of a YAML file holding the mapping
 INCLUDABLE: tuple[str, ...] = ("scene",)
+#: longest ``--set`` value, characters
+MAX_SET_CHARS = 65_536
+#: longest ``--set`` key, characters
+MAX_SET_KEY = 1000
+#: most ``--set`` overrides in one load
+MAX_OVERRIDES = 1000
 
 
 @dataclass(frozen=True)
@@ -71,17 +90,36 @@ class LoadedTask:
         return self.located.line(tuple(field))
 
     def problem(self, field: PathKey, message: str) -> Problem:
-        """A :class:`Problem` pointing at ``field`` (in the file it came from)."""
+        """A :class:`Problem` pointing at ``field`` (in the file it came from); a long
+        message is cut to an :func:`~orchestrator.schema.problems.excerpt`."""
         return Problem(
             str(self.located.source(field) or self.path),
             self.located.line(field),
-            dotted(field),
-            message,
+            excerpt(dotted(field)),
+            excerpt(message),
         )
 
     def error(self, field: PathKey, message: str) -> TaskFileError:
         """A :class:`TaskFileError` pointing at ``field`` (in the file it came from)."""
         return TaskFileError.of([self.problem(field, message)])
+
+
+# -- input files ---------------------------------------------------------------------------
+def check_input(path: Path, what: str) -> None:
+    """Refuse ``path`` unless it is a regular file of at most
+    :data:`~hal.yaml_loader.MAX_FILE_BYTES` bytes, before anything opens it.
+
+    Raises:
+        TaskFileError: missing, not a regular file (a folder, FIFO, device), too large.
+    """
+    try:
+        check_file(path, MAX_FILE_BYTES, what)
+    except FileNotFoundError:
+        raise TaskFileError(path, 0, "", f"{what} not found") from None
+    except InputFileError as err:
+        raise TaskFileError(path, 0, "", str(err)) from err
+    except OSError as err:
+        raise TaskFileError(path, 0, "", f"cannot read the {what} ({err.strerror})") from err
 
 
 # -- included files ------------------------------------------------------------------------
@@ -103,37 +141,87 @@ def include_file(located: Located, path: Path, key: str) -> tuple[str, Located] 
     at: PathKey = (key,)
     if not name.strip():
         raise TaskFileError(
-            path, located.line(at), key, f"expected a mapping or a YAML file, got {name!r}"
+            path, located.line(at), key, f"expected a mapping or a YAML file, got {shown(name)}"
         )
     other_path = path.parent / name
-    if not other_path.is_file():
-        raise TaskFileError(path, located.line(at), key, f"{key} file not found: {other_path}")
+    try:
+        check_input(other_path, f"{key} file")
+    except TaskFileError as err:  # at the task file's line naming it
+        raise TaskFileError(path, located.line(at), key, f"{err.detail}: {other_path}") from err
     other = read_yaml(other_path, what=f"{key} file")
     located.include(at, other, other_path)
     return name, other
 
 
-def _yaml12(text: str) -> Any:
-    """A ``--set`` value as the task file's reader reads values (YAML 1.2 booleans)."""
-    loader = Yaml12Loader(text)
+def _value(path: Path, key: str, value: str, builder: _ValueBuilder) -> Any:
+    """A ``--set`` value as the task file's reader reads values (YAML 1.2 booleans, plain
+    data only, bounded), its nesting counted from the key's depth."""
+    if len(value) > MAX_SET_CHARS:
+        raise TaskFileError(
+            path,
+            0,
+            key,
+            f"--set {key}: a value of {len(value)} characters (allowed: at most "
+            f"{MAX_SET_CHARS}; put large data in the task file)",
+        )
+    if not value.strip():
+        return ""
     try:
-        return loader.get_single_data()
+        loader = _ValueLoader(value)
+    except yaml.reader.ReaderError as err:
+        raise TaskFileError(
+            path, 0, key, f"--set {key}: character {err.character:#06x} is not allowed in YAML"
+        ) from err
+    try:
+        node = loader.get_single_node()
+    except yaml.MarkedYAMLError as err:
+        problem = err.problem or err.context or "invalid YAML"
+        raise TaskFileError(
+            path, 0, key, f"--set {key}: value {shown(value)} is not YAML ({problem})"
+        ) from err
+    except yaml.YAMLError as err:
+        raise TaskFileError(path, 0, key, f"--set {key}: value {shown(value)} is not YAML") from err
     finally:
         loader.dispose()
+    if node is None:  # only a comment
+        return None
+    try:
+        return builder.build(node, tuple(key.split(".")))
+    except TaskFileError as err:
+        raise TaskFileError(path, 0, key, f"--set {key}: {excerpt(err.detail)}") from err
+    except (yaml.constructor.ConstructorError, ValueError) as err:
+        raise TaskFileError(
+            path, 0, key, f"--set {key}: unreadable value {shown(value)} ({excerpt(str(err), 200)})"
+        ) from err
 
 
 def apply_overrides(located: Located, path: Path, overrides: list[str]) -> None:
-    """Apply ``KEY=VALUE`` overrides (dotted keys, YAML values) to the raw data in place."""
+    """Apply ``KEY=VALUE`` overrides (dotted keys, YAML values) to the raw data in place.
+
+    Raises:
+        TaskFileError: not ``KEY=VALUE``, a key or value beyond the bounds (see the module),
+            a value that is not YAML, a key that is no field.
+    """
+    if len(overrides) > MAX_OVERRIDES:
+        raise TaskFileError(
+            path, 0, "", f"{len(overrides)} --set overrides (allowed: at most {MAX_OVERRIDES})"
+        )
+    builder = _ValueBuilder(path)
     for item in overrides:
         key, sep, value = item.partition("=")
         if not sep or not key:
-            raise TaskFileError(path, 0, "", f"--set expects KEY=VALUE, got {item!r}")
-        try:
-            parsed = _yaml12(value) if value.strip() else ""
-        except yaml.YAMLError as err:
-            raise TaskFileError(path, 0, key, f"--set value {value!r} is not YAML") from err
-        node: Any = located.data
+            raise TaskFileError(path, 0, "", f"--set expects KEY=VALUE, got {shown(item)}")
         parts = key.split(".")
+        if len(key) > MAX_SET_KEY or len(parts) > MAX_DEPTH:
+            raise TaskFileError(
+                path,
+                0,
+                "",
+                f"--set {shown(key)}: a key of {len(key)} characters and {len(parts)} parts "
+                f"(allowed: at most {MAX_SET_KEY} characters and {MAX_DEPTH} parts)",
+            )
+        parsed = _value(path, key, value, builder)
+        node: Any = located.data
         for i, part in enumerate(parts[:-1]):
             index: str | int = int(part) if isinstance(node, list) and part.isdigit() else part
             try:
@@ -147,7 +235,7 @@ def apply_overrides(located: Located, path: Path, overrides: list[str]) -> None:
                     ) from None
         if isinstance(node, list) and not parts[-1].isdigit():
             raise TaskFileError(
-                path, 0, key, f"--set {key}: expected a list index, got {parts[-1]!r}"
+                path, 0, key, f"--set {key}: expected a list index, got {shown(parts[-1])}"
             )
         last: str | int = int(parts[-1]) if isinstance(node, list) else parts[-1]
         try:
@@ -173,6 +261,7 @@ def load_task_file(
         TaskFileError: anything wrong, with file and line (every pydantic problem at once).
     """
     path = Path(path)
+    check_input(path, "task file")
     located = read_yaml(path)
     included: dict[str, str] = {}
     folders: dict[str, Path] = {}

@@ -8,22 +8,31 @@ next map, retries), the initial state, the final outcomes and the logging option
 Checks, monitors and robots are plug-ins: the models for their entries are made from
 the registered plug-ins (:mod:`orchestrator.schema.plugins`). Units: metres, degrees
 (``*_deg``), seconds, ml.
+
+Every duration, rate and count is bounded, so that no value makes a job run for ever or
+fill the disk: a state's ``timeout`` at most :data:`MAX_TIMEOUT_S`, its ``dwell`` at most
+:data:`MAX_DWELL_S`, ``retries`` at most :data:`MAX_RETRIES`; the log's rates at most the
+robot's control rate, its size at most ``logging.max_mb``. A number field never takes a
+boolean (pydantic would read ``true`` as 1): :class:`TaskFile` refuses one anywhere in
+the file, the plug-ins' and the scene's fields included.
 """
 
 from __future__ import annotations
 
+from collections.abc import Iterator
 from typing import TYPE_CHECKING, Annotated, Any, Literal
 
 from pydantic import (
     BaseModel,
     ConfigDict,
     Field,
-    NonNegativeFloat,
-    NonNegativeInt,
+    ModelWrapValidatorHandler,
     PositiveFloat,
+    ValidationError,
     field_validator,
     model_validator,
 )
+from pydantic_core import InitErrorDetails, PydanticCustomError
 
 from hal.robot import ROBOTS, RobotParams
 from hal.scene import SceneSpec
@@ -44,6 +53,16 @@ CORE_OUTCOMES: tuple[str, ...] = (
 )
 #: the target that re-enters the same state (counted against ``retries``).
 RETRY = "retry"
+#: longest ``timeout`` of a state, s (an hour: a teaching session is minutes)
+MAX_TIMEOUT_S = 3600.0
+#: longest ``dwell`` of a state, s
+MAX_DWELL_S = 600.0
+#: most ``retries`` of a state
+MAX_RETRIES = 100
+#: highest rate of a log stream, Hz (the highest control rate, ``robot.rate_hz``)
+MAX_LOG_HZ = 1000.0
+#: largest ``logging.max_mb`` (a terabyte)
+MAX_LOG_MB = 1e6
 
 
 def known_outcomes() -> tuple[str, ...]:
@@ -138,7 +157,10 @@ class SkillSpec(Frozen):
     task file) with constructor parameters."""
 
     type: str = Field("gmr_dmp", description="registered skill type")
-    demos: Annotated[list[str], Field(min_length=1, description="demonstration file globs")]
+    demos: Annotated[
+        list[str],
+        Field(min_length=1, max_length=100, description="demonstration file globs (1 to 100)"),
+    ]
     params: dict[str, int | float | str | bool | None] = Field(
         {}, description="the skill type's constructor parameters"
     )
@@ -192,7 +214,9 @@ class Tolerances(Frozen):
     """When the goal counts as reached."""
 
     position_m: PositiveFloat = Field(0.01, description="distance to the goal, m")
-    orientation_deg: PositiveFloat = Field(3.0, description="angle to the goal, degrees")
+    orientation_deg: float = Field(
+        3.0, gt=0.0, le=180.0, description="angle to the goal, degrees (0 to 180)"
+    )
     speed_m_s: PositiveFloat = Field(0.03, description="gripper speed, m/s")
 
 
@@ -229,15 +253,30 @@ class StateSpec(Frozen):
     tolerances: Tolerances = Field(Tolerances(), description="when the goal is reached")
     motions: dict[str, MotionSpec] = Field({}, description="several arms at once: per arm")
     teach: TeachSpec | None = Field(None, description="teach by teleoperation instead")
-    timeout: PositiveFloat = Field(30.0, description="longest time in the state, s")
-    dwell: NonNegativeFloat = Field(0.0, description="time held at the goal, s")
+    timeout: float = Field(
+        30.0,
+        gt=0.0,
+        le=MAX_TIMEOUT_S,
+        description=f"longest time in the state, s (0 < timeout <= {MAX_TIMEOUT_S:g})",
+    )
+    dwell: float = Field(
+        0.0,
+        ge=0.0,
+        le=MAX_DWELL_S,
+        description=f"time held at the goal, s (0 <= dwell <= {MAX_DWELL_S:g})",
+    )
     on_enter: list[GripperAction] = Field([], description="gripper actions at entry")
     on_exit: list[GripperAction] = Field([], description="gripper actions before checks")
     checks: list[CheckSpec] = Field([], description="what must hold for success")
     monitors: MonitorsSpec = Field(
         default_factory=lambda: MonitorsSpec(), description="watched every tick"
     )
-    retries: NonNegativeInt = Field(0, description="re-entries allowed by on: retry")
+    retries: int = Field(
+        0,
+        ge=0,
+        le=MAX_RETRIES,
+        description=f"re-entries allowed by on: retry (0 to {MAX_RETRIES})",
+    )
     on: dict[str, str] = Field({}, description="outcome -> next state, final or retry")
 
     @model_validator(mode="after")
@@ -266,16 +305,40 @@ class StateSpec(Frozen):
 
 
 class LoggingSpec(Frozen):
-    """MCAP logging options (rates in Hz, each at most the control rate).
+    """MCAP logging options (rates in Hz, each at most the control rate ``robot.rate_hz``:
+    :class:`TaskFile` checks it).
 
     ``telemetry_hz``: joint states, gripper poses, task status; ``world_hz``: objects,
-    containers, grippers; ``links_hz``: every link's transform (0: none).
+    containers, grippers; ``links_hz``: every link's transform (0: none). ``max_mb``: the
+    largest log; reaching it ends the run (``log_full``), the log finished and readable.
     """
 
     dir: str = Field("logs", description="folder of the logs (relative to the working dir)")
-    telemetry_hz: PositiveFloat = Field(100.0, description="joint states, poses, status, Hz")
-    links_hz: NonNegativeFloat = Field(10.0, description="link transforms (/tf), Hz")
-    world_hz: PositiveFloat = Field(20.0, description="objects and grippers, Hz")
+    telemetry_hz: float = Field(
+        100.0,
+        gt=0.0,
+        le=MAX_LOG_HZ,
+        description="joint states, poses, status, Hz (0 < telemetry_hz <= robot.rate_hz)",
+    )
+    links_hz: float = Field(
+        10.0,
+        ge=0.0,
+        le=MAX_LOG_HZ,
+        description="link transforms (/tf), Hz (0: none; at most robot.rate_hz)",
+    )
+    world_hz: float = Field(
+        20.0,
+        gt=0.0,
+        le=MAX_LOG_HZ,
+        description="objects and grippers, Hz (0 < world_hz <= robot.rate_hz)",
+    )
+    max_mb: float = Field(
+        2048.0,
+        gt=0.0,
+        le=MAX_LOG_MB,
+        description=f"largest log file, MB (10^6 bytes; 0 < max_mb <= {MAX_LOG_MB:g}): "
+        "reaching it ends the run (log_full), the log finished and readable",
+    )
     flush_s: Annotated[
         float, Field(gt=0.0, le=1.0, description="longest time between two flushes, s")
     ] = 1.0
@@ -317,3 +380,80 @@ class TaskFile(Frozen):
         Field(min_length=1, description="final outcomes: success or failure"),
     ]
     logging: LoggingSpec = Field(LoggingSpec(), description="the MCAP log")
+
+    @model_validator(mode="wrap")
+    @classmethod
+    def _numbers_and_rates(
+        cls, data: Any, handler: ModelWrapValidatorHandler[TaskFile]
+    ) -> TaskFile:
+        """Refuse a boolean given for a number anywhere (pydantic coerces ``true`` to 1) and
+        a log rate above the control rate, each at its own field."""
+        task = handler(data)
+        if not isinstance(data, dict):
+            return task
+        errors = [
+            InitErrorDetails(
+                type=PydanticCustomError("bool_number", _BOOL_NUMBER), loc=loc, input=raw
+            )
+            for loc, raw in bools_as_numbers(data, task, ())
+        ]
+        if not errors:  # a rate read from a boolean would only add noise
+            errors = task._rates_above_control()
+        if errors:
+            raise ValidationError.from_exception_data(cls.__name__, errors)
+        return task
+
+    def _rates_above_control(self) -> list[InitErrorDetails]:
+        rate = float(self.robot.rate_hz)
+        out: list[InitErrorDetails] = []
+        for name in ("telemetry_hz", "world_hz", "links_hz"):
+            value = getattr(self.logging, name)
+            if value > rate:
+                low = "0 <=" if name == "links_hz" else "0 <"
+                out.append(
+                    InitErrorDetails(
+                        type=PydanticCustomError(
+                            "rate_above_control",
+                            "Input should be at most the control rate robot.rate_hz "
+                            f"(allowed: {low} {name} <= {rate:g})",
+                            {"rate_hz": rate},
+                        ),
+                        loc=("logging", name),
+                        input=value,
+                    )
+                )
+        return out
+
+
+_BOOL_NUMBER = "Input should be a number, not a boolean"
+
+
+def bools_as_numbers(
+    raw: Any, value: Any, loc: tuple[str | int, ...]
+) -> Iterator[tuple[tuple[str | int, ...], bool]]:
+    """Where the data as read (``raw``) holds a boolean that validation turned into a
+    number of ``value`` (a model, or anything in one): each field path and the boolean.
+
+    Follows the validated models field by field (by alias or name, as written), lists and
+    tuples item by item, mappings key by key; a lone mapping given for a list (``rotate:
+    {axis: x, deg: 90}``) as its first item. Whatever base model a plug-in's parameters
+    derive from, the walk sees them."""
+    if isinstance(raw, bool):
+        if isinstance(value, (int, float)) and not isinstance(value, bool):
+            yield loc, raw
+        return
+    if isinstance(value, BaseModel) and isinstance(raw, dict):
+        for name, info in type(value).model_fields.items():
+            key = info.alias if info.alias is not None and info.alias in raw else name
+            if key in raw:
+                yield from bools_as_numbers(raw[key], getattr(value, name), (*loc, key))
+    elif isinstance(value, dict) and isinstance(raw, dict):
+        for key, item in value.items():
+            if key in raw:
+                yield from bools_as_numbers(raw[key], item, (*loc, key))
+    elif isinstance(value, (list, tuple)) and isinstance(raw, (list, tuple)):
+        if len(value) == len(raw):
+            for i, (r, v) in enumerate(zip(raw, value)):
+                yield from bools_as_numbers(r, v, (*loc, i))
+    elif isinstance(value, list) and isinstance(raw, dict) and len(value) == 1:
+        yield from bools_as_numbers(raw, value[0], (*loc, 0))

@@ -1,10 +1,16 @@
 """Pydantic's validation errors of a task file as :class:`~orchestrator.exceptions.Problem`
 objects: each at its own file and line, with the allowed keys or values and a suggestion.
+
+Messages are bounded whatever the file holds: a value is quoted as an excerpt
+(:func:`shown`: ``[1, 1, 1, 1, 1, 1, ...]``), a message is at most :data:`MAX_MESSAGE`
+characters (:func:`excerpt`) and an error lists at most :data:`MAX_PROBLEMS` problems.
 """
 
 from __future__ import annotations
 
 import re
+import reprlib
+from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
@@ -14,6 +20,53 @@ from pydantic_core import ErrorDetails
 from orchestrator.exceptions import Problem, TaskFileError, did_you_mean
 from orchestrator.schema.models import TaskFile
 from orchestrator.schema.yaml_reader import Located, PathKey
+
+#: longest message of one problem, characters
+MAX_MESSAGE = 1000
+#: longest quoted value, characters
+MAX_SHOWN = 200
+#: most problems one error lists (the last one says how many more there are)
+MAX_PROBLEMS = 100
+
+
+def _repr() -> reprlib.Repr:
+    r = reprlib.Repr()
+    r.maxlevel, r.maxstring, r.maxother, r.maxlong = 2, 80, 80, 40
+    r.maxlist = r.maxtuple = r.maxdict = r.maxset = r.maxfrozenset = 6
+    return r
+
+
+_REPR = _repr()
+
+
+def shown(value: object) -> str:
+    """``repr(value)``, or an excerpt of it (``[1, 1, 1, 1, 1, 1, ...]``) of at most
+    :data:`MAX_SHOWN` characters when it is long: cheap even for a huge value."""
+    return excerpt(_REPR.repr(value), MAX_SHOWN)
+
+
+def excerpt(text: str, limit: int = MAX_MESSAGE) -> str:
+    """``text``, cut to ``limit`` characters with ``...`` when it is longer."""
+    return text if len(text) <= limit else text[: limit - 3] + "..."
+
+
+def bounded(problems: Sequence[Problem]) -> list[Problem]:
+    """``problems`` in the error's order (file, then line), each message an
+    :func:`excerpt`, at most :data:`MAX_PROBLEMS` of them (the last says how many more)."""
+    ordered = sorted(dict.fromkeys(problems), key=lambda p: (p.path, p.line))
+    out = [
+        p
+        if len(p.message) <= MAX_MESSAGE and len(p.field) <= MAX_MESSAGE
+        else Problem(p.path, p.line, excerpt(p.field), excerpt(p.message))
+        for p in ordered[:MAX_PROBLEMS]
+    ]
+    if len(ordered) > MAX_PROBLEMS:
+        last = out[-1]
+        more = len(ordered) - MAX_PROBLEMS
+        out[-1] = Problem(
+            last.path, last.line, last.field, f"{last.message} (and {more} more problems)"
+        )
+    return out
 
 
 def dotted(loc: PathKey) -> str:
@@ -177,20 +230,21 @@ def _describe(
             text = prefix + _either([m[len(prefix) :] for m in messages])
         else:
             text = "; ".join(messages)
-        return where, f"{text}, got {value!r}"
+        return where, f"{text}, got {shown(value)}"
     if kind == "extra_forbidden":
         loc = _schema_loc(first["loc"])
         key, keys = str(loc[-1]), _allowed_keys(schema, loc[:-1])
-        return where, f"unknown key {key!r} (allowed: {', '.join(keys)}){did_you_mean(key, keys)}"
+        allowed = f"(allowed: {', '.join(keys)}){did_you_mean(key, keys)}"
+        return where, f"unknown key {shown(key)} {allowed}"
     if kind == "missing":
         return where, "required field is missing"
     if kind == "literal_error":
         expected = str(ctx.get("expected", ""))
         values, quoted = _values(expected), "'" in expected
-        shown = ", ".join(repr(v) if quoted else v for v in values)
+        listed = ", ".join(repr(v) if quoted else v for v in values)
         hint = did_you_mean(value, values) if quoted and isinstance(value, str) else ""
         one = "" if len(values) == 1 else "one of "
-        return where, f"expected {one}{shown}, got {value!r}{hint}"
+        return where, f"expected {one}{listed}, got {shown(value)}{hint}"
     if kind in ("union_tag_invalid", "union_tag_not_found"):
         # pydantic quotes the discriminator's name: 'check'
         name = str(ctx.get("discriminator", "")).strip("'\"")
@@ -202,13 +256,14 @@ def _describe(
                 f" (allowed: {', '.join(tags)})" if tags else ""
             )
         tag, tags = str(ctx.get("tag", "")), _values(str(ctx.get("expected_tags", "")))
-        return here, f"unknown {name} {tag!r} (allowed: {', '.join(tags)}){did_you_mean(tag, tags)}"
+        allowed = f"(allowed: {', '.join(tags)}){did_you_mean(tag, tags)}"
+        return here, f"unknown {name} {shown(tag)} {allowed}"
     message = first["msg"]
     if kind == "value_error":  # a model's own check: its message says what is wrong
         message = message.removeprefix("Value error, ")
-        if isinstance(value, (dict, list)) or repr(value) in message:
+        if isinstance(value, (dict, list)) or shown(value) in message:
             return where, message
-    return where, f"{message}, got {value!r}"
+    return where, f"{message}, got {shown(value)}"
 
 
 def pydantic_error(path: Path, located: Located, err: ValidationError) -> TaskFileError:
@@ -223,4 +278,4 @@ def pydantic_error(path: Path, located: Located, err: ValidationError) -> TaskFi
         loc, message = _describe(schema, located.data, where, errors)
         source = located.source(loc) or path
         problems.append(Problem(str(source), located.line(loc), dotted(loc), message))
-    return TaskFileError.of(problems)
+    return TaskFileError.of(bounded(problems))

@@ -5,7 +5,8 @@ trains the task's skills once, runs one world per seed (:mod:`.world_record`) in
 processes (:mod:`.process_backend`) or Ray tasks (:mod:`.ray_backend`), and writes a
 summary (:mod:`.summary`: success, causes, time per state, statistics of the checks'
 figures) and a plot of where in the scene the failures are (:mod:`.failure_plot`, drawn
-from the scene's :mod:`.footprint`).
+from the scene's :mod:`.footprint`). Ctrl-C, SIGTERM and SIGHUP stop it with a partial
+summary, and no worker outlives it (:mod:`.stop_signals`).
 
 >>> from orchestrator.sweep import run_sweep, parse_seeds
 """

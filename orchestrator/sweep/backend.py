@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 from abc import ABC, abstractmethod
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Iterable
 
 from orchestrator.sweep.worker import ChunkJob, ChunkResult
 
@@ -24,14 +24,19 @@ class Backend(ABC):
         self.workers = workers
 
     @abstractmethod
-    def run(self, jobs: Sequence[ChunkJob], on_result: OnResult) -> bool:
+    def run(self, jobs: Iterable[ChunkJob], on_result: OnResult) -> int | None:
         """Run every job, calling ``on_result`` (in the calling thread) as each finishes.
 
-        Ctrl-C (KeyboardInterrupt) stops the workers; the chunks that finished, and the
-        worlds of running chunks that finished, are still passed to ``on_result``.
+        ``jobs`` is read as the workers take them (a few per worker ahead), never all at
+        once: a sweep of millions of seeds holds only the chunks in flight. A stop signal
+        (a KeyboardInterrupt: Ctrl-C, or SIGTERM and SIGHUP under
+        :class:`~orchestrator.sweep.stop_signals.StopSignals`) stops the workers; the
+        chunks that finished, and the worlds of running chunks that finished, are still
+        passed to ``on_result``.
 
         Returns:
-            True if the sweep was interrupted.
+            the signal that stopped the sweep (``signal.SIGINT`` for a plain
+            KeyboardInterrupt), or None when every job ran.
         """
 
 

@@ -1,8 +1,10 @@
 """``run-task sweep TASK.yaml --seeds 0:1000 --workers 2``: one task over many worlds.
 
 Exit status: 0 the sweep ran (whatever the worlds' outcomes), 1 every world errored,
-2 invalid input (one line, no traceback), 130 interrupted (Ctrl-C; a partial summary
-marked ``interrupted`` is written).
+2 invalid input (one line, no traceback), 128 + the signal when a stop signal ended it:
+130 Ctrl-C (SIGINT), 143 SIGTERM, 129 SIGHUP (a partial summary marked ``interrupted``,
+with ``stopped_by``, is written; the workers end with the sweep:
+:mod:`orchestrator.sweep.stop_signals`).
 """
 
 from __future__ import annotations
@@ -19,6 +21,7 @@ from typing import Any, NoReturn, TextIO
 
 from orchestrator.exceptions import TaskFileError
 from orchestrator.sweep.errors import SweepError
+from orchestrator.sweep.stop_signals import StopSignals, signal_name, stop_signal
 
 EXIT_RAN, EXIT_ALL_ERRORED, EXIT_INVALID, EXIT_INTERRUPTED = 0, 1, 2, 130
 PROG = "run-task sweep"
@@ -38,7 +41,7 @@ def build_parser() -> argparse.ArgumentParser:
         description="Run one task over many randomised worlds in parallel (processes or "
         "Ray); write DIR/summary.json, DIR/worlds.jsonl and DIR/failures.png.",
         epilog="exit status: 0 the sweep ran, 1 every world raised, 2 invalid input, "
-        "130 interrupted (partial summary written)",
+        "130 Ctrl-C, 143 SIGTERM, 129 SIGHUP (partial summary written)",
     )
     p.add_argument("task", help="the task file (YAML)")
     p.add_argument("--seeds", default="100", metavar="A:B",
@@ -92,9 +95,11 @@ def report_lines(s: dict[str, Any]) -> list[str]:
     """The summary in a few lines: worlds and success, the failure causes, every figure's
     mean and range over the successful worlds, the run's speed."""
     run = s["run"]
+    stopped = s.get("stopped_by")
     lines = [
         f"{s['task']}: {s['n_worlds']} worlds (seeds {s['seeds']}"
-        f"{', interrupted' if s['interrupted'] else ''}): success "
+        f"{', interrupted' if s['interrupted'] else ''}"
+        f"{f' by {stopped}' if s['interrupted'] and stopped else ''}): success "
         f"{100 * s['success_rate']:.1f} % ({s['n_success']}), errors {s['n_errors']}; "
         f"{run['wall_s']:.1f} s wall, {run['worlds_per_s']:.2f} worlds/s, "
         f"{run['workers']} {run['backend']} workers"
@@ -112,7 +117,18 @@ def report_lines(s: dict[str, Any]) -> list[str]:
 
 
 def main(argv: list[str] | None = None) -> int:
-    """``run-task sweep ...`` (``argv`` without the leading ``sweep``)."""
+    """``run-task sweep ...`` (``argv`` without the leading ``sweep``); SIGTERM and SIGHUP
+    stop it as Ctrl-C does (:class:`~orchestrator.sweep.stop_signals.StopSignals`)."""
+    with StopSignals() as stop:
+        try:
+            code = _main(argv, stop)
+        except KeyboardInterrupt as err:  # between two steps: nothing written, said
+            code = 128 + stop_signal(err)
+        stop.hold()
+        return code if stop.exit_status is None else stop.exit_status
+
+
+def _main(argv: list[str] | None, stop: StopSignals) -> int:
     args = build_parser().parse_args(argv)
     logging.basicConfig(level=logging.WARNING, format="%(levelname)s %(name)s: %(message)s")
     from orchestrator.sweep.runner import SweepOptions, run_sweep
@@ -134,23 +150,31 @@ def main(argv: list[str] | None = None) -> int:
         )
         result = run_sweep(options, progress)
     except (TaskFileError, SweepError) as err:
-        print(f"{PROG}: {err}", file=sys.stderr)
+        for line in str(err).splitlines():  # one line a problem, each naming file and line
+            print(f"{PROG}: {line}", file=sys.stderr)
         return EXIT_INVALID
-    except KeyboardInterrupt:
-        print(f"{PROG}: interrupted before the worlds ran; no summary", file=sys.stderr)
-        return EXIT_INTERRUPTED
+    except KeyboardInterrupt as err:
+        stop.hold()
+        signum = stop_signal(err)
+        print(f"{PROG}: stopped by {signal_name(signum)} before the worlds ran; no summary",
+              file=sys.stderr)
+        return 128 + signum
     finally:
         if progress is not None:
             progress.done()
+    stop.hold()  # the sweep is over: report it whatever signal comes now
     s = result.summary
-    if args.json:
-        print(json.dumps(s))
-    elif not args.quiet:
-        for line in report_lines(s):
-            print(line)
-        print(f"summary: {result.summary_path}")
-    if s["interrupted"]:
-        return EXIT_INTERRUPTED
+    try:
+        if args.json:
+            print(json.dumps(s))
+        elif not args.quiet:
+            for line in report_lines(s):
+                print(line)
+            print(f"summary: {result.summary_path}")
+    except OSError as err:  # the terminal went away (SIGHUP): the summary is written
+        logging.getLogger(__name__).debug("cannot print the report: %s", err)
+    if result.stop_signal is not None:
+        return 128 + result.stop_signal
     if s["n_worlds"] and s["n_errors"] == s["n_worlds"]:
         return EXIT_ALL_ERRORED
     return EXIT_RAN

@@ -3,17 +3,24 @@
 Ray is an optional extra (``pip install 'baxter-pbd[ray]'``). Every node must see the
 task file, its demonstrations and the sweep's output folder at the same paths (a shared
 file system): a task gets the file's path, not its contents.
+
+A local instance (``--ray local``) is started by this process and shares its fate: Ray
+binds the processes it starts to their parent (``prctl(PR_SET_PDEATHSIG)`` on Linux), so
+they end with the sweep however it ends. ``ray.init`` puts its own SIGTERM handler in
+place (an immediate exit); the sweep's stop handler is put back after it, so SIGTERM and
+SIGHUP stop a Ray sweep as Ctrl-C does (:mod:`orchestrator.sweep.stop_signals`).
 """
 
 from __future__ import annotations
 
 import logging
 import socket
-from collections.abc import Sequence
+from collections.abc import Iterable, Iterator
 from typing import Any
 
 from orchestrator.sweep.backend import Backend, OnResult, lost_chunk
 from orchestrator.sweep.errors import SweepError
+from orchestrator.sweep.stop_signals import reinstall, stop_signal
 from orchestrator.sweep.worker import ChunkJob, ChunkResult, run_chunk_pinned, thread_env
 
 #: ``--ray`` values that are not addresses
@@ -91,28 +98,44 @@ class RayBackend(Backend):
             raise SweepError(f"--ray {self.address}: cannot connect ({err})") from err
         return True
 
-    def run(self, jobs: Sequence[ChunkJob], on_result: OnResult) -> bool:
+    def run(self, jobs: Iterable[ChunkJob], on_result: OnResult) -> int | None:
         ray = self.ray
         started = self._connect()
-        remote = ray.remote(num_cpus=1, runtime_env={"env_vars": thread_env()})(
-            run_chunk_pinned
-        )
-        pending = {remote.remote(job): job for job in jobs}
-        interrupted = False
+        reinstall()  # ray.init replaced the stop handler of SIGTERM
+        stopped: int | None = None
+        pending: dict[Any, ChunkJob] = {}
         try:
+            remote = ray.remote(num_cpus=1, runtime_env={"env_vars": thread_env()})(
+                run_chunk_pinned
+            )
+            # twice the cluster's CPUs in flight: every CPU busy, one chunk queued for each
+            cpus = int(ray.cluster_resources().get("CPU", self.workers))
+            limit = 2 * max(1, cpus, self.workers)
+            todo: Iterator[ChunkJob] = iter(jobs)
+            self._submit(remote, todo, pending, limit)
             while pending:
                 done, _ = ray.wait(list(pending), num_returns=1)
                 for ref in done:
                     job = pending.pop(ref)
                     on_result(self._result(ref, job))
-        except KeyboardInterrupt:
-            interrupted = True
+                self._submit(remote, todo, pending, limit)
+        except KeyboardInterrupt as err:
+            stopped = stop_signal(err)  # later signals: ignored by StopSignals
             for ref in pending:
                 ray.cancel(ref, force=True)
         finally:
             if started:
                 ray.shutdown()
-        return interrupted
+        return stopped
+
+    @staticmethod
+    def _submit(remote: Any, todo: Iterator[ChunkJob], pending: dict[Any, ChunkJob],
+                limit: int) -> None:
+        while len(pending) < limit:
+            job = next(todo, None)
+            if job is None:
+                return
+            pending[remote.remote(job)] = job
 
     def _result(self, ref: Any, job: ChunkJob) -> ChunkResult:
         try:

@@ -9,6 +9,11 @@ run on the backend; the records are sorted by seed and summarised.
 Output folder: ``summary.json``, ``failures.png``, ``worlds.jsonl`` (one record per
 world, by seed), ``models/`` (the snapshot) and, with ``keep_logs``, ``logs/`` (one MCAP
 log per world).
+
+A stop signal (Ctrl-C; SIGTERM and SIGHUP too under the command line's
+:class:`~orchestrator.sweep.stop_signals.StopSignals`) stops the workers; the worlds that
+ended are summarised (``interrupted: true``, ``stopped_by: "SIGTERM"``), the outputs are
+written with the signals held.
 """
 
 from __future__ import annotations
@@ -30,13 +35,18 @@ from orchestrator.sweep.backend import Backend
 from orchestrator.sweep.errors import SweepError
 from orchestrator.sweep.footprint import Footprint, scene_footprint
 from orchestrator.sweep.git_state import git_state
-from orchestrator.sweep.seed_range import chunk_size, chunks, format_seeds
+from orchestrator.sweep.seed_range import MAX_SEEDS, chunk_size, chunks, format_seeds
+from orchestrator.sweep.stop_signals import held, signal_name
 from orchestrator.sweep.worker import ChunkJob, ChunkResult
 from orchestrator.sweep.world_record import WorldRecord
 
 log = logging.getLogger(__name__)
 
 SUMMARY, PLOT, RECORDS = "summary.json", "failures.png", "worlds.jsonl"
+#: most process-pool workers per CPU (more only adds memory: ~0.3 GB a worker)
+WORKERS_PER_CPU = 4
+#: most workers of a Ray cluster (there they only size the chunks)
+MAX_CLUSTER_WORKERS = 100_000
 
 #: ``progress(done, total, n_success)`` after each chunk
 ProgressFn = Callable[[int, int, int], None]
@@ -69,11 +79,13 @@ class SweepOptions:
 
 @dataclass
 class SweepResult:
-    """The summary (as written), the records by seed and where the files are."""
+    """The summary (as written), the records by seed and where the files are;
+    ``stop_signal``: the signal that stopped the sweep (None: every world ran)."""
 
     summary: dict[str, Any]
     records: list[WorldRecord]
     out_dir: Path
+    stop_signal: int | None = None
 
     @property
     def summary_path(self) -> Path:
@@ -104,6 +116,14 @@ def scene_ranges(loaded: LoadedTask) -> dict[str, float]:
     return out
 
 
+def max_workers(options: SweepOptions) -> int:
+    """The most workers ``options`` may ask for: :data:`WORKERS_PER_CPU` per CPU here
+    for processes and a local Ray instance, :data:`MAX_CLUSTER_WORKERS` on a cluster."""
+    if options.ray is None or options.ray == "local":
+        return WORKERS_PER_CPU * (os.cpu_count() or 1)
+    return MAX_CLUSTER_WORKERS
+
+
 def make_backend(options: SweepOptions, workers: int) -> Backend:
     """The process pool, or Ray when ``options.ray`` is set."""
     if options.ray is None:
@@ -129,6 +149,16 @@ def run_sweep(options: SweepOptions, progress: ProgressFn | None = None) -> Swee
     t0 = time.perf_counter()
     if options.workers < 1:
         raise SweepError(f"--workers: expected a positive number, got {options.workers}")
+    if not 0 < len(options.seeds) <= MAX_SEEDS:
+        raise SweepError(
+            f"--seeds: expected 1 to {MAX_SEEDS} seeds, got {len(options.seeds)} "
+            f"({format_seeds(options.seeds)})"
+        )
+    most = max_workers(options)
+    if options.workers > most:
+        where = ("on a cluster" if most == MAX_CLUSTER_WORKERS
+                 else f"{WORKERS_PER_CPU} per CPU on this machine")
+        raise SweepError(f"--workers: expected at most {most} ({where}), got {options.workers}")
     out = options.out_dir
     if out.exists() and not out.is_dir():
         raise SweepError(f"--out: {out} exists and is not a folder")
@@ -148,7 +178,8 @@ def run_sweep(options: SweepOptions, progress: ProgressFn | None = None) -> Swee
         log_dir.mkdir(exist_ok=True)
     size = chunk_size(len(options.seeds), workers)
     overrides = (*options.overrides, f"models_dir={snapshot.resolve()}")
-    jobs = [
+    parts = chunks(options.seeds, size)
+    jobs = (  # made as the workers take them
         ChunkJob(
             str(Path(options.task_path).resolve()),
             overrides,
@@ -156,49 +187,52 @@ def run_sweep(options: SweepOptions, progress: ProgressFn | None = None) -> Swee
             None if log_dir is None else str(log_dir.resolve()),
             options.argv,
         )
-        for seeds in chunks(options.seeds, size)
-    ]
+        for seeds in parts
+    )
     records: list[WorldRecord] = []
     cpu = [0.0]
 
     def collect(result: ChunkResult) -> None:
-        records.extend(WorldRecord.from_dict(d) for d in result.records)
+        new = [WorldRecord.from_dict(d) for d in result.records]
+        records.extend(new)  # a chunk's records all at once, even if a signal comes
         cpu[0] += result.cpu_s
         if progress is not None:
             progress(len(records), len(options.seeds), sum(r.success for r in records))
 
     log.info("sweep %s: %d worlds in %d chunks on %d %s workers", loaded.task.name,
-             len(options.seeds), len(jobs), workers, backend.name)
+             len(options.seeds), len(parts), workers, backend.name)
     t1 = time.perf_counter()
-    interrupted = backend.run(jobs, collect)
+    stopped = backend.run(jobs, collect)
     t_worlds = time.perf_counter() - t1
-    records.sort(key=lambda r: r.seed)
-    summary = summarise(
-        loaded.task.name,
-        format_seeds(options.seeds),
-        len(options.seeds),
-        records,
-        interrupted=interrupted,
-        plot=PLOT,
-    )
-    summary["ranges"] = scene_ranges(loaded)
-    summary["overrides"] = list(options.overrides)
-    summary["version"] = package_version()
-    summary["git"] = git
-    summary["run"] = {
-        "backend": backend.name if options.ray is None else f"ray ({options.ray})",
-        "workers": workers,
-        "chunk_size": size,
-        "started": started,
-        "setup_s": round(t_setup, 3),
-        "worlds_s": round(t_worlds, 3),
-        "wall_s": round(time.perf_counter() - t0, 3),
-        "worlds_per_s": round(len(records) / t_worlds, 3) if t_worlds > 0 else 0.0,
-        "worker_cpu_s": round(cpu[0], 3),
-        "cpu_s_per_world": round(cpu[0] / len(records), 4) if records else 0.0,
-    }
-    write_outputs(out, summary, records, scene, plot_failures)
-    return SweepResult(summary, records, out)
+    with held():  # the outputs are written whole, whatever signal comes now
+        records.sort(key=lambda r: r.seed)
+        summary = summarise(
+            loaded.task.name,
+            format_seeds(options.seeds),
+            len(options.seeds),
+            records,
+            interrupted=stopped is not None,
+            plot=PLOT,
+        )
+        summary["stopped_by"] = None if stopped is None else signal_name(stopped)
+        summary["ranges"] = scene_ranges(loaded)
+        summary["overrides"] = list(options.overrides)
+        summary["version"] = package_version()
+        summary["git"] = git
+        summary["run"] = {
+            "backend": backend.name if options.ray is None else f"ray ({options.ray})",
+            "workers": workers,
+            "chunk_size": size,
+            "started": started,
+            "setup_s": round(t_setup, 3),
+            "worlds_s": round(t_worlds, 3),
+            "wall_s": round(time.perf_counter() - t0, 3),
+            "worlds_per_s": round(len(records) / t_worlds, 3) if t_worlds > 0 else 0.0,
+            "worker_cpu_s": round(cpu[0], 3),
+            "cpu_s_per_world": round(cpu[0] / len(records), 4) if records else 0.0,
+        }
+        write_outputs(out, summary, records, scene, plot_failures)
+    return SweepResult(summary, records, out, stopped)
 
 
 def write_outputs(

@@ -3,14 +3,19 @@
 A :class:`ChunkJob` is small and picklable (the task file's path and overrides, the
 seeds); the worker loads the task once per process (:func:`loaded_task`, cached) from the
 models the parent trained, so no worker ever trains. BLAS/OpenMP pools are pinned to one
-thread per worker (:func:`pin_threads`): N workers on N cores, no oversubscription.
+thread per worker (:func:`pin_threads`): N workers on N cores, no oversubscription. A pool
+worker dies with its parent, however the parent ends (:func:`die_with_parent`: even a
+SIGKILL of the parent leaves no worker behind holding the caller's pipes).
 """
 
 from __future__ import annotations
 
+import ctypes
 import functools
 import os
 import signal
+import sys
+import threading
 import time
 from collections.abc import Callable
 from dataclasses import dataclass
@@ -28,6 +33,11 @@ THREAD_VARS = (
 )
 
 _cancel_event: Any = None  # a multiprocessing.Event set by the parent to stop the sweep
+
+#: ``prctl`` option: the signal this process gets when its parent dies (Linux)
+PR_SET_PDEATHSIG = 1
+#: how often the fallback watch of the parent looks, s
+PARENT_POLL_S = 0.5
 
 
 @dataclass(frozen=True)
@@ -77,11 +87,55 @@ def pin_threads() -> None:
     threadpool_limits(limits=1)
 
 
-def init_pool_worker(cancel_event: Any) -> None:
-    """Initialiser of a pool process: pinned threads, the parent's stop event, and
-    deaf to the terminal's Ctrl-C (the parent decides when to stop, through the event)."""
+def _parent_death_signal(signum: int) -> bool:
+    """Ask Linux to send ``signum`` to this process when its parent dies; False when
+    this is not Linux or ``prctl`` is unavailable."""
+    if not sys.platform.startswith("linux"):
+        return False
+    try:
+        prctl = ctypes.CDLL(None, use_errno=True).prctl
+    except (OSError, AttributeError):
+        return False
+    prctl.restype = ctypes.c_int
+    prctl.argtypes = [ctypes.c_int, ctypes.c_ulong, ctypes.c_ulong, ctypes.c_ulong, ctypes.c_ulong]
+    return bool(prctl(PR_SET_PDEATHSIG, signum, 0, 0, 0) == 0)
+
+
+def _watch_parent(parent_pid: int, poll_s: float) -> None:
+    while os.getppid() == parent_pid:
+        time.sleep(poll_s)
+    os._exit(1)  # the parent is gone: nobody will read a result
+
+
+def die_with_parent(parent_pid: int, poll_s: float = PARENT_POLL_S) -> str:
+    """End this process as soon as its parent (``parent_pid``) ends, however it ends.
+
+    On Linux the kernel does it (``prctl(PR_SET_PDEATHSIG, SIGKILL)``); elsewhere, or if
+    ``prctl`` fails, a daemon thread polls :func:`os.getppid` every ``poll_s`` s (a parent
+    that dies is replaced by another: init or a subreaper). A parent that died before
+    this call ends the process at once.
+
+    Returns:
+        ``"prctl"`` or ``"poll"``: how the parent is watched.
+    """
+    how = "prctl" if _parent_death_signal(signal.SIGKILL) else "poll"
+    if os.getppid() != parent_pid:  # died before the watch began
+        os._exit(1)
+    if how == "poll":
+        threading.Thread(
+            target=_watch_parent, args=(parent_pid, poll_s), name="parent-watch", daemon=True
+        ).start()
+    return how
+
+
+def init_pool_worker(cancel_event: Any, parent_pid: int | None = None) -> None:
+    """Initialiser of a pool process: pinned threads, the parent's stop event, deaf to
+    the terminal's Ctrl-C (the parent decides when to stop, through the event) and dead
+    with the parent ``parent_pid`` (:func:`die_with_parent`; None: not watched)."""
     global _cancel_event
     _cancel_event = cancel_event
+    if parent_pid is not None:
+        die_with_parent(parent_pid)
     pin_threads()
     if hasattr(os, "setpgrp"):
         os.setpgrp()  # out of the terminal's foreground group: Ctrl-C reaches the parent
