@@ -37,7 +37,7 @@ from pydantic import (
 
 from hal.exceptions import MocapError, did_you_mean
 from hal.mocap.session import FloatArray
-from hal.yaml_loader import Yaml12Loader
+from hal.yaml_loader import InputFileError, Yaml12Loader, read_limited
 
 #: importers of outside recordings, by ``source`` (bvh and c3d are planned)
 SOURCES = ("ros2_bag",)
@@ -182,13 +182,13 @@ def read_mapping(path: str | Path) -> MocapMapping:
     """
     path = Path(path)
     try:
-        raw = path.read_bytes()
+        raw = read_limited(path, MAX_BYTES, "mapping file")  # never a FIFO or a device
     except FileNotFoundError:
         raise MocapError(f"{path}: mapping file not found") from None
+    except InputFileError as err:
+        raise MocapError(f"{path}: {err}") from err
     except OSError as err:
         raise MocapError(f"{path}: cannot read the mapping file ({err.strerror})") from err
-    if len(raw) > MAX_BYTES:
-        raise MocapError(f"{path}: mapping file larger than {MAX_BYTES} bytes")
     try:
         text = raw.decode("utf-8")
     except UnicodeDecodeError as err:

@@ -254,8 +254,7 @@ class McapLogger:
         otherwise), meshes and size limit of a task file's ``logging`` block."""
         if compression is None:
             compression = "" if spec.compression == "none" else spec.compression
-        max_mb = getattr(spec, "max_mb", None)  # logging.max_mb (MB: 10^6 bytes), if any
-        max_bytes = MAX_BYTES if max_mb is None else int(max_mb * 1e6)
+        max_bytes = int(spec.max_mb * 1e6)  # logging.max_mb, MB: 10^6 bytes
         return cls(
             path,
             loop,

@@ -313,7 +313,7 @@ class LoggingSpec(Frozen):
     largest log; reaching it ends the run (``log_full``), the log finished and readable.
     """
 
-    dir: str = Field("logs", description="folder of the logs (relative to the working dir)")
+    dir: str = Field("logs", description="folder of the logs (relative to the task file)")
     telemetry_hz: float = Field(
         100.0,
         gt=0.0,

@@ -14,6 +14,7 @@ and the allowed ones.
 from __future__ import annotations
 
 import glob
+import itertools
 from collections import deque
 from collections.abc import Iterable
 from pathlib import Path
@@ -25,6 +26,10 @@ from hal.exceptions import FrameworkError, did_you_mean
 from orchestrator.exceptions import Problem, TaskFileError
 from orchestrator.references import references
 from orchestrator.schema.models import RETRY, TaskFile, known_outcomes
+from orchestrator.schema.problems import bounded
+
+#: demonstration files one skill's glob may match
+MAX_DEMO_FILES = 10_000
 
 if TYPE_CHECKING:
     from hal.robot import Robot, RobotDescription
@@ -58,7 +63,15 @@ def _demo_files(loaded: LoadedTask, skill: str) -> tuple[list[Path], list[Proble
     problems = []
     for i, pattern in enumerate(spec.demos):
         full = pattern if Path(pattern).is_absolute() else str(loaded.base_dir / pattern)
-        found = [Path(p) for p in glob.glob(full)]
+        found = [Path(p) for p in itertools.islice(glob.iglob(full), MAX_DEMO_FILES + 1)]
+        if len(found) > MAX_DEMO_FILES:
+            problems.append(
+                loaded.problem(
+                    ("skills", skill, "demos", i),
+                    f"{pattern!r} matches more than {MAX_DEMO_FILES} files",
+                )
+            )
+            continue
         if not found:
             problems.append(
                 loaded.problem(
@@ -66,7 +79,7 @@ def _demo_files(loaded: LoadedTask, skill: str) -> tuple[list[Path], list[Proble
                     f"no demonstration file matches {pattern!r} (relative to {loaded.base_dir})",
                 )
             )
-        files.update(p for p in found if p.is_file())
+        files.update(p for p in found if p.is_file())  # regular files: never a FIFO
     return sorted(files), problems
 
 
@@ -336,7 +349,7 @@ def check_task(loaded: LoadedTask) -> None:
     problems += check_plugins(loaded)
     problems += check_files(loaded)
     if problems:
-        raise TaskFileError.of(problems)
+        raise TaskFileError.of(bounded(problems))
 
 
 def check_goals(loaded: LoadedTask, robot: Robot) -> None:

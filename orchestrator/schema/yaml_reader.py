@@ -23,12 +23,12 @@ from typing import Any
 
 import yaml
 
-from hal.yaml_loader import Yaml12Loader
+from hal.yaml_loader import MAX_FILE_BYTES, InputFileError, Yaml12Loader, read_limited
 from orchestrator.exceptions import TaskFileError
 
 MAX_ALIASES = 100
 MAX_NODES = 100_000
-MAX_BYTES = 2_000_000
+MAX_BYTES = MAX_FILE_BYTES
 MAX_DEPTH = 100
 PathKey = tuple[str | int, ...]
 
@@ -185,13 +185,13 @@ def read_yaml(path: str | Path, what: str = "task file") -> Located:
     """
     path = Path(path)
     try:
-        raw = path.read_bytes()
+        raw = read_limited(path, MAX_BYTES, what)
     except FileNotFoundError:
         raise TaskFileError(path, 0, "", f"{what} not found") from None
+    except InputFileError as err:
+        raise TaskFileError(path, 0, "", str(err)) from err
     except OSError as err:
         raise TaskFileError(path, 0, "", f"cannot read the {what} ({err.strerror})") from err
-    if len(raw) > MAX_BYTES:
-        raise TaskFileError(path, 0, "", f"{what} larger than {MAX_BYTES} bytes")
     try:
         text = raw.decode("utf-8")
     except UnicodeDecodeError as err:
