@@ -15,8 +15,14 @@
     Either may be a ROS 2 bag with ``--mapping MAP.yaml`` (docs/mocap_import.md; the scene
     metadata then comes from the bag's ``custom_data``).
 
-Exit status 0 on success, 2 on a framework error (e.g. a failed calibration: nothing is
-written), with a one-line message on stderr.
+Every command prints what it wrote (one JSON line). Output paths are checked before any
+work: a folder where a file is expected (or the reverse), a path under a file, or one that
+cannot be written is invalid input; ``-`` (stdout) is refused, the outputs being MCAP
+files and folders of them.
+
+Exit status 0 on success, 2 on invalid input or a framework error (e.g. a failed
+calibration: nothing is written), with a one-line message on stderr; 130 on Ctrl-C. A
+reader that stops reading (``... | head``) ends the output quietly, the status unchanged.
 """
 
 from __future__ import annotations
@@ -24,10 +30,13 @@ from __future__ import annotations
 import argparse
 import json
 import logging
+import os
 import sys
 import time
-from collections.abc import Sequence
+from collections.abc import Callable, Iterator, Sequence
+from contextlib import contextmanager
 from pathlib import Path
+from typing import Any, NoReturn, TextIO, cast
 
 from hal.exceptions import FrameworkError
 from hal.mocap.mapping import read_mapping
@@ -50,12 +59,126 @@ from hal.teleop.teach import MODES, teach, tracked_objects
 
 logger = logging.getLogger("hal.teleop")
 
+PROG = "python -m hal.teleop"
+EXIT_OK, EXIT_INVALID, EXIT_SIGINT = 0, 2, 130
+#: the output name that means stdout (refused: every output is an MCAP file or a folder)
+STDOUT = "-"
+
+
+# -- the command-line habits of run-task and task-log (orchestrator/cli/run_task.py has
+# the same helpers; hal does not import the orchestrator) ---------------------------------
+class _Parser(argparse.ArgumentParser):
+    """Argument errors as one line (``PROG: error: ...``), exit status 2."""
+
+    def error(self, message: str) -> NoReturn:
+        print(f"{self.prog}: error: {message}", file=sys.stderr)
+        raise SystemExit(EXIT_INVALID)
+
+
+def _at_least(low: int) -> Callable[[str], int]:
+    """An ``argparse`` type: an integer >= ``low``."""
+
+    def parse(text: str) -> int:
+        try:
+            value = int(text)
+        except ValueError:
+            value = low - 1
+        if value < low:
+            raise argparse.ArgumentTypeError(f"expected an integer >= {low}, got {text!r}")
+        return value
+
+    return parse
+
+
+class _ReaderStdout:
+    """``sys.stdout`` while a command runs: once the reader has gone (``| head`` closed
+    the pipe), what is written goes to ``os.devnull`` instead of raising."""
+
+    def __init__(self, stream: TextIO) -> None:
+        self.stream = stream
+        self.reader_gone = False
+
+    def write(self, text: str) -> int:
+        if not self.reader_gone:
+            try:
+                self.stream.write(text)
+            except BrokenPipeError:
+                self._to_devnull()
+        return len(text)
+
+    def flush(self) -> None:
+        if not self.reader_gone:
+            try:
+                self.stream.flush()
+            except BrokenPipeError:
+                self._to_devnull()
+
+    def _to_devnull(self) -> None:
+        self.reader_gone = True
+        try:
+            fd = self.stream.fileno()
+        except (AttributeError, OSError, ValueError):  # not a file (a test's capture)
+            return
+        devnull = os.open(os.devnull, os.O_WRONLY)
+        os.dup2(devnull, fd)
+        os.close(devnull)
+
+    def __getattr__(self, name: str) -> Any:
+        return getattr(self.stream, name)
+
+
+@contextmanager
+def _reader_may_leave() -> Iterator[None]:
+    real = sys.stdout
+    guard = _ReaderStdout(real)
+    sys.stdout = cast(TextIO, guard)
+    try:
+        yield
+    finally:
+        guard.flush()
+        sys.stdout = real
+
+
+def _output_problem(path: str | Path, folder: bool = False) -> str | None:
+    """Why the file (or folder) ``path`` cannot be written, None when it can (missing
+    parent folders are created)."""
+    if str(path) == STDOUT:
+        return "- (stdout) is not an output here: it is an MCAP file or a folder of them"
+    path = Path(path)
+    if path.is_dir() and not folder:
+        return f"{path} is a folder, expected a file name"
+    if path.exists() and folder and not path.is_dir():
+        return f"{path} is a file, expected a folder"
+    if path.exists():
+        writable = os.access(path, os.W_OK | (os.X_OK if folder else 0))
+        return None if writable else f"{path} is not writable"
+    above = path.parent
+    while not above.exists() and above != above.parent:
+        above = above.parent
+    if not above.is_dir():
+        return f"{above} is a file, not a folder"
+    if not os.access(above, os.W_OK | os.X_OK):
+        return f"{above} is not writable"
+    return None
+
+
+class _InvalidOutput(FrameworkError):
+    """An output path a command cannot write (one line, exit 2)."""
+
+
+def _check_output(option: str, path: str | Path | None, folder: bool = False) -> None:
+    problem = None if path is None else _output_problem(path, folder)
+    if problem:
+        raise _InvalidOutput(f"{option} {path}: {problem}")
+
 
 def _tasks(name: str) -> tuple[str, ...]:
     return TASKS if name == "all" else (name,)
 
 
 def _record(args: argparse.Namespace) -> int:
+    _check_output("--out", args.out, folder=True)
+    _check_output("--sessions-dir", args.sessions_dir, folder=True)
     started = time.perf_counter()
     summary: list[str] = []
     for task in _tasks(args.task):
@@ -79,7 +202,9 @@ def _record(args: argparse.Namespace) -> int:
 
 
 def _sessions(args: argparse.Namespace) -> int:
+    _check_output("--out", args.out, folder=True)
     out = Path(args.out)
+    written: list[str] = []
     for task in _tasks(args.task):
         for i in range(args.start, args.start + args.n):
             op = HumanOperator(robot_reference(), demo_seed(args.seed, task, i))
@@ -91,13 +216,16 @@ def _sessions(args: argparse.Namespace) -> int:
                 if args.task_names:
                     name = f"{task}-calibration" if kind == "calibration" else task
                 if args.format == "csv":
-                    write_vicon_csv(out / f"{name}.csv", session)
+                    path = write_vicon_csv(out / f"{name}.csv", session)
                 else:
-                    write_session_mcap(out / f"{name}.mcap", session)
+                    path = write_session_mcap(out / f"{name}.mcap", session)
+                written.append(str(path))
+    print(json.dumps({"sessions": len(written), "files": written}))
     return 0
 
 
 def _teach(args: argparse.Namespace) -> int:
+    _check_output("--out", args.out)
     mapping = None
     if args.mapping is not None:  # outside recordings (ROS 2 bags)
         mapping = read_mapping(args.mapping)
@@ -127,25 +255,28 @@ def _teach(args: argparse.Namespace) -> int:
 
 
 def build_parser() -> argparse.ArgumentParser:
-    parser = argparse.ArgumentParser(
-        prog="python -m hal.teleop", description=__doc__.split("\n")[0]
-    )
-    parser.add_argument("-v", "--verbose", action="store_true")
+    import hal
+
+    parser = _Parser(prog=PROG, description=__doc__.split("\n")[0])
+    parser.add_argument("--version", action="version", version=f"{PROG} {hal.__version__}")
+    parser.add_argument("--verbose", action="store_true", help="log each file written")
     sub = parser.add_subparsers(dest="command", required=True)
     rec = sub.add_parser("record", help="record demonstrations from the simulated operator")
     rec.add_argument("--task", choices=(*TASKS, "all"), required=True)
     rec.add_argument("--out", required=True, help="output folder")
-    rec.add_argument("--n", type=int, default=14, help="demonstrations per task")
-    rec.add_argument("--seed", type=int, default=0)
+    rec.add_argument("--n", type=_at_least(1), default=14, help="demonstrations per task")
+    rec.add_argument("--seed", type=_at_least(0), default=0)
     rec.add_argument("--mode", choices=MODES, default="cartesian")
     rec.add_argument("--sessions-dir", default=None, help="also write the mocap sessions here")
     rec.set_defaults(func=_record)
     ses = sub.add_parser("sessions", help="write the simulated operator's mocap sessions")
     ses.add_argument("--task", choices=(*TASKS, "all"), required=True)
     ses.add_argument("--out", required=True)
-    ses.add_argument("--n", type=int, default=1)
-    ses.add_argument("--seed", type=int, default=0)
-    ses.add_argument("--start", type=int, default=0, help="index of the first demonstration")
+    ses.add_argument("--n", type=_at_least(1), default=1)
+    ses.add_argument("--seed", type=_at_least(0), default=0)
+    ses.add_argument(
+        "--start", type=_at_least(0), default=0, help="index of the first demonstration"
+    )
     ses.add_argument(
         "--task-names",
         action="store_true",
@@ -177,13 +308,24 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def main(argv: Sequence[str] | None = None) -> int:
-    args = build_parser().parse_args(argv)
-    logging.basicConfig(
-        level=logging.INFO if args.verbose else logging.WARNING,
-        format="%(levelname)s %(name)s: %(message)s",
-    )
-    try:
-        return int(args.func(args))
-    except FrameworkError as err:
-        print(f"error: {err}", file=sys.stderr)
-        return 2
+    with _reader_may_leave():
+        args = build_parser().parse_args(argv)
+        logging.basicConfig(
+            level=logging.INFO if args.verbose else logging.WARNING,
+            format="%(levelname)s %(name)s: %(message)s",
+        )
+        try:
+            return int(args.func(args))
+        except FrameworkError as err:
+            print(f"{PROG}: {err}", file=sys.stderr)
+            return EXIT_INVALID
+        except OSError as err:  # a write the checks could not foresee (a full disk)
+            what = err.strerror or str(err)
+            print(
+                f"{PROG}: {err.filename}: {what}" if err.filename else f"{PROG}: {what}",
+                file=sys.stderr,
+            )
+            return EXIT_INVALID
+        except KeyboardInterrupt:
+            print(f"{PROG}: interrupted", file=sys.stderr)
+            return EXIT_SIGINT

@@ -1,7 +1,11 @@
 """``run-task TASK.yaml``: validate a task file and run it on the simulated Baxter.
 
 Exit status: 0 the task ended in a success outcome, 1 in a failure outcome, 2 invalid
-input (one line naming the file and the line, no traceback).
+input (one line naming the file and the field, no traceback), 130 interrupted by SIGINT
+(Ctrl-C), 143 by SIGTERM (the log is finished either way).
+
+``run-task TASK.yaml --diagram FILE`` writes the state machine (Mermaid) and runs nothing
+(``-`` for stdout); ``--validate`` checks the goals too.
 
 ``run-task TASK.yaml --live [PORT]`` also serves the run to Foxglove as it happens (a
 Foxglove WebSocket server on 127.0.0.1:PORT, 8765 by default; paced to the wall clock):
@@ -9,6 +13,13 @@ docs/logs.md (Live).
 
 ``run-task sweep TASK.yaml --seeds 0:1000 --workers 2`` runs many random worlds in
 parallel instead (:mod:`orchestrator.sweep.cli`).
+
+The helpers every command of the package shares live here too (``task-log`` imports
+them): one-line argument errors, ``--version``, ``-`` for stdout, output paths checked
+before any work, and a reader that stops reading (``run-task ... | head``). A closed
+stdout is not an error of the command: its output goes to ``os.devnull`` and the exit
+status stays what the command did (the job's outcome, ``recover``'s 3), silently; 141
+(SIGPIPE, as coreutils) would hide that status and is not in the table above.
 """
 
 from __future__ import annotations
@@ -16,28 +27,165 @@ from __future__ import annotations
 import argparse
 import json
 import logging
+import os
+import re
+import signal
 import sys
+from collections.abc import Iterator, Mapping
+from contextlib import contextmanager
 from pathlib import Path
+from typing import Any, NoReturn, TextIO, cast
 
 from orchestrator.exceptions import TaskFileError
 
 EXIT_SUCCESS, EXIT_FAILURE, EXIT_INVALID = 0, 1, 2
+#: 128 + the signal's number, as a shell reports a process the signal ended
+EXIT_SIGINT, EXIT_SIGTERM = 128 + signal.SIGINT, 128 + signal.SIGTERM
+PROG = "run-task"
+#: the output name that means stdout
+STDOUT = "-"
+#: the subcommands ``main`` dispatches on its first argument, with their usage
+SUBCOMMANDS = {
+    "sweep": "sweep TASK [--seeds A:B] [--workers N] [--ray ADDRESS] [--out DIR] ...",
+}
 #: the port of ``--live`` without one (Foxglove's default for a WebSocket connection)
 LIVE_PORT = 8765
 
 
+# -- what every command of the package does the same way ----------------------------------
+class OneLineParser(argparse.ArgumentParser):
+    """Argument errors as one line (``PROG: error: ...``), exit status 2."""
+
+    def error(self, message: str) -> NoReturn:
+        print(f"{self.prog}: error: {message}", file=sys.stderr)
+        raise SystemExit(EXIT_INVALID)
+
+
+def version_text(prog: str) -> str:
+    """``PROG VERSION`` (the installed package's version) for ``--version``."""
+    from orchestrator import __version__
+
+    return f"{prog} {__version__}"
+
+
+def add_version(parser: argparse.ArgumentParser) -> None:
+    """``--version`` (no short option: ``-v`` means nothing in these commands)."""
+    parser.add_argument("--version", action="version", version=version_text(parser.prog))
+
+
+def seed_value(text: str) -> int:
+    """An ``argparse`` type: a seed, an integer >= 0 (numpy's seeds)."""
+    try:
+        value = int(text)
+    except ValueError:
+        value = -1
+    if value < 0:
+        raise argparse.ArgumentTypeError(f"expected an integer >= 0, got {text!r}")
+    return value
+
+
+class _ReaderStdout:
+    """``sys.stdout`` while a command runs: once the reader has gone (``| head`` closed
+    the pipe), what is written goes to ``os.devnull`` instead of raising."""
+
+    def __init__(self, stream: TextIO) -> None:
+        self.stream = stream
+        self.reader_gone = False
+
+    def write(self, text: str) -> int:
+        if not self.reader_gone:
+            try:
+                self.stream.write(text)
+            except BrokenPipeError:
+                self._to_devnull()
+        return len(text)
+
+    def flush(self) -> None:
+        if not self.reader_gone:
+            try:
+                self.stream.flush()
+            except BrokenPipeError:
+                self._to_devnull()
+
+    def _to_devnull(self) -> None:
+        # what is still buffered goes to devnull too (the interpreter flushes it at exit)
+        self.reader_gone = True
+        try:
+            fd = self.stream.fileno()
+        except (AttributeError, OSError, ValueError):  # not a file (a test's capture)
+            return
+        devnull = os.open(os.devnull, os.O_WRONLY)
+        os.dup2(devnull, fd)
+        os.close(devnull)
+
+    def __getattr__(self, name: str) -> Any:
+        return getattr(self.stream, name)
+
+
+@contextmanager
+def reader_may_leave() -> Iterator[None]:
+    """Run a command whose stdout may be closed by its reader: see the module's text."""
+    real = sys.stdout
+    guard = _ReaderStdout(real)
+    sys.stdout = cast(TextIO, guard)
+    try:
+        yield
+    finally:
+        guard.flush()
+        sys.stdout = real
+
+
+def output_problem(path: str | Path, folder: bool = False) -> str | None:
+    """Why a command cannot write the file (or the folder) ``path``, None when it can:
+    checked before the work, so that a wrong path costs nothing. Missing parent folders
+    are fine (the commands create them)."""
+    path = Path(path)
+    if path.is_dir() and not folder:
+        return f"{path} is a folder, expected a file name"
+    if path.exists() and folder and not path.is_dir():
+        return f"{path} is a file, expected a folder"
+    if path.exists():
+        writable = os.access(path, os.W_OK | (os.X_OK if folder else 0))
+        return None if writable else f"{path} is not writable"
+    above = path.parent
+    while not above.exists() and above != above.parent:
+        above = above.parent
+    if not above.is_dir():
+        return f"{above} is a file, not a folder"
+    if not os.access(above, os.W_OK | os.X_OK):
+        return f"{above} is not writable"
+    return None
+
+
+def os_problem(err: OSError) -> str:
+    """An ``OSError`` as ``FILE: what`` (no ``[Errno N]``)."""
+    what = err.strerror or str(err)
+    return f"{err.filename}: {what}" if err.filename else what
+
+
+def format_figures(figures: Mapping[str, Any]) -> str:
+    """What the checks measured, ``name value, ...`` (4 significant digits; ``none`` for
+    a figure without a value, e.g. ``held_by`` when no gripper holds the object)."""
+    return ", ".join(
+        f"{k} {v:.4g}" if isinstance(v, float) else f"{k} {'none' if v is None else v}"
+        for k, v in figures.items()
+    )
+
+
+# -- run-task ------------------------------------------------------------------------------
 def build_parser() -> argparse.ArgumentParser:
-    p = argparse.ArgumentParser(
-        prog="run-task",
+    p = OneLineParser(
+        prog=PROG,
         description=__doc__.splitlines()[0],
         epilog="run-task sweep TASK.yaml --seeds 0:1000 --workers 2 [--ray local] [--out DIR]: "
         "the task over many random worlds in parallel, with a summary and a failure plot "
         "(run-task sweep --help)",
     )
+    add_version(p)
     p.add_argument("task", nargs="?", help="the task file (YAML)")
     p.add_argument("--log", metavar="PATH", help="MCAP log (default: logs/<task>-<time>.mcap)")
     p.add_argument("--no-log", action="store_true", help="do not write a log")
-    p.add_argument("--seed", type=int, help="draw the world from the file's ranges")
+    p.add_argument("--seed", type=seed_value, help="draw the world from the file's ranges")
     p.add_argument(
         "--set",
         dest="overrides",
@@ -61,8 +209,17 @@ def build_parser() -> argparse.ArgumentParser:
     )
     p.add_argument("--quiet", action="store_true", help="print only errors")
     p.add_argument("--json", action="store_true", help="print the result as JSON")
-    p.add_argument("--diagram", metavar="FILE", help="write the state machine (Mermaid)")
+    p.add_argument(
+        "--diagram",
+        metavar="FILE",
+        help="write the state machine (Mermaid; - for stdout) and run nothing",
+    )
     p.add_argument("--schema", action="store_true", help="print the task file JSON Schema")
+    # the generated usage, then a line per subcommand (dispatched before the parser runs)
+    usage = p.format_usage().removeprefix("usage: ").rstrip()
+    p.usage = usage + "".join(
+        f"\n       {PROG} {text}  ({PROG} {name} --help)" for name, text in SUBCOMMANDS.items()
+    )
     return p
 
 
@@ -77,23 +234,36 @@ def _port(text: str) -> int:
 
 
 def main(argv: list[str] | None = None) -> int:
-    raw = sys.argv[1:] if argv is None else argv
-    if raw and raw[0] == "sweep":
+    raw = list(sys.argv[1:] if argv is None else argv)
+    with reader_may_leave():
+        try:
+            return _main(raw)
+        except KeyboardInterrupt as stop:  # before or after the loop (the loop's is an outcome)
+            # a stop that names its signal (the sweep's SIGTERM) exits with that signal's status
+            signum = getattr(stop, "signum", signal.SIGINT)
+            print(f"{PROG}: interrupted by {signal.Signals(signum).name}", file=sys.stderr)
+            return 128 + int(signum)
+
+
+def _main(raw: list[str]) -> int:
+    if raw and raw[0] in SUBCOMMANDS:
+        from orchestrator.sweep.cli import PROG as SWEEP_PROG
         from orchestrator.sweep.cli import main as sweep_main
 
+        if "--version" in raw[1:]:  # until the sweep's own parser has it
+            print(version_text(SWEEP_PROG))
+            return EXIT_SUCCESS
         return sweep_main(raw[1:])
-    args = build_parser().parse_args(argv)
+    args = build_parser().parse_args(raw)
     if args.schema:
         from orchestrator.schema.models import TaskFile
 
         # every registered plug-in's parameters, each field with its description
         print(json.dumps(TaskFile.model_json_schema(by_alias=True), indent=2))
         return EXIT_SUCCESS
-    if not args.task:
-        print("run-task: error: a task file is required (or --schema)", file=sys.stderr)
-        return EXIT_INVALID
-    if args.live is not None and args.no_log:
-        print("run-task: error: --live serves the log's messages: drop --no-log", file=sys.stderr)
+    problem = _argument_problem(args)
+    if problem:
+        print(f"{PROG}: error: {problem}", file=sys.stderr)
         return EXIT_INVALID
     logging.basicConfig(
         level=logging.WARNING if args.quiet else logging.INFO if args.json else logging.WARNING,
@@ -103,24 +273,77 @@ def main(argv: list[str] | None = None) -> int:
     from orchestrator.schema.loader import load_task_file
 
     try:
-        # --validate checks the goals on the nominal robot; a run on the robot it runs
+        # --validate checks the goals on the nominal robot; a run on the robot it runs;
+        # a diagram needs the machine only
         loaded = load_task_file(args.task, args.overrides, check_world=args.validate)
         if args.diagram:
-            from orchestrator.machine import TaskMachine
-
-            Path(args.diagram).write_text(TaskMachine(loaded.task).mermaid())
+            code = _write_diagram(args, loaded)
+            if code != EXIT_SUCCESS or not args.validate:
+                return code
         if args.validate:
             if not args.quiet:
                 print(f"{args.task}: valid ({len(loaded.task.states)} states)")
             return EXIT_SUCCESS
-        return _run(args, loaded, argv)
+        return _run(args, loaded, raw)
     except TaskFileError as err:
         for line in str(err).splitlines():  # one line a problem, each naming file and line
-            print(f"run-task: {line}", file=sys.stderr)
+            print(f"{PROG}: {line}", file=sys.stderr)
         return EXIT_INVALID
 
 
-def _run(args: argparse.Namespace, loaded: object, argv: list[str] | None) -> int:
+def _argument_problem(args: argparse.Namespace) -> str | None:
+    """What is wrong with the arguments together, before anything is loaded."""
+    if not args.task:
+        names = ", ".join(SUBCOMMANDS)
+        return f"a task file is required (or --schema, or a subcommand: {names})"
+    if args.live is not None and args.no_log:
+        return "--live serves the log's messages: drop --no-log"
+    if args.log == STDOUT:
+        return "--log -: the log is an MCAP file, not written to stdout; give a file name"
+    if args.diagram and args.diagram != STDOUT:
+        folder = Path(args.diagram).parent
+        if not folder.exists():  # not created: a diagram goes beside what it is for
+            return f"--diagram {args.diagram}: no folder {folder}"
+        problem = output_problem(args.diagram)
+        if problem:
+            return f"--diagram {args.diagram}: {problem}"
+    return None
+
+
+def _write_diagram(args: argparse.Namespace, loaded: Any) -> int:
+    from orchestrator.machine import TaskMachine
+
+    text = TaskMachine(loaded.task).mermaid().rstrip("\n") + "\n"
+    if args.diagram == STDOUT:
+        sys.stdout.write(text)
+        return EXIT_SUCCESS
+    try:
+        Path(args.diagram).write_text(text)
+    except OSError as err:
+        print(f"{PROG}: error: --diagram: cannot write {os_problem(err)}", file=sys.stderr)
+        return EXIT_INVALID
+    if not args.quiet:
+        print(f"diagram: {args.diagram}")
+    return EXIT_SUCCESS
+
+
+#: the reason ``orchestrator.session`` gives the run a signal stopped (the outcome is the
+#: machine's failure final, ``failed``)
+_SIGNAL_REASON = re.compile(r"\binterrupted by (SIG[A-Z]+)\b")
+
+
+def exit_status(success: bool, reason: str) -> int:
+    """The exit status of a run: 0 success, 128 + N for a run that signal N stopped (130
+    SIGINT, 143 SIGTERM), else 1."""
+    if success:
+        return EXIT_SUCCESS
+    found = _SIGNAL_REASON.search(reason)
+    if found and found.group(1) in signal.Signals.__members__:
+        return 128 + signal.Signals[found.group(1)].value
+    return EXIT_FAILURE
+
+
+def _run(args: argparse.Namespace, loaded: object, raw: list[str]) -> int:
     from orchestrator.cli.progress import Progress
     from orchestrator.exceptions import TaskRuntimeError
     from orchestrator.logging.live import LiveViewError, check_port
@@ -134,7 +357,7 @@ def _run(args: argparse.Namespace, loaded: object, argv: list[str] | None) -> in
         try:  # here: the writer process that serves it could only die of it
             check_port(args.live)
         except LiveViewError as err:
-            print(f"run-task: {err}", file=sys.stderr)
+            print(f"{PROG}: {err}", file=sys.stderr)
             return EXIT_INVALID
         print(
             f"live view: ws://127.0.0.1:{args.live} "
@@ -148,14 +371,14 @@ def _run(args: argparse.Namespace, loaded: object, argv: list[str] | None) -> in
             log_path=log_path,
             realtime=args.realtime or args.live is not None,
             on_loop=progress.attach if progress else None,
-            argv=["run-task", *(argv if argv is not None else sys.argv[1:])],
+            argv=[PROG, *raw],
             live_port=args.live,
         )
     except TaskRuntimeError as err:
-        print(f"run-task: {loaded.path}: {err}", file=sys.stderr)
+        print(f"{PROG}: {loaded.path}: {err}", file=sys.stderr)
         return EXIT_INVALID
     except LiveViewError as err:  # taken since the check (a log written in-process)
-        print(f"run-task: {err}", file=sys.stderr)
+        print(f"{PROG}: {err}", file=sys.stderr)
         return EXIT_INVALID
     finally:
         if progress is not None:
@@ -164,13 +387,11 @@ def _run(args: argparse.Namespace, loaded: object, argv: list[str] | None) -> in
         print(json.dumps({**result.to_dict(), "log": str(path) if path else None}))
     elif not args.quiet:
         status = "success" if result.success else "FAILURE"
-        figures = "".join(
-            f"; {k} {v:.4g}" if isinstance(v, float) else f"; {k} {v}"
-            for k, v in result.figures.items()
-        )
+        figures = format_figures(result.figures)
         print(
             f"{loaded.task.name}: {status}: {result.outcome} after {result.time:.2f} s "
-            f"(wall {result.wall_s:.2f} s){figures}; {result.reason}"
+            f"(wall {result.wall_s:.2f} s): {result.reason}"
+            + (f"; figures: {figures}" if figures else "")
         )
         if path is not None:
             print(f"log: {path}")
@@ -178,7 +399,7 @@ def _run(args: argparse.Namespace, loaded: object, argv: list[str] | None) -> in
                 from orchestrator.session import ros2_bag_path
 
                 print(f"bag: {ros2_bag_path(path)}")
-    return EXIT_SUCCESS if result.success else EXIT_FAILURE
+    return exit_status(result.success, result.reason)
 
 
 if __name__ == "__main__":

@@ -4,8 +4,13 @@ Subcommands: ``summary`` (default), ``transitions [--json]``, ``export --topics 
 --format csv|json -o OUT``, ``export --ros2 [--topics ...] -o DIR`` (a rosbag2 bag),
 ``plot -o PNG``, ``recover -o FIXED`` (exit 0 if nothing was lost, 3 if the tail was
 lost), as ``task-log COMMAND LOG ...`` or ``task-log LOG COMMAND ...``. LOG is a run log
-or a ROS 2 bag of one (its folder or its ``.mcap`` file). Exit 2 for a missing or
-unreadable file.
+or a ROS 2 bag of one (its folder or its ``.mcap`` file), finished or not (a log that
+is being written, or one cut short, is summarised as far as it goes). ``-o -`` writes
+text (CSV of one topic, JSON) to stdout; binary files and folders are refused.
+
+Exit 2 for invalid input, one line: a missing or unreadable file, an MCAP file that is
+not a run log (another tool's), a run log whose messages lack what a run writes, an
+output that cannot be written. ``task-log ... | head`` ends quietly (exit as if read).
 """
 
 from __future__ import annotations
@@ -13,16 +18,31 @@ from __future__ import annotations
 import argparse
 import csv
 import json
+import os
 import sys
 from pathlib import Path
-from typing import Any
+from typing import Any, TextIO
 
-EXIT_OK, EXIT_INVALID, EXIT_TAIL_LOST = 0, 2, 3
+from hal.exceptions import did_you_mean
+from orchestrator.cli.run_task import (
+    STDOUT,
+    OneLineParser,
+    add_version,
+    format_figures,
+    os_problem,
+    output_problem,
+    reader_may_leave,
+)
+
+EXIT_OK, EXIT_INVALID, EXIT_TAIL_LOST, EXIT_SIGINT = 0, 2, 3, 130
+PROG = "task-log"
+COMMANDS = ("summary", "transitions", "export", "plot", "recover")
 
 
 def build_parser() -> argparse.ArgumentParser:
-    p = argparse.ArgumentParser(prog="task-log", description=__doc__.splitlines()[0])
-    sub = p.add_subparsers(dest="command")
+    p = OneLineParser(prog=PROG, description=__doc__.splitlines()[0])
+    add_version(p)
+    sub = p.add_subparsers(dest="command", metavar="{" + ",".join(COMMANDS) + "}")
     s = sub.add_parser("summary", help="task, outcome, time per state, topics")
     s.add_argument("log")
     s.add_argument("--json", action="store_true")
@@ -44,15 +64,16 @@ def build_parser() -> argparse.ArgumentParser:
         "-o",
         "--output",
         required=True,
-        help="file (one topic, or JSON) or folder (CSV of several topics, a ROS 2 bag)",
+        help="file (one topic, or JSON; - for stdout) or folder (CSV of several topics, "
+        "a ROS 2 bag)",
     )
     pl = sub.add_parser("plot", help="3-D path by state and pose over time (PNG)")
     pl.add_argument("log")
-    pl.add_argument("-o", "--output", required=True)
+    pl.add_argument("-o", "--output", required=True, help="the PNG file")
     pl.add_argument("--arm", help="the arm whose gripper to plot (default: the states' arm)")
     r = sub.add_parser("recover", help="rebuild a valid file from a truncated one")
     r.add_argument("log")
-    r.add_argument("-o", "--output", required=True)
+    r.add_argument("-o", "--output", required=True, help="the recovered MCAP file")
     return p
 
 
@@ -73,6 +94,14 @@ def _flatten(data: Any, prefix: str = "") -> dict[str, Any]:
 
 #: the result's own keys; every other one is a check's figure (``poured_ml``, ...)
 RESULT_KEYS = ("outcome", "success", "reason", "time", "states", "wall_s", "checks", "error")
+#: what every ``/task/transitions`` message of a run has, and its JSON type
+TRANSITION_FIELDS = {
+    "time": float,
+    "source": str,
+    "dest": str,
+    "trigger": str,
+    "time_in_state": float,
+}
 
 
 def _figures(result: dict[str, Any]) -> dict[str, Any]:
@@ -80,14 +109,59 @@ def _figures(result: dict[str, Any]) -> dict[str, Any]:
     return {k: v for k, v in result.items() if k not in RESULT_KEYS}
 
 
+def _of_type(value: Any, kind: type) -> bool:
+    if kind is float:
+        return isinstance(value, (int, float)) and not isinstance(value, bool)
+    return isinstance(value, kind)
+
+
+def run_log_problem(log: Any) -> str | None:
+    """Why ``log`` is not a run log the commands can show (None: it is): no ``run``
+    metadata (another tool's MCAP), a transition without its fields, a ``result`` whose
+    checks are not records. A log cut short (no ``result``, fewer messages) is fine."""
+    if not isinstance(log.metadata.get("run"), dict):
+        topics = sorted(log.counts())
+        shown = ", ".join(topics[:5]) + (", ..." if len(topics) > 5 else "")
+        return (
+            "not a run log: no 'run' metadata (another tool's MCAP file, or a log cut "
+            f"before its first records); topics: {shown or 'none'}"
+        )
+    for i, tr in enumerate(log.transitions):
+        for name, kind in TRANSITION_FIELDS.items():
+            if not _of_type(tr.get(name), kind):
+                return (
+                    f"/task/transitions message {i}: field {name!r}: expected "
+                    f"{'a string' if kind is str else 'a number'}, got {tr.get(name)!r} "
+                    f"(a transition has {', '.join(TRANSITION_FIELDS)})"
+                )
+    checks = log.result.get("checks", [])
+    if not isinstance(checks, list) or not all(isinstance(c, dict) for c in checks):
+        return f"result metadata: field 'checks': expected a list of records, got {checks!r}"
+    return None
+
+
+def _being_written(path: Path) -> int | None:
+    """The pid of the live run that holds ``path``'s lock file (``FILE.lock``), else None."""
+    try:
+        pid = int((path.parent / (path.name + ".lock")).read_text().strip())
+        os.kill(pid, 0)
+    except PermissionError:  # alive, another user's
+        return pid
+    except (OSError, ValueError):
+        return None
+    return pid
+
+
 def _summary(log: Any, as_json: bool) -> dict[str, Any]:
     run = log.metadata.get("run", {})
     per_state: dict[str, float] = {}
     for tr in log.transitions:
         per_state[tr["source"]] = per_state.get(tr["source"], 0.0) + float(tr["time_in_state"])
+    writer = _being_written(Path(log.path)) if not log.complete else None
     info = {
         "file": str(log.path),
         "complete": log.complete,
+        "being_written": writer is not None,
         "task": run.get("task"),
         "seed": run.get("seed"),
         "version": run.get("version"),
@@ -99,7 +173,10 @@ def _summary(log: Any, as_json: bool) -> dict[str, Any]:
     }
     if not as_json:
         res = log.result
-        print(f"file:     {log.path}{'' if log.complete else '  (TRUNCATED)'}")
+        state = "" if log.complete else "  (TRUNCATED)"
+        if writer is not None:
+            state = f"  (TRUNCATED: being written by pid {writer})"
+        print(f"file:     {log.path}{state}")
         print(f"task:     {run.get('task')}  seed {run.get('seed')}  version {run.get('version')}")
         if res:
             verdict = "success" if res.get("success") else "failure"
@@ -110,7 +187,7 @@ def _summary(log: Any, as_json: bool) -> dict[str, Any]:
                 print(f"error:    {res['error']}")
             figures = _figures(res)
             if figures:
-                print("figures:  " + ", ".join(f"{k} {v}" for k, v in figures.items()))
+                print(f"figures:  {format_figures(figures)}")
             checks = res.get("checks") or []
             if checks:
                 print("checks:")
@@ -140,39 +217,104 @@ def _transitions_table(rows: list[dict[str, Any]]) -> None:
         )
 
 
-def _export(log: Any, topics: list[str], fmt: str, output: Path) -> None:
+def _write_csv(stream: TextIO, rows: list[dict[str, Any]]) -> None:
+    columns = list(dict.fromkeys(k for row in rows for k in row))
+    w = csv.DictWriter(stream, fieldnames=columns or ["t"])
+    w.writeheader()
+    w.writerows(rows)
+
+
+def _export(log: Any, topics: list[str], fmt: str, output: str) -> list[str]:
+    """Write the messages of ``topics``; returns what was written (nothing for stdout)."""
     if fmt == "json":
         body = {t: [{"t": m.t, **m.data} for m in log.topic(t)] for t in topics}
-        output.parent.mkdir(parents=True, exist_ok=True)
-        output.write_text(json.dumps(body))
-        return
+        if output == STDOUT:
+            sys.stdout.write(json.dumps(body) + "\n")
+            return []
+        path = Path(output)
+        path.parent.mkdir(parents=True, exist_ok=True)
+        path.write_text(json.dumps(body))
+        return [str(path)]
+    rows = {t: [{"t": m.t, **_flatten(m.data)} for m in log.topic(t)] for t in topics}
+    if output == STDOUT:  # one topic (checked)
+        _write_csv(sys.stdout, rows[topics[0]])
+        return []
     targets = (
-        {topics[0]: output}
+        {topics[0]: Path(output)}
         if len(topics) == 1
-        else {t: output / (t.strip("/").replace("/", "_") + ".csv") for t in topics}
+        else {t: Path(output) / (t.strip("/").replace("/", "_") + ".csv") for t in topics}
     )
     for topic, path in targets.items():
-        rows = [{"t": m.t, **_flatten(m.data)} for m in log.topic(topic)]
         path.parent.mkdir(parents=True, exist_ok=True)
-        columns = list(dict.fromkeys(k for row in rows for k in row))
         with path.open("w", newline="") as f:
-            w = csv.DictWriter(f, fieldnames=columns or ["t"])
-            w.writeheader()
-            w.writerows(rows)
+            _write_csv(f, rows[topic])
+    return [str(p) for p in targets.values()]
+
+
+def _output_refusal(args: argparse.Namespace) -> str | None:
+    """Why ``-o`` cannot be written (``-`` where the output is not text), None if it can."""
+    out = args.output
+    several = args.command == "export" and not args.ros2 and args.format == "csv"
+    several = several and len([t for t in (args.topics or "").split(",") if t]) > 1
+    if out == STDOUT:
+        if args.command == "plot":
+            return "-o -: plot writes a PNG file, not stdout; give a file name"
+        if args.command == "recover":
+            return "-o -: recover writes an MCAP file, not stdout; give a file name"
+        if args.ros2:
+            return "-o -: a ROS 2 bag is a folder, not stdout; give a folder"
+        if several:
+            return (
+                "-o -: the CSV of several topics is a folder of files; give a folder, "
+                "one topic, or --format json"
+            )
+        return None
+    problem = output_problem(out, folder=several or (args.command == "export" and args.ros2))
+    return f"-o {out}: {problem}" if problem else None
+
+
+def _arguments(argv: list[str]) -> list[str]:
+    """``task-log LOG [COMMAND ...]`` as ``task-log COMMAND LOG ...`` (default summary);
+    a first word that is neither a command nor a log file is left to the parser's
+    "invalid choice" (``task-log sumary LOG``)."""
+    if not argv or argv[0] in COMMANDS or argv[0].startswith("-"):
+        return argv
+    first = Path(argv[0])
+    if not (first.exists() or first.suffix or os.sep in argv[0]):
+        return argv  # a misspelt command
+    rest = argv[1:]
+    if rest and not rest[0].startswith("-") and rest[0] not in COMMANDS:
+        return [rest[0], *argv[:1], *rest[1:]]  # the parser names it: "invalid choice"
+    command = rest.pop(0) if rest and rest[0] in COMMANDS else "summary"
+    return [command, argv[0], *rest]
 
 
 def main(argv: list[str] | None = None) -> int:
-    argv = list(sys.argv[1:] if argv is None else argv)
-    commands = {"summary", "transitions", "export", "plot", "recover"}
-    if argv and argv[0] not in commands and not argv[0].startswith("-"):
-        # ``task-log LOG [COMMAND ...]``: the log first, the command (default summary) after
-        rest = argv[1:]
-        command = rest.pop(0) if rest and rest[0] in commands else "summary"
-        argv = [command, argv[0], *rest]
-    args = build_parser().parse_args(argv)
+    with reader_may_leave():
+        try:
+            return _main(list(sys.argv[1:] if argv is None else argv))
+        except KeyboardInterrupt:
+            print(f"{PROG}: interrupted", file=sys.stderr)
+            return EXIT_SIGINT
+
+
+def _main(argv: list[str]) -> int:
+    parser = build_parser()
+    argv = _arguments(argv)
+    if argv and argv[0] not in COMMANDS and not argv[0].startswith("-"):
+        parser.error(
+            f"argument command: invalid choice: {argv[0]!r} (choose from "
+            f"{', '.join(COMMANDS)}; LOG may come first){did_you_mean(argv[0], COMMANDS)}"
+        )
+    args = parser.parse_args(argv)
     if args.command is None:
-        build_parser().print_help()
+        parser.print_help()
         return EXIT_INVALID
+    if hasattr(args, "output"):
+        refusal = _output_refusal(args)
+        if refusal:
+            print(f"{PROG}: {refusal}", file=sys.stderr)
+            return EXIT_INVALID
     from orchestrator.logging.log_reader import LogError, read_log
 
     try:
@@ -183,7 +325,7 @@ def main(argv: list[str] | None = None) -> int:
             print(export_ros2(args.log, args.output, chosen))
             return EXIT_OK
         if args.command == "export" and not args.topics:
-            print("task-log: export needs --topics (or --ros2)", file=sys.stderr)
+            print(f"{PROG}: export needs --topics (or --ros2)", file=sys.stderr)
             return EXIT_INVALID
         if args.command == "recover":
             from orchestrator.logging.recover import recover_log
@@ -192,6 +334,23 @@ def main(argv: list[str] | None = None) -> int:
             print(f"{args.output}: {report.messages} messages; {report.reason}")
             return EXIT_OK if report.complete else EXIT_TAIL_LOST
         log = read_log(args.log)
+        if args.command == "export":
+            topics = [t for t in args.topics.split(",") if t]
+            missing = [t for t in topics if t not in log.counts()]
+            if missing:
+                print(
+                    f"{PROG}: {args.log}: no topic {missing[0]!r} "
+                    f"(topics: {', '.join(sorted(log.counts()))})",
+                    file=sys.stderr,
+                )
+                return EXIT_INVALID
+            for written in _export(log, topics, args.format, args.output):
+                print(written)
+            return EXIT_OK
+        problem = run_log_problem(log)
+        if problem:
+            print(f"{PROG}: {args.log}: {problem}", file=sys.stderr)
+            return EXIT_INVALID
         if args.command == "summary":
             info = _summary(log, args.json)
             if args.json:
@@ -201,23 +360,15 @@ def main(argv: list[str] | None = None) -> int:
                 print(json.dumps(log.transitions, indent=2))
             else:
                 _transitions_table(log.transitions)
-        elif args.command == "export":
-            topics = [t for t in args.topics.split(",") if t]
-            missing = [t for t in topics if t not in log.counts()]
-            if missing:
-                print(
-                    f"task-log: {args.log}: no topic {missing[0]!r} "
-                    f"(topics: {', '.join(sorted(log.counts()))})",
-                    file=sys.stderr,
-                )
-                return EXIT_INVALID
-            _export(log, topics, args.format, Path(args.output))
         elif args.command == "plot":
             from orchestrator.logging.plots import plot_run
 
             print(plot_run(log, args.output, args.arm))
-    except (LogError, ValueError, OSError) as err:
-        print(f"task-log: {err}", file=sys.stderr)
+    except OSError as err:
+        print(f"{PROG}: {os_problem(err)}", file=sys.stderr)
+        return EXIT_INVALID
+    except (LogError, ValueError) as err:
+        print(f"{PROG}: {err}", file=sys.stderr)
         return EXIT_INVALID
     return EXIT_OK
 

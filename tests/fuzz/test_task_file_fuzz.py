@@ -50,7 +50,11 @@ def test_the_loader_raises_only_task_file_errors(folder: Path, raw: bytes) -> No
     except TaskFileError as err:
         message = str(err)
         assert message.startswith(str(path)), message
-        assert all(str(problem).startswith(problem.path) for problem in err.problems)
+        for problem in err.problems:  # a file of this folder, and a line inside it (or 0)
+            source = Path(problem.path)
+            assert source == path or folder in source.parents, problem
+            text = source.read_bytes().decode("utf-8", errors="replace")
+            assert 0 <= problem.line <= len(text.splitlines()) + 1, problem
         event(f"TaskFileError: {err.detail.split(':')[0].split('(')[0][:40]}")
         return
     event("valid")

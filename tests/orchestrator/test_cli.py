@@ -41,21 +41,13 @@ def test_diagram_and_overrides(
     pour_task: Path, tmp_path: Path, capsys: pytest.CaptureFixture[str]
 ) -> None:
     out = tmp_path / "m.mmd"
-    code = run_task.main(
-        [
-            str(pour_task),
-            "--diagram",
-            str(out),
-            "--no-log",
-            "--json",
-            "--set",
-            "states.pour.timeout=0.5",
-        ]
-    )
+    assert run_task.main([str(pour_task), "--diagram", str(out), "--no-log"]) == 0  # runs nothing
+    assert "grasp_bottle --> reach_glass: succeeded" in out.read_text()
+    assert capsys.readouterr().out == f"diagram: {out}\n"
+    code = run_task.main([str(pour_task), "--no-log", "--json", "--set", "states.pour.timeout=0.5"])
     assert code == 1  # the pour cannot finish in 0.5 s: a failure outcome
     result = json.loads(capsys.readouterr().out.strip().splitlines()[-1])
     assert result["outcome"] == "failed"
-    assert "grasp_bottle --> reach_glass: succeeded" in out.read_text()
 
 
 def test_a_bad_override_is_invalid_input(

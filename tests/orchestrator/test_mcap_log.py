@@ -184,7 +184,7 @@ def test_ctrl_c_finishes_a_valid_log_with_a_named_outcome(pour_task: Path, tmp_p
     _wait_for_log(log, 1.5)
     proc.send_signal(signal.SIGINT)
     _, err = proc.communicate(timeout=20)
-    assert proc.returncode == 1, err
+    assert proc.returncode == 130, err  # 128 + SIGINT
     assert "Traceback" not in err
     parsed = parse_mcap(log.read_bytes())
     assert parsed.complete
@@ -427,10 +427,9 @@ def test_a_killed_writer_process_is_reported_when_the_log_closes(
     assert process.pid is not None
     os.kill(process.pid, signal.SIGKILL)  # the writer dies; the control loop goes on
     process.join(10.0)
-    started = time.monotonic()
-    with pytest.raises(LogWriterError, match=r"died|failed"):
+    # reported from its exit status, not waited out ("did not finish the file in N s")
+    with pytest.raises(LogWriterError, match=r"died \(signal 9, SIGKILL\) before the file was"):
         logger.close(loop.result())
-    assert time.monotonic() - started < 5.0  # reported, not waited out
     assert len(read_log(log).topic("/robot/joint_states")) > 0  # what it wrote is kept
 
 
@@ -475,7 +474,7 @@ def test_ctrl_c_on_the_terminal_group_spares_the_writer_process(
     _wait_for_log(log, 1.5)
     os.killpg(proc.pid, signal.SIGINT)
     _, err = proc.communicate(timeout=20)
-    assert proc.returncode == 1, err
+    assert proc.returncode == 130, err  # 128 + SIGINT
     assert "Traceback" not in err
     assert parse_mcap(log.read_bytes()).complete
     run = read_log(log)

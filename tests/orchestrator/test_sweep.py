@@ -367,11 +367,13 @@ def test_ctrl_c_stops_cleanly_with_a_partial_summary(pour_task: Path, tmp_path: 
     deadline = time.monotonic() + 120
     while len(list(out.glob("logs/*.mcap"))) < 4 and time.monotonic() < deadline:
         time.sleep(0.1)
-    t0 = time.monotonic()
+    started = len(list(out.glob("logs/*.mcap")))
     proc.send_signal(signal.SIGINT)
     _, err = proc.communicate(timeout=60)
-    assert time.monotonic() - t0 < 20
     assert proc.returncode == 130, err
+    # stopped, not waited out: no world starts after the signal but the workers' own (a
+    # world each, and one each that may start as the signal arrives)
+    assert len(list(out.glob("logs/*.mcap"))) <= started + 2 * 2
     s = json.loads((out / "summary.json").read_text())
     assert s["interrupted"] is True and s["n_requested"] == 400
     assert 0 < s["n_worlds"] < 400
