@@ -43,6 +43,8 @@ class RunResult:
         checks: every check evaluated, in order (state, check, passed, reason, figures);
         figures: the checks' figures by name, the last evaluation of each (e.g.
             ``poured_ml``, ``spilled_ml``, ``error_m``).
+        signal: the number of the signal that stopped the run (SIGINT, SIGTERM), None
+            when none did.
     """
 
     outcome: str
@@ -53,6 +55,7 @@ class RunResult:
     wall_s: float = 0.0
     checks: list[dict[str, Any]] = field(default_factory=list)
     figures: dict[str, Any] = field(default_factory=dict)
+    signal: int | None = None
 
     def to_dict(self) -> dict[str, Any]:
         """The result as JSON-able data; the figures at the top level (a figure named like
@@ -66,6 +69,8 @@ class RunResult:
             "wall_s": round(self.wall_s, 3),
             "checks": self.checks,
         }
+        if self.signal is not None:
+            core["signal"] = self.signal
         return {**{k: v for k, v in self.figures.items() if k not in core}, **core}
 
 

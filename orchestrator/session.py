@@ -76,6 +76,7 @@ def default_log_path(loaded: LoadedTask) -> Path:
 @dataclass
 class _StopFlag:
     reason: str | None = None
+    signum: int | None = None
     previous: dict[int, Any] = field(default_factory=dict)
 
     def __call__(self) -> str | None:
@@ -86,6 +87,7 @@ class _StopFlag:
         if self.reason is not None:  # second Ctrl-C: the user insists
             raise KeyboardInterrupt
         self.reason = f"interrupted by {name}"
+        self.signum = signum
 
     def install(self) -> None:
         for sig in (signal.SIGINT, signal.SIGTERM):
@@ -232,4 +234,6 @@ def run_task(
                 success=False,
                 reason=f"{failure} (the job had ended: {result.outcome}, {result.reason})",
             )
+    if stop.signum is not None:
+        result = replace(result, signal=stop.signum)
     return result, path

@@ -30,14 +30,13 @@ from __future__ import annotations
 import argparse
 import json
 import logging
-import os
 import sys
 import time
-from collections.abc import Callable, Iterator, Sequence
-from contextlib import contextmanager
+from collections.abc import Sequence
 from pathlib import Path
-from typing import Any, NoReturn, TextIO, cast
+from typing import NoReturn
 
+from hal.cli_output import STDOUT, at_least, output_problem, reader_may_leave
 from hal.exceptions import FrameworkError
 from hal.mocap.mapping import read_mapping
 from hal.mocap.mcap_io import write_session_mcap
@@ -62,7 +61,6 @@ logger = logging.getLogger("hal.teleop")
 PROG = "python -m hal.teleop"
 EXIT_OK, EXIT_INVALID, EXIT_SIGINT = 0, 2, 130
 #: the output name that means stdout (refused: every output is an MCAP file or a folder)
-STDOUT = "-"
 
 
 # -- the command-line habits of run-task and task-log (orchestrator/cli/run_task.py has
@@ -75,91 +73,12 @@ class _Parser(argparse.ArgumentParser):
         raise SystemExit(EXIT_INVALID)
 
 
-def _at_least(low: int) -> Callable[[str], int]:
-    """An ``argparse`` type: an integer >= ``low``."""
-
-    def parse(text: str) -> int:
-        try:
-            value = int(text)
-        except ValueError:
-            value = low - 1
-        if value < low:
-            raise argparse.ArgumentTypeError(f"expected an integer >= {low}, got {text!r}")
-        return value
-
-    return parse
-
-
-class _ReaderStdout:
-    """``sys.stdout`` while a command runs: once the reader has gone (``| head`` closed
-    the pipe), what is written goes to ``os.devnull`` instead of raising."""
-
-    def __init__(self, stream: TextIO) -> None:
-        self.stream = stream
-        self.reader_gone = False
-
-    def write(self, text: str) -> int:
-        if not self.reader_gone:
-            try:
-                self.stream.write(text)
-            except BrokenPipeError:
-                self._to_devnull()
-        return len(text)
-
-    def flush(self) -> None:
-        if not self.reader_gone:
-            try:
-                self.stream.flush()
-            except BrokenPipeError:
-                self._to_devnull()
-
-    def _to_devnull(self) -> None:
-        self.reader_gone = True
-        try:
-            fd = self.stream.fileno()
-        except (AttributeError, OSError, ValueError):  # not a file (a test's capture)
-            return
-        devnull = os.open(os.devnull, os.O_WRONLY)
-        os.dup2(devnull, fd)
-        os.close(devnull)
-
-    def __getattr__(self, name: str) -> Any:
-        return getattr(self.stream, name)
-
-
-@contextmanager
-def _reader_may_leave() -> Iterator[None]:
-    real = sys.stdout
-    guard = _ReaderStdout(real)
-    sys.stdout = cast(TextIO, guard)
-    try:
-        yield
-    finally:
-        guard.flush()
-        sys.stdout = real
-
-
 def _output_problem(path: str | Path, folder: bool = False) -> str | None:
-    """Why the file (or folder) ``path`` cannot be written, None when it can (missing
-    parent folders are created)."""
+    """Why the file (or folder) ``path`` cannot be written here (every output of this
+    command is an MCAP file or a folder: not stdout), None when it can."""
     if str(path) == STDOUT:
         return "- (stdout) is not an output here: it is an MCAP file or a folder of them"
-    path = Path(path)
-    if path.is_dir() and not folder:
-        return f"{path} is a folder, expected a file name"
-    if path.exists() and folder and not path.is_dir():
-        return f"{path} is a file, expected a folder"
-    if path.exists():
-        writable = os.access(path, os.W_OK | (os.X_OK if folder else 0))
-        return None if writable else f"{path} is not writable"
-    above = path.parent
-    while not above.exists() and above != above.parent:
-        above = above.parent
-    if not above.is_dir():
-        return f"{above} is a file, not a folder"
-    if not os.access(above, os.W_OK | os.X_OK):
-        return f"{above} is not writable"
-    return None
+    return output_problem(path, folder)
 
 
 class _InvalidOutput(FrameworkError):
@@ -264,18 +183,18 @@ def build_parser() -> argparse.ArgumentParser:
     rec = sub.add_parser("record", help="record demonstrations from the simulated operator")
     rec.add_argument("--task", choices=(*TASKS, "all"), required=True)
     rec.add_argument("--out", required=True, help="output folder")
-    rec.add_argument("--n", type=_at_least(1), default=14, help="demonstrations per task")
-    rec.add_argument("--seed", type=_at_least(0), default=0)
+    rec.add_argument("--n", type=at_least(1), default=14, help="demonstrations per task")
+    rec.add_argument("--seed", type=at_least(0), default=0)
     rec.add_argument("--mode", choices=MODES, default="cartesian")
     rec.add_argument("--sessions-dir", default=None, help="also write the mocap sessions here")
     rec.set_defaults(func=_record)
     ses = sub.add_parser("sessions", help="write the simulated operator's mocap sessions")
     ses.add_argument("--task", choices=(*TASKS, "all"), required=True)
     ses.add_argument("--out", required=True)
-    ses.add_argument("--n", type=_at_least(1), default=1)
-    ses.add_argument("--seed", type=_at_least(0), default=0)
+    ses.add_argument("--n", type=at_least(1), default=1)
+    ses.add_argument("--seed", type=at_least(0), default=0)
     ses.add_argument(
-        "--start", type=_at_least(0), default=0, help="index of the first demonstration"
+        "--start", type=at_least(0), default=0, help="index of the first demonstration"
     )
     ses.add_argument(
         "--task-names",
@@ -308,7 +227,7 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def main(argv: Sequence[str] | None = None) -> int:
-    with _reader_may_leave():
+    with reader_may_leave():
         args = build_parser().parse_args(argv)
         logging.basicConfig(
             level=logging.INFO if args.verbose else logging.WARNING,

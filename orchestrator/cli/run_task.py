@@ -14,9 +14,9 @@ docs/logs.md (Live).
 ``run-task sweep TASK.yaml --seeds 0:1000 --workers 2`` runs many random worlds in
 parallel instead (:mod:`orchestrator.sweep.cli`).
 
-The helpers every command of the package shares live here too (``task-log`` imports
-them): one-line argument errors, ``--version``, ``-`` for stdout, output paths checked
-before any work, and a reader that stops reading (``run-task ... | head``). A closed
+One-line argument errors and ``--version`` live here (``task-log`` imports them); ``-``
+for stdout, output paths checked before any work and a reader that stops reading
+(``run-task ... | head``) are :mod:`hal.cli_output`'s, which every command shares. A closed
 stdout is not an error of the command: its output goes to ``os.devnull`` and the exit
 status stays what the command did (the job's outcome, ``recover``'s 3), silently; 141
 (SIGPIPE, as coreutils) would hide that status and is not in the table above.
@@ -27,15 +27,19 @@ from __future__ import annotations
 import argparse
 import json
 import logging
-import os
-import re
 import signal
 import sys
-from collections.abc import Iterator, Mapping
-from contextlib import contextmanager
+from collections.abc import Mapping
 from pathlib import Path
-from typing import Any, NoReturn, TextIO, cast
+from typing import Any, NoReturn
 
+from hal.cli_output import (
+    STDOUT,
+    os_problem,
+    output_problem,
+    reader_may_leave,
+    seed_value,
+)
 from orchestrator.exceptions import TaskFileError
 
 EXIT_SUCCESS, EXIT_FAILURE, EXIT_INVALID = 0, 1, 2
@@ -43,7 +47,6 @@ EXIT_SUCCESS, EXIT_FAILURE, EXIT_INVALID = 0, 1, 2
 EXIT_SIGINT, EXIT_SIGTERM = 128 + signal.SIGINT, 128 + signal.SIGTERM
 PROG = "run-task"
 #: the output name that means stdout
-STDOUT = "-"
 #: the subcommands ``main`` dispatches on its first argument, with their usage
 SUBCOMMANDS = {
     "sweep": "sweep TASK [--seeds A:B] [--workers N] [--ray ADDRESS] [--out DIR] ...",
@@ -71,96 +74,6 @@ def version_text(prog: str) -> str:
 def add_version(parser: argparse.ArgumentParser) -> None:
     """``--version`` (no short option: ``-v`` means nothing in these commands)."""
     parser.add_argument("--version", action="version", version=version_text(parser.prog))
-
-
-def seed_value(text: str) -> int:
-    """An ``argparse`` type: a seed, an integer >= 0 (numpy's seeds)."""
-    try:
-        value = int(text)
-    except ValueError:
-        value = -1
-    if value < 0:
-        raise argparse.ArgumentTypeError(f"expected an integer >= 0, got {text!r}")
-    return value
-
-
-class _ReaderStdout:
-    """``sys.stdout`` while a command runs: once the reader has gone (``| head`` closed
-    the pipe), what is written goes to ``os.devnull`` instead of raising."""
-
-    def __init__(self, stream: TextIO) -> None:
-        self.stream = stream
-        self.reader_gone = False
-
-    def write(self, text: str) -> int:
-        if not self.reader_gone:
-            try:
-                self.stream.write(text)
-            except BrokenPipeError:
-                self._to_devnull()
-        return len(text)
-
-    def flush(self) -> None:
-        if not self.reader_gone:
-            try:
-                self.stream.flush()
-            except BrokenPipeError:
-                self._to_devnull()
-
-    def _to_devnull(self) -> None:
-        # what is still buffered goes to devnull too (the interpreter flushes it at exit)
-        self.reader_gone = True
-        try:
-            fd = self.stream.fileno()
-        except (AttributeError, OSError, ValueError):  # not a file (a test's capture)
-            return
-        devnull = os.open(os.devnull, os.O_WRONLY)
-        os.dup2(devnull, fd)
-        os.close(devnull)
-
-    def __getattr__(self, name: str) -> Any:
-        return getattr(self.stream, name)
-
-
-@contextmanager
-def reader_may_leave() -> Iterator[None]:
-    """Run a command whose stdout may be closed by its reader: see the module's text."""
-    real = sys.stdout
-    guard = _ReaderStdout(real)
-    sys.stdout = cast(TextIO, guard)
-    try:
-        yield
-    finally:
-        guard.flush()
-        sys.stdout = real
-
-
-def output_problem(path: str | Path, folder: bool = False) -> str | None:
-    """Why a command cannot write the file (or the folder) ``path``, None when it can:
-    checked before the work, so that a wrong path costs nothing. Missing parent folders
-    are fine (the commands create them)."""
-    path = Path(path)
-    if path.is_dir() and not folder:
-        return f"{path} is a folder, expected a file name"
-    if path.exists() and folder and not path.is_dir():
-        return f"{path} is a file, expected a folder"
-    if path.exists():
-        writable = os.access(path, os.W_OK | (os.X_OK if folder else 0))
-        return None if writable else f"{path} is not writable"
-    above = path.parent
-    while not above.exists() and above != above.parent:
-        above = above.parent
-    if not above.is_dir():
-        return f"{above} is a file, not a folder"
-    if not os.access(above, os.W_OK | os.X_OK):
-        return f"{above} is not writable"
-    return None
-
-
-def os_problem(err: OSError) -> str:
-    """An ``OSError`` as ``FILE: what`` (no ``[Errno N]``)."""
-    what = err.strerror or str(err)
-    return f"{err.filename}: {what}" if err.filename else what
 
 
 def format_figures(figures: Mapping[str, Any]) -> str:
@@ -247,12 +160,8 @@ def main(argv: list[str] | None = None) -> int:
 
 def _main(raw: list[str]) -> int:
     if raw and raw[0] in SUBCOMMANDS:
-        from orchestrator.sweep.cli import PROG as SWEEP_PROG
         from orchestrator.sweep.cli import main as sweep_main
 
-        if "--version" in raw[1:]:  # until the sweep's own parser has it
-            print(version_text(SWEEP_PROG))
-            return EXIT_SUCCESS
         return sweep_main(raw[1:])
     args = build_parser().parse_args(raw)
     if args.schema:
@@ -329,18 +238,12 @@ def _write_diagram(args: argparse.Namespace, loaded: Any) -> int:
 
 #: the reason ``orchestrator.session`` gives the run a signal stopped (the outcome is the
 #: machine's failure final, ``failed``)
-_SIGNAL_REASON = re.compile(r"\binterrupted by (SIG[A-Z]+)\b")
-
-
-def exit_status(success: bool, reason: str) -> int:
+def exit_status(success: bool, stopped_by: int | None) -> int:
     """The exit status of a run: 0 success, 128 + N for a run that signal N stopped (130
     SIGINT, 143 SIGTERM), else 1."""
     if success:
         return EXIT_SUCCESS
-    found = _SIGNAL_REASON.search(reason)
-    if found and found.group(1) in signal.Signals.__members__:
-        return 128 + signal.Signals[found.group(1)].value
-    return EXIT_FAILURE
+    return EXIT_FAILURE if stopped_by is None else 128 + stopped_by
 
 
 def _run(args: argparse.Namespace, loaded: object, raw: list[str]) -> int:
@@ -399,7 +302,7 @@ def _run(args: argparse.Namespace, loaded: object, raw: list[str]) -> int:
                 from orchestrator.session import ros2_bag_path
 
                 print(f"bag: {ros2_bag_path(path)}")
-    return exit_status(result.success, result.reason)
+    return exit_status(result.success, result.signal)
 
 
 if __name__ == "__main__":

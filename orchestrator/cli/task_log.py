@@ -23,16 +23,9 @@ import sys
 from pathlib import Path
 from typing import Any, TextIO
 
+from hal.cli_output import STDOUT, os_problem, output_problem, reader_may_leave
 from hal.exceptions import did_you_mean
-from orchestrator.cli.run_task import (
-    STDOUT,
-    OneLineParser,
-    add_version,
-    format_figures,
-    os_problem,
-    output_problem,
-    reader_may_leave,
-)
+from orchestrator.cli.run_task import OneLineParser, add_version, format_figures
 
 EXIT_OK, EXIT_INVALID, EXIT_TAIL_LOST, EXIT_SIGINT = 0, 2, 3, 130
 PROG = "task-log"

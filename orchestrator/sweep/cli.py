@@ -35,6 +35,12 @@ class _Parser(argparse.ArgumentParser):
         raise SystemExit(EXIT_INVALID)
 
 
+def _version() -> str:
+    from orchestrator import __version__
+
+    return f"{PROG} {__version__}"
+
+
 def build_parser() -> argparse.ArgumentParser:
     p = _Parser(
         prog=PROG,
@@ -43,6 +49,7 @@ def build_parser() -> argparse.ArgumentParser:
         epilog="exit status: 0 the sweep ran, 1 every world raised, 2 invalid input, "
         "130 Ctrl-C, 143 SIGTERM, 129 SIGHUP (partial summary written)",
     )
+    p.add_argument("--version", action="version", version=_version())
     p.add_argument("task", help="the task file (YAML)")
     p.add_argument("--seeds", default="100", metavar="A:B",
                    help="seeds A..B-1, or N for 0:N (default: 100)")
@@ -130,6 +137,12 @@ def main(argv: list[str] | None = None) -> int:
 
 def _main(argv: list[str] | None, stop: StopSignals) -> int:
     args = build_parser().parse_args(argv)
+    if str(args.out) == "-":
+        print(
+            f"{PROG}: error: --out -: a sweep writes a folder, not stdout; give a folder",
+            file=sys.stderr,
+        )
+        return EXIT_INVALID
     logging.basicConfig(level=logging.WARNING, format="%(levelname)s %(name)s: %(message)s")
     from orchestrator.sweep.runner import SweepOptions, run_sweep
     from orchestrator.sweep.seed_range import parse_seeds

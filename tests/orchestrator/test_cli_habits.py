@@ -392,17 +392,16 @@ def test_a_job_that_fails_before_its_checks_shows_no_figures(
 
 # -- exit statuses of signals -------------------------------------------------------------
 @pytest.mark.parametrize(
-    ("success", "reason", "code"),
+    ("success", "stopped_by", "code"),
     [
-        (True, "goal reached", 0),
-        (False, "the reach timed out", 1),
-        (False, "interrupted by SIGINT", 130),
-        (False, "interrupted by SIGTERM", 143),
-        (False, "interrupted by the user", 1),
+        (True, None, 0),
+        (False, None, 1),  # the job failed (timed out, or interrupted from Python)
+        (False, int(signal.SIGINT), 130),
+        (False, int(signal.SIGTERM), 143),
     ],
 )
-def test_exit_status_of_a_run(success: bool, reason: str, code: int) -> None:
-    assert exit_status(success, reason) == code
+def test_exit_status_of_a_run(success: bool, stopped_by: int | None, code: int) -> None:
+    assert exit_status(success, stopped_by) == code
 
 
 def _has_telemetry(log: Path) -> bool:
