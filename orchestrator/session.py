@@ -90,7 +90,7 @@ class _StopFlag:
         self.signum = signum
 
     def install(self) -> None:
-        for sig in (signal.SIGINT, signal.SIGTERM):
+        for sig in (signal.SIGINT, signal.SIGTERM, signal.SIGHUP):
             try:
                 self.previous[sig] = signal.signal(sig, self.handler)
             except ValueError:  # not the main thread

@@ -148,6 +148,7 @@ def _port(text: str) -> int:
 
 def main(argv: list[str] | None = None) -> int:
     raw = list(sys.argv[1:] if argv is None else argv)
+    previous = _stop_on_signals()
     with reader_may_leave():
         try:
             return _main(raw)
@@ -156,6 +157,34 @@ def main(argv: list[str] | None = None) -> int:
             signum = getattr(stop, "signum", signal.SIGINT)
             print(f"{PROG}: interrupted by {signal.Signals(signum).name}", file=sys.stderr)
             return 128 + int(signum)
+        finally:
+            for sig, handler in previous.items():
+                signal.signal(sig, handler)
+
+
+class Stopped(KeyboardInterrupt):
+    """SIGTERM or SIGHUP outside the control loop (while training, say): the command
+    stops as on Ctrl-C, with that signal's exit status (143, 129) and one line."""
+
+    def __init__(self, signum: int) -> None:
+        super().__init__(signal.Signals(signum).name)
+        self.signum = signum
+
+
+def _raise_stopped(signum: int, frame: object) -> None:
+    raise Stopped(signum)
+
+
+def _stop_on_signals() -> dict[int, Any]:
+    """SIGTERM and SIGHUP raise :class:`Stopped` (the control loop installs its own
+    handlers while it runs: there they end the run with an outcome)."""
+    previous: dict[int, Any] = {}
+    for sig in (signal.SIGTERM, signal.SIGHUP):
+        try:
+            previous[sig] = signal.signal(sig, _raise_stopped)
+        except ValueError:  # not the main thread (a test calling main)
+            break
+    return previous
 
 
 def _main(raw: list[str]) -> int:

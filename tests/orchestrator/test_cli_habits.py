@@ -563,3 +563,44 @@ def test_the_packages_load_pinocchio_only_when_the_robot_is_used(code: str, load
     )
     assert proc.returncode == 0, proc.stderr
     assert proc.stdout.strip() == str(loaded)
+
+
+def _catches(pid: int, sig: signal.Signals) -> bool:
+    """Whether process ``pid`` has a handler for ``sig`` (its /proc status' SigCgt)."""
+    try:
+        status = Path(f"/proc/{pid}/status").read_text()
+    except OSError:
+        return False
+    caught = next(
+        (line.split()[1] for line in status.splitlines() if line.startswith("SigCgt")), "0"
+    )
+    return bool(int(caught, 16) >> (int(sig) - 1) & 1)
+
+
+@pytest.mark.skipif(not Path("/proc/self/status").exists(), reason="needs /proc")
+@pytest.mark.parametrize("sig", [signal.SIGTERM, signal.SIGHUP])
+def test_a_signal_while_the_skills_train_is_one_line_and_its_status(
+    pour_task: Path, tmp_path: Path, sig: signal.Signals
+) -> None:
+    """Outside the control loop (a cold start trains first) SIGTERM and SIGHUP stop the
+    command as Ctrl-C does: one line, 128 + the signal, nothing left running."""
+    args = [
+        *cli("run_task"),
+        str(pour_task),
+        "--set",
+        f"models_dir={tmp_path / 'models'}",  # an empty cache: the skills train first
+        "--log",
+        str(tmp_path / "run.mcap"),
+    ]
+    proc = subprocess.Popen(args, stderr=subprocess.PIPE, text=True, env=cli_env())
+    try:
+        for _ in range(100_000):  # until its handler is installed (bounded)
+            if _catches(proc.pid, sig) or proc.poll() is not None:
+                break
+        proc.send_signal(sig)
+        _, err = proc.communicate(timeout=TIMEOUT_S)
+    finally:
+        proc.kill()
+    assert proc.returncode == 128 + int(sig), err
+    assert "Traceback" not in err
+    assert err.strip().splitlines()[-1] == f"run-task: interrupted by {sig.name}"
