@@ -1,6 +1,8 @@
 """Motion-capture sessions: the in-memory recording, its MCAP and Vicon CSV files, ROS 2
-bags read through a mapping file, replay."""
+bags, BVH and C3D files read through a mapping file, replay."""
 
+from hal.mocap.bvh_io import read_bvh_session
+from hal.mocap.c3d_io import read_c3d_session
 from hal.mocap.mapping import MocapMapping, read_mapping
 from hal.mocap.mcap_io import read_session_mcap, write_session_mcap
 from hal.mocap.replay import ReplaySource
@@ -12,6 +14,8 @@ __all__ = [
     "MocapMapping",
     "MocapSession",
     "ReplaySource",
+    "read_bvh_session",
+    "read_c3d_session",
     "read_mapping",
     "read_rosbag2_session",
     "read_session",

@@ -1,16 +1,21 @@
 """How an outside recording becomes a mocap session: the mapping file (docs/mocap_import.md).
 
 One YAML format for every recording the project did not write itself; ``source`` says which
-importer reads it (ROS 2 bags now: :mod:`hal.mocap.rosbag2_io`)::
+importer reads it (ROS 2 bags: :mod:`hal.mocap.rosbag2_io`, BVH skeletons:
+:mod:`hal.mocap.bvh_io`, C3D markers: :mod:`hal.mocap.c3d_io`)::
 
     version: 1
-    source: ros2_bag            # allowed: ros2_bag
+    source: ros2_bag            # allowed: ros2_bag, bvh, c3d
     rate_hz: 100                # resample to this rate (default: the recording's median rate)
-    units: m                    # of the positions: m | cm | mm
+    units: m                    # of the positions: m | cm | mm | in
     axes: {x: x, y: -z, z: y}   # session axis: recorded axis (a rotation: Y-up to Z-up here)
     objects:                    # tracked object of the session -> where it comes from
       body: {topic: /vrpn/Body/pose}
       wrist_left: {topic: /tf, frame: LeftWrist}
+
+An object's keys depend on the source (:data:`OBJECT_KEYS`): ``topic`` (and ``frame``) in a
+bag, ``segment`` (a joint) in a BVH skeleton, ``marker`` or the three-marker frame
+``{origin, x_toward, plane}`` (with an optional ``marker`` for the position) in a C3D file.
 
 The file is read with the safe loader (YAML 1.2 booleans, no tags, no duplicate keys) into
 the frozen :class:`MocapMapping`; an error names the file, the line, the field and the
@@ -32,17 +37,28 @@ from pydantic import (
     PrivateAttr,
     StringConstraints,
     ValidationError,
+    ValidationInfo,
+    field_validator,
     model_validator,
 )
+from pydantic_core import PydanticCustomError
 
 from hal.exceptions import MocapError, did_you_mean
 from hal.mocap.session import FloatArray
 from hal.yaml_loader import InputFileError, Yaml12Loader, read_limited
 
-#: importers of outside recordings, by ``source`` (bvh and c3d are planned)
-SOURCES = ("ros2_bag",)
+#: importers of outside recordings, by ``source``
+SOURCES = ("ros2_bag", "bvh", "c3d")
 #: metres per unit of the recorded positions
-UNITS = {"m": 1.0, "cm": 0.01, "mm": 0.001}
+UNITS = {"m": 1.0, "cm": 0.01, "mm": 0.001, "in": 0.0254}
+#: the keys an object takes, per source
+OBJECT_KEYS = {
+    "ros2_bag": ("topic", "frame"),
+    "bvh": ("segment",),
+    "c3d": ("marker", "origin", "x_toward", "plane"),
+}
+#: the three keys of a frame built from C3D markers
+MARKER_FRAME = ("origin", "x_toward", "plane")
 #: what a session axis may be taken from
 AXIS_NAMES = ("x", "y", "z", "-x", "-y", "-z")
 #: a mapping file is a few lines: refuse anything much larger (or an alias bomb)
@@ -61,19 +77,74 @@ class MappingModel(BaseModel):
 
 
 class ObjectSource(MappingModel):
-    """Where one tracked object's poses come from in the recording."""
+    """Where one tracked object's poses come from in the recording.
+
+    Which keys apply depends on the mapping's ``source`` (:data:`OBJECT_KEYS`); the mapping
+    refuses the others.
+    """
 
     topic: str = Field(
+        "",  # "": not given (another source); a str keeps the bag reader's types plain
         min_length=1,
-        description="ROS 2 topic: geometry_msgs/msg/PoseStamped, TransformStamped, or "
-        "tf2_msgs/msg/TFMessage",
+        description="ros2_bag: ROS 2 topic: geometry_msgs/msg/PoseStamped, TransformStamped, "
+        "or tf2_msgs/msg/TFMessage",
     )
     frame: str | None = Field(
         None,
         min_length=1,
-        description="child_frame_id of the object's transforms (required on a TFMessage "
-        "topic, optional on a TransformStamped one, not allowed on a PoseStamped one)",
+        description="ros2_bag: child_frame_id of the object's transforms (required on a "
+        "TFMessage topic, optional on a TransformStamped one, not allowed on a PoseStamped one)",
     )
+    segment: str | None = Field(
+        None, min_length=1, description="bvh: the joint (ROOT or JOINT name) that is the object"
+    )
+    marker: str | None = Field(
+        None,
+        min_length=1,
+        description="c3d: the marker at the object's position (alone: orientation identity)",
+    )
+    origin: str | None = Field(None, min_length=1, description="c3d: the frame's origin marker")
+    x_toward: str | None = Field(
+        None, min_length=1, description="c3d: the frame's x axis points from origin to it"
+    )
+    plane: str | None = Field(
+        None, min_length=1, description="c3d: a marker in the frame's x-y plane (y side)"
+    )
+
+    def given(self) -> tuple[str, ...]:
+        """The keys set, in field order."""
+        return tuple(k for k in type(self).model_fields if getattr(self, k) not in (None, ""))
+
+    def check(self, source: str) -> str | None:
+        """What is wrong with this object for ``source`` (None: nothing)."""
+        allowed = OBJECT_KEYS[source]
+        wrong = [k for k in self.given() if k not in allowed]
+        if wrong:
+            return (
+                f"key {wrong[0]!r} does not apply to source {source}; allowed: {', '.join(allowed)}"
+            )
+        if source == "ros2_bag" and not self.topic:
+            return "missing required key 'topic'"
+        if source == "bvh" and self.segment is None:
+            return "missing required key 'segment'"
+        if source == "c3d":
+            parts = [k for k in MARKER_FRAME if getattr(self, k) is not None]
+            if parts and len(parts) < 3:
+                missing = [k for k in MARKER_FRAME if k not in parts]
+                return (
+                    f"a frame from markers needs origin, x_toward and plane; missing "
+                    f"{', '.join(map(repr, missing))}"
+                )
+            if not parts and self.marker is None:
+                return "expected 'marker', or the frame keys origin, x_toward, plane"
+            if parts and len({self.origin, self.x_toward, self.plane}) < 3:
+                return "origin, x_toward and plane must be three different markers"
+        return None
+
+    def markers(self) -> tuple[str, ...]:
+        """c3d: the markers the object reads (position marker first, if any)."""
+        names = (self.marker, self.origin, self.x_toward, self.plane)
+        return tuple(dict.fromkeys(n for n in names if n is not None))
 
 
 class Axes(MappingModel):
@@ -123,13 +194,29 @@ class MocapMapping(MappingModel):
     """
 
     version: Literal[1] = Field(description="format version")
-    source: Literal["ros2_bag"] = Field(description="the importer: ros2_bag")
+    source: Literal["ros2_bag", "bvh", "c3d"] = Field(description="the importer")
     rate_hz: float | None = Field(None, gt=0.0, le=10_000.0, description="frame rate, Hz")
-    units: Literal["m", "cm", "mm"] = Field("m", description="unit of the positions")
+    units: Literal["m", "cm", "mm", "in"] = Field("m", description="unit of the positions")
     axes: Axes = Field(Axes(), description="session axis: recorded axis")
     objects: dict[ObjectName, ObjectSource] = Field(
         min_length=1, description="tracked object -> source"
     )
+
+    @field_validator("objects")
+    @classmethod
+    def _keys_fit_source(
+        cls, objects: dict[str, ObjectSource], info: ValidationInfo
+    ) -> dict[str, ObjectSource]:
+        source = info.data.get("source")
+        if source is None:  # the source itself is wrong: that error is reported
+            return objects
+        for name, spec in objects.items():
+            problem = spec.check(source)
+            if problem:
+                raise PydanticCustomError(
+                    "object_keys", "{problem}", {"name": name, "problem": problem}
+                )
+        return objects
 
     _file: Path | None = PrivateAttr(None)
     _lines: dict[PathKey, int] = PrivateAttr(default_factory=dict)
@@ -169,6 +256,9 @@ class MocapMapping(MappingModel):
         """JSON-able form (the session metadata's ``mapping``), with the file name."""
         out: dict[str, Any] = {"file": str(self._file) if self._file is not None else None}
         out.update(self.model_dump(mode="json", exclude_none=True))
+        for spec in out["objects"].values():
+            if spec.get("topic") == "":
+                del spec["topic"]
         return out
 
 
@@ -200,10 +290,13 @@ def read_mapping(path: str | Path) -> MocapMapping:
         # an unknown key first: it is usually the misspelt name of the missing one
         first = min(err.errors(), key=lambda e: e["type"] != "extra_forbidden")
         loc: PathKey = tuple(first["loc"])
+        if first["type"] == "object_keys":  # raised for the objects: point at the object
+            loc = (*loc, first["ctx"]["name"])
         line = _line(lines, loc)
         where = f"{path}:{line}" if line else str(path)
         field = ".".join(str(p) for p in loc if p != "[key]") or "(top)"
-        raise MocapError(f"{where}: field {field}: {_message(first, loc)}") from err
+        source = data.get("source") if data.get("source") in SOURCES else None
+        raise MocapError(f"{where}: field {field}: {_message(first, loc, source)}") from err
     mapping._file = path
     mapping._lines = lines
     return mapping
@@ -281,22 +374,24 @@ def _line(lines: dict[PathKey, int], loc: PathKey) -> int:
     return lines.get(p, 0)
 
 
-def _allowed_keys(parent: PathKey) -> tuple[str, ...]:
-    """The keys a mapping at ``parent`` takes."""
+def _allowed_keys(parent: PathKey, source: str | None) -> tuple[str, ...]:
+    """The keys a mapping at ``parent`` takes (an object's: those of ``source``)."""
     if parent == ():
         model: type[BaseModel] = MocapMapping
     elif parent == ("axes",):
         model = Axes
+    elif source is not None:
+        return OBJECT_KEYS[source]
     else:
         model = ObjectSource
     return tuple(model.model_fields)
 
 
-def _message(error: Any, loc: PathKey) -> str:
+def _message(error: Any, loc: PathKey, source: str | None = None) -> str:
     """One pydantic error as a sentence with the allowed values."""
     kind, value = error["type"], error.get("input")
     if kind == "extra_forbidden":
-        allowed = _allowed_keys(loc[:-1])
+        allowed = _allowed_keys(loc[:-1], source)
         return (
             f"unknown key {loc[-1]!r}; allowed: {', '.join(allowed)}"
             f"{did_you_mean(loc[-1], allowed)}"
@@ -306,15 +401,13 @@ def _message(error: Any, loc: PathKey) -> str:
     if kind == "string_pattern_mismatch" and loc[-1] == "[key]":
         return f"object name {value!r}: expected a name without '/' or spaces"
     if kind == "too_short" and loc == ("objects",):
-        return "no objects: expected at least one tracked object and its topic"
+        return "no objects: expected at least one tracked object and where it comes from"
     if kind == "literal_error":
         allowed = {
             "version": ("1",),
             "source": SOURCES,
             "units": tuple(UNITS),
         }.get(str(loc[-1]), AXIS_NAMES)
-        if loc[-1] == "source" and value in ("bvh", "c3d"):
-            return f"source {value!r} is not supported yet; allowed: {', '.join(allowed)}"
         return (
             f"unknown value {value!r}; allowed: {', '.join(allowed)}{did_you_mean(value, allowed)}"
         )

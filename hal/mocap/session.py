@@ -1,8 +1,9 @@
 """A recorded motion-capture session: per-object pose arrays at a fixed rate.
 
 Both file formats (:mod:`hal.mocap.mcap_io`, :mod:`hal.mocap.vicon_csv`) read into and
-write from :class:`MocapSession`, ROS 2 bags read into one through a mapping
-(:mod:`hal.mocap.rosbag2_io`, :mod:`hal.mocap.mapping`); :func:`read_session` picks the
+write from :class:`MocapSession`, ROS 2 bags, BVH and C3D files read into one through a
+mapping (:mod:`hal.mocap.rosbag2_io`, :mod:`hal.mocap.bvh_io`, :mod:`hal.mocap.c3d_io`,
+:mod:`hal.mocap.mapping`); :func:`read_session` picks the
 reader; :class:`hal.mocap.replay.ReplaySource` streams a session.
 Validation happens once, when a session is built, so that a bad file fails before any
 robot moves, with a message naming the file and the object.
@@ -177,12 +178,13 @@ def from_arrays(
 def read_session(
     path: str | Path, mapping: MocapMapping | str | Path | None = None
 ) -> MocapSession:
-    """Read a session: the project's ``.mcap``, a Vicon Tracker ``.csv``, or a ROS 2 bag.
+    """Read a session: the project's ``.mcap``, a Vicon Tracker ``.csv``, a ROS 2 bag, a
+    ``.bvh`` skeleton or a ``.c3d`` marker file.
 
     A ROS 2 bag (a directory with ``metadata.yaml``, a ``.mcap`` file of profile ``ros2``,
-    or a ``.db3`` file) is an outside recording: it needs ``mapping`` (a
-    :class:`~hal.mocap.mapping.MocapMapping` or its file) to say which topic is which
-    object. The project's own files ignore ``mapping``.
+    or a ``.db3`` file), a BVH or a C3D file is an outside recording: it needs ``mapping``
+    (a :class:`~hal.mocap.mapping.MocapMapping` or its file) to say which topic, segment or
+    markers are which object. The project's own files ignore ``mapping``.
 
     Raises:
         MocapError: an unknown file type, a bag without a mapping, or what the format's
@@ -190,6 +192,25 @@ def read_session(
     """
     path = Path(path)
     suffix = path.suffix.lower()
+    if suffix in (".bvh", ".c3d") and not path.is_dir():
+        kind = {".bvh": "BVH", ".c3d": "C3D"}[suffix]
+        if mapping is None:
+            raise MocapError(
+                f"{path}: a {kind} file needs a mapping file to say which "
+                f"{'segment' if suffix == '.bvh' else 'marker'} is which tracked object "
+                "(robot.mocap.mapping in a task file; docs/mocap_import.md)"
+            )
+        from hal.mocap.mapping import read_mapping
+
+        if isinstance(mapping, (str, Path)):
+            mapping = read_mapping(mapping)
+        if suffix == ".bvh":
+            from hal.mocap.bvh_io import read_bvh_session
+
+            return read_bvh_session(path, mapping)
+        from hal.mocap.c3d_io import read_c3d_session
+
+        return read_c3d_session(path, mapping)
     if path.is_dir() or suffix == ".db3" or (suffix == ".mcap" and _mcap_profile(path) == "ros2"):
         if path.is_dir() and not (path / "metadata.yaml").is_file():
             raise MocapError(f"{path}: a directory, but not a ROS 2 bag (no metadata.yaml)")
@@ -215,8 +236,8 @@ def read_session(
     if not path.exists():
         raise MocapError(f"{path}: mocap recording not found")
     raise MocapError(
-        f"{path}: unknown mocap file type {path.suffix!r}; expected .mcap, .csv, or a ROS 2 "
-        "bag (a directory with metadata.yaml, or a .db3 file)"
+        f"{path}: unknown mocap file type {path.suffix!r}; expected .mcap, .csv, .bvh, .c3d, "
+        "or a ROS 2 bag (a directory with metadata.yaml, or a .db3 file)"
     )
 
 

@@ -365,8 +365,11 @@ def test_a_bad_mapping_key_names_the_file_line_field_and_allowed_keys(tmp_path: 
 @pytest.mark.parametrize(
     ("source", "message"),
     [
-        ("bvh", r"source 'bvh' is not supported yet; allowed: ros2_bag"),
-        ("ros2bag", r"unknown value 'ros2bag'; allowed: ros2_bag; did you mean 'ros2_bag'\?"),
+        ("bvhh", r"unknown value 'bvhh'; allowed: ros2_bag, bvh, c3d; did you mean 'bvh'\?"),
+        (
+            "ros2bag",
+            r"unknown value 'ros2bag'; allowed: ros2_bag, bvh, c3d; did you mean 'ros2_bag'\?",
+        ),
     ],
 )
 def test_an_unknown_source_is_refused_with_the_allowed_ones(
