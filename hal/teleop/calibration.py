@@ -12,6 +12,13 @@ Per arm, in the body frame:
   the wrist-in-elbow orientation is averaged (hemisphere-aligned, normalised).
 * *human arm length* ``H_arm``: mean shoulder-to-wrist distance while straight.
 
+Calibration checks that the straight-arm phase shows what it assumes: the arm straight
+(the angle at the elbow between shoulder->elbow and elbow->wrist, from the tracked elbow
+and wrist objects and the estimated shoulder, at most ``max_elbow_bend_deg``), still (the
+elbow and wrist speed at most ``max_still_speed``) and of human length
+(``arm_length_range``). A calibration can also be given explicitly
+(:meth:`Calibration.explicit`, :meth:`Calibration.from_dict`), validated the same way.
+
 The two phases are time windows of the recording, taken from the session metadata
 (``calibration: {"shoulder": [t0, t1], "straight": [t0, t1]}``) unless given. A recording
 that cannot give a trustworthy calibration raises :class:`CalibrationError`.
@@ -25,7 +32,7 @@ from dataclasses import dataclass, field
 import numpy as np
 from scipy.spatial.transform import Rotation
 
-from hal.exceptions import MocapError
+from hal.exceptions import MocapError, did_you_mean
 from hal.mocap.session import MocapSession
 from hal.pose import average_quat, relative_pose
 from hal.teleop.body_frame import SIDES, FloatArray, elbow_object, wrist_object
@@ -33,6 +40,19 @@ from hal.teleop.filters import filter_array
 
 RULES = ("mean", "median", "min", "max")
 DEFAULT_SHOULDER_RULE: tuple[str, str, str] = ("mean", "min", "max")
+#: plausible human shoulder-to-wrist length, m
+ARM_LENGTH_RANGE: tuple[float, float] = (0.45, 0.85)
+#: largest angle at the elbow in the straight-arm phase, deg
+MAX_ELBOW_BEND_DEG = 15.0
+#: largest elbow and wrist speed in the straight-arm phase, m/s
+MAX_STILL_SPEED = 0.05
+#: speeds are displacements over this lag (s), so marker noise does not count as motion
+SPEED_LAG_S = 0.25
+#: the speed reported is this percentile of the lagged speeds over the window
+SPEED_PERCENTILE = 90.0
+#: keys of one arm in :meth:`Calibration.from_dict` (``misalignment`` optional)
+ARM_KEYS = ("shoulder", "arm_length", "misalignment")
+UNIT_TOLERANCE = 1e-6
 
 
 class CalibrationError(MocapError):
@@ -75,7 +95,164 @@ class Calibration:
         return self.arms[side]
 
     def to_dict(self) -> dict[str, object]:
+        """Per arm ``{"shoulder": [x, y, z], "misalignment": [x, y, z, w], "arm_length"}``;
+        :meth:`from_dict` reads it back."""
         return {side: arm.to_dict() for side, arm in self.arms.items()}
+
+    @classmethod
+    def explicit(
+        cls,
+        shoulders: Mapping[str, Sequence[float]],
+        arm_lengths: Mapping[str, float],
+        misalignments: Mapping[str, Sequence[float]] | None = None,
+        source: str = "explicit calibration",
+        arm_length_range: tuple[float, float] = ARM_LENGTH_RANGE,
+    ) -> Calibration:
+        """A calibration given by value instead of measured.
+
+        Args:
+            shoulders: per side, (3,) shoulder position in the body frame, m.
+            arm_lengths: per side, ``H_arm`` shoulder to wrist, m, within
+                ``arm_length_range``.
+            misalignments: per side, ``R_E,MISS`` as a unit quaternion [x, y, z, w]
+                (default: identity, [0, 0, 0, 1]).
+            source: where the values come from (named in error messages).
+
+        Raises:
+            CalibrationError: a side missing or unknown, a value not finite, of the wrong
+                length, not a unit quaternion or an arm length out of range; the message
+                names ``source`` and the field (e.g. ``right.arm_length``).
+        """
+        misalignments = dict(misalignments or {})
+        sides = list(shoulders)
+        for what, given in (("arm_lengths", arm_lengths), ("misalignments", misalignments)):
+            for side in given:
+                if side not in shoulders:
+                    raise CalibrationError(
+                        f"{source}: {what}: side {side!r} has no shoulder; "
+                        f"sides given: {', '.join(map(str, sides)) or 'none'}"
+                    )
+        for side in sides:
+            if side not in SIDES:
+                raise CalibrationError(
+                    f"{source}: unknown side {side!r}; valid sides: {', '.join(SIDES)}"
+                )
+            if side not in arm_lengths:
+                raise CalibrationError(f"{source}: {side}.arm_length: missing")
+        arms = {}
+        for side in sides:
+            shoulder = _vector(source, f"{side}.shoulder", shoulders[side], 3)
+            length = float(_vector(source, f"{side}.arm_length", [arm_lengths[side]], 1)[0])
+            lo, hi = arm_length_range
+            if not lo <= length <= hi:
+                raise CalibrationError(
+                    f"{source}: {side}.arm_length: {length:.3f} m outside the human range "
+                    f"[{lo}, {hi}] m"
+                )
+            mis = _vector(
+                source, f"{side}.misalignment", misalignments.get(side, (0.0, 0.0, 0.0, 1.0)), 4
+            )
+            norm = float(np.linalg.norm(mis))
+            if abs(norm - 1.0) > UNIT_TOLERANCE:
+                raise CalibrationError(
+                    f"{source}: {side}.misalignment: not a unit quaternion [x, y, z, w] "
+                    f"(norm {norm:.6g}, expected 1 within {UNIT_TOLERANCE:g})"
+                )
+            arms[side] = ArmCalibration(side, shoulder, mis, length)
+        return cls(arms, source)
+
+    @classmethod
+    def from_dict(
+        cls,
+        data: Mapping[str, object],
+        source: str = "explicit calibration",
+        arm_length_range: tuple[float, float] = ARM_LENGTH_RANGE,
+    ) -> Calibration:
+        """A calibration from a mapping, as :meth:`to_dict` writes it (a task file's
+        ``robot.mocap.calibration``, a demonstration's ``calibration`` metadata)::
+
+            {"right": {"shoulder": [x, y, z],          # body frame, m
+                       "arm_length": 0.57,             # shoulder to wrist, m
+                       "misalignment": [x, y, z, w]},  # optional, default identity
+             "left": {...}}
+
+        Raises:
+            CalibrationError: not a mapping, unknown keys, and as :meth:`explicit`; the
+                message names ``source`` and the field.
+        """
+        if not isinstance(data, Mapping) or not data:
+            raise CalibrationError(
+                f"{source}: expected a mapping of side ({', '.join(SIDES)}) to "
+                f"{{{', '.join(ARM_KEYS)}}}, got {data!r}"
+            )
+        shoulders: dict[str, Sequence[float]] = {}
+        lengths: dict[str, float] = {}
+        misalignments: dict[str, Sequence[float]] = {}
+        for side, arm in data.items():
+            if side not in SIDES:
+                raise CalibrationError(
+                    f"{source}: unknown side {side!r}; valid sides: {', '.join(SIDES)}"
+                    f"{did_you_mean(side, SIDES)}"
+                )
+            if not isinstance(arm, Mapping):
+                raise CalibrationError(
+                    f"{source}: {side}: expected a mapping with keys {', '.join(ARM_KEYS)}, "
+                    f"got {arm!r}"
+                )
+            for key in arm:
+                if key not in ARM_KEYS:
+                    raise CalibrationError(
+                        f"{source}: {side}.{key}: unknown key; allowed: {', '.join(ARM_KEYS)}"
+                        f"{did_you_mean(key, ARM_KEYS)}"
+                    )
+            for key in ("shoulder", "arm_length"):
+                if key not in arm:
+                    raise CalibrationError(f"{source}: {side}.{key}: missing")
+            shoulders[side] = arm["shoulder"]
+            lengths[side] = arm["arm_length"]
+            if "misalignment" in arm:
+                misalignments[side] = arm["misalignment"]
+        return cls.explicit(shoulders, lengths, misalignments, source, arm_length_range)
+
+
+def _vector(source: str, name: str, value: object, n: int) -> FloatArray:
+    """``value`` as a finite (n,) float array, or a CalibrationError naming ``name``."""
+    try:
+        if isinstance(value, (str, bytes)):
+            raise TypeError("a string")
+        out = np.array(value, dtype=float).reshape(-1)
+    except (TypeError, ValueError) as err:
+        raise CalibrationError(
+            f"{source}: {name}: expected {n} real number(s), got {value!r}"
+        ) from err
+    if out.shape != (n,):
+        raise CalibrationError(
+            f"{source}: {name}: expected {n} element(s), got {out.size} ({value!r})"
+        )
+    if not np.all(np.isfinite(out)):
+        raise CalibrationError(f"{source}: {name}: not finite ({value!r})")
+    return out
+
+
+def _elbow_angle_deg(shoulder: FloatArray, elbow: FloatArray, wrist: FloatArray) -> FloatArray:
+    """(T,) angle at the elbow between shoulder->elbow and elbow->wrist, deg (0: straight)."""
+    upper, fore = elbow - shoulder, wrist - elbow
+    cos = np.sum(upper * fore, axis=1) / (
+        np.linalg.norm(upper, axis=1) * np.linalg.norm(fore, axis=1)
+    )
+    return np.asarray(np.degrees(np.arccos(np.clip(cos, -1.0, 1.0))), dtype=float)
+
+
+def _speed(times: FloatArray, positions: FloatArray, lag_s: float) -> float:
+    """Speed (m/s) of ``positions`` (T, 3), m, at ``times`` (T,), s: the displacement over
+    ``lag_s``, its ``SPEED_PERCENTILE``-th percentile over the window (0 if too short)."""
+    ends = np.searchsorted(times, times + lag_s - 1e-9)
+    ok = ends < len(times)
+    if not ok.any():
+        return 0.0
+    i, j = np.nonzero(ok)[0], ends[ok]
+    v = np.linalg.norm(positions[j] - positions[i], axis=1) / (times[j] - times[i])
+    return float(np.percentile(v, SPEED_PERCENTILE))
 
 
 def _window(session: MocapSession, key: str, given: Sequence[float] | None) -> tuple[float, float]:
@@ -106,7 +283,9 @@ def calibrate(
     min_visible: float = 0.5,
     min_elbow_travel: float = 0.10,
     max_straight_spread_deg: float = 10.0,
-    arm_length_range: tuple[float, float] = (0.3, 1.0),
+    arm_length_range: tuple[float, float] = ARM_LENGTH_RANGE,
+    max_elbow_bend_deg: float = MAX_ELBOW_BEND_DEG,
+    max_still_speed: float = MAX_STILL_SPEED,
 ) -> Calibration:
     """Calibrate ``sides`` from a calibration recording (filtered as in METHOD §1 first).
 
@@ -119,11 +298,16 @@ def calibrate(
             shoulder phase (both poses performed).
         max_straight_spread_deg: largest deviation of a wrist-in-elbow sample from the mean
             while the arm is held straight (held still).
-        arm_length_range: plausible ``H_arm`` in m.
+        arm_length_range: plausible ``H_arm`` in m (human range).
+        max_elbow_bend_deg: largest mean angle at the elbow (shoulder->elbow against
+            elbow->wrist) while the arm is held straight.
+        max_still_speed: largest elbow and wrist speed (m/s) while the arm is held still:
+            displacement over ``SPEED_LAG_S``, ``SPEED_PERCENTILE``-th percentile.
 
     Raises:
         CalibrationError: missing objects, too few samples, poses not performed, arm not
-            still, implausible arm length. The message names the recording and object.
+            still or not straight, implausible arm length. The message names the
+            recording, the window, the object and the measured and allowed values.
     """
     src = session.source
     needed = ["body"] + [n for s in sides for n in (elbow_object(s), wrist_object(s))]
@@ -164,6 +348,22 @@ def calibrate(
             )
         shoulder = np.array([_statistic(pe[:, i], rule[i]) for i in range(3)])
         p_w = relative_pose(filtered["body"][mt], filtered[w_name][mt])[:, :3]
+        p_e = relative_pose(filtered["body"][mt], filtered[e_name][mt])[:, :3]
+        where = f"{src}: straight window [{tw[0]:.2f}, {tw[1]:.2f}] s: {side} arm"
+        for name, p in ((e_name, p_e), (w_name, p_w)):
+            speed = _speed(t[mt], p, SPEED_LAG_S)
+            if speed > max_still_speed:
+                raise CalibrationError(
+                    f"{where}: object {name!r} moved at {speed:.3f} m/s; the arm must be held "
+                    f"still (max {max_still_speed} m/s)"
+                )
+        bend = float(_elbow_angle_deg(shoulder, p_e, p_w).mean())
+        if bend > max_elbow_bend_deg:
+            raise CalibrationError(
+                f"{where}: elbow {e_name!r} bent {bend:.1f} deg (shoulder->elbow against "
+                f"elbow->{w_name!r}); the arm must be held straight "
+                f"(max {max_elbow_bend_deg} deg), or the shoulder rule {rule} put the shoulder off"
+            )
         q_we = relative_pose(filtered[e_name][mt], filtered[w_name][mt])[:, 3:]
         mis = average_quat(q_we)
         spread = np.degrees((Rotation.from_quat(mis).inv() * Rotation.from_quat(q_we)).magnitude())
@@ -176,8 +376,9 @@ def calibrate(
         length = float(np.linalg.norm(p_w - shoulder, axis=1).mean())
         if not arm_length_range[0] <= length <= arm_length_range[1]:
             raise CalibrationError(
-                f"{src}: {side} arm: shoulder-to-{w_name!r} length {length:.3f} m outside "
-                f"{arm_length_range} m (wrong units or wrong objects?)"
+                f"{where}: shoulder-to-{w_name!r} length {length:.3f} m outside the human "
+                f"range [{arm_length_range[0]}, {arm_length_range[1]}] m (wrong units or "
+                f"wrong objects?)"
             )
         arms[side] = ArmCalibration(side, shoulder, mis, length)
     return Calibration(arms, src, rules)

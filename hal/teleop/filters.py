@@ -2,18 +2,24 @@
 
 Per object and per sample ``[x, y, z, qx, qy, qz, qw]``:
 
-1. *Fault rejection*: if any position element moved more than ``position_jump`` (0.10 m)
-   or any quaternion element more than ``quaternion_jump`` (0.1) from the previous
-   accepted sample, the sample is replaced by the previous accepted one (hold-last). A
-   dropout (None, NaN) is handled the same way.
-2. *Smoothing*: simple moving average of the last ``window`` (5) samples, per element;
-   quaternions are first flipped into the hemisphere of the newest one and the average is
-   re-normalised.
+1. *Fault rejection*: if any position element moved more than ``position_jump`` (0.10 m
+   at 100 Hz) or any quaternion element more than ``quaternion_jump`` (0.1 at 100 Hz) from
+   the previous accepted sample, the sample is replaced by the previous accepted one
+   (hold-last). A dropout (None, NaN) is handled the same way.
+2. *Smoothing*: simple moving average of the last ``window`` (5 at 100 Hz) samples, per
+   element; quaternions are first flipped into the hemisphere of the newest one and the
+   average is re-normalised.
+
+The thesis gives these per sample at its tracker's 100 Hz. :class:`FilterSettings` holds
+them as rates and durations (10 m/s, 10 per second, 0.05 s; METHOD.md §1 "other frame
+rates") and converts them to per-sample values at a stream's rate, so that the same motion
+is filtered the same at 30-200 Hz; at 100 Hz the per-sample values are exactly the
+thesis's (0.1, 0.1, 5, 20).
 
 Additions (documented, not in the thesis): before the jump test the new quaternion is
 flipped into the hemisphere of the last accepted one (``q`` and ``-q`` are the same
 rotation, a sign flip is not a jump); and after ``reacquire_after`` consecutive rejected
-valid samples (dropouts in between do not count) the next valid sample is accepted
+valid samples (0.2 s; dropouts in between do not count) the next valid sample is accepted
 (otherwise one real fast motion during a dropout would freeze the stream for ever).
 Set ``reacquire_after=None`` for the strict thesis rule.
 
@@ -25,15 +31,60 @@ from __future__ import annotations
 import math
 from collections import deque
 from collections.abc import Mapping, Sequence
+from dataclasses import dataclass
 
 import numpy as np
 from numpy.typing import NDArray
 
 FloatArray = NDArray[np.float64]
 
+#: The rate the thesis's per-sample thresholds and window were given for, Hz.
+THESIS_RATE_HZ = 100.0
+
+
+def samples_in(duration_s: float, rate_hz: float) -> int:
+    """Number of samples spanning ``duration_s`` (s) at ``rate_hz`` (Hz): rounded half up,
+    at least 1 (``0.05 s`` is 2 samples at 30 Hz, 3 at 50 Hz, 5 at 100 Hz, 10 at 200 Hz)."""
+    return max(1, math.floor(duration_s * rate_hz + 0.5))
+
+
+@dataclass(frozen=True)
+class FilterSettings:
+    """The filter's thresholds and window in physical units, independent of the frame rate.
+
+    Attributes:
+        max_position_speed: largest accepted change of a position element from the last
+            accepted sample, per sample period, m/s (thesis: 0.10 m per sample at 100 Hz).
+        max_quaternion_rate: the same for a quaternion element, 1/s (thesis: 0.1 per
+            sample at 100 Hz). Not rad/s: the test is per element, as in the thesis; an
+            element of a unit quaternion changes at most half as fast as the rotation
+            angle, so only rotations faster than 20 rad/s can trip it.
+        window_s: moving-average length, s (thesis: 5 samples at 100 Hz = 0.05 s).
+        reacquire_after_s: accept a valid sample after this long of rejected valid ones
+            in a row, s (0.2 s = 20 samples at 100 Hz; None: never, the strict rule).
+    """
+
+    max_position_speed: float = 10.0
+    max_quaternion_rate: float = 10.0
+    window_s: float = 0.05
+    reacquire_after_s: float | None = 0.2
+
+    def __post_init__(self) -> None:
+        for name in ("max_position_speed", "max_quaternion_rate", "window_s"):
+            value = getattr(self, name)
+            if not value > 0.0:
+                raise ValueError(f"{name} must be positive, got {value}")
+        if self.reacquire_after_s is not None and self.reacquire_after_s < 0.0:
+            raise ValueError(
+                f"reacquire_after_s must be non-negative or None, got {self.reacquire_after_s}"
+            )
+
 
 class PoseFilter:
     """Jump rejection, hold-last and moving average for one tracked object.
+
+    The arguments are per sample and their defaults are the thesis's at 100 Hz; for a
+    stream at another rate build it with :meth:`at_rate`.
 
     Args:
         position_jump: largest accepted change of a position element per sample, m.
@@ -57,6 +108,22 @@ class PoseFilter:
         self.window = window
         self.reacquire_after = reacquire_after
         self.reset()
+
+    @classmethod
+    def at_rate(cls, rate_hz: float, settings: FilterSettings | None = None) -> PoseFilter:
+        """The filter for a stream at ``rate_hz`` (Hz) with ``settings`` (default: the
+        thesis's values as rates and durations): thresholds per sample ``speed / rate_hz``
+        (exactly 0.1 at 100 Hz), lengths in samples by :func:`samples_in`."""
+        if not rate_hz > 0.0:
+            raise ValueError(f"rate_hz must be positive, got {rate_hz}")
+        s = settings or FilterSettings()
+        reacquire = s.reacquire_after_s
+        return cls(
+            position_jump=s.max_position_speed / rate_hz,
+            quaternion_jump=s.max_quaternion_rate / rate_hz,
+            window=samples_in(s.window_s, rate_hz),
+            reacquire_after=None if reacquire is None else samples_in(reacquire, rate_hz),
+        )
 
     def reset(self) -> None:
         """Forget every sample."""
@@ -149,11 +216,19 @@ class FilterBank:
 
     Args:
         names: the objects to filter.
-        **settings: passed to every :class:`PoseFilter`.
+        rate_hz: the tracker's frame rate, Hz (the session's ``rate_hz``).
+        settings: thresholds and window in physical units (default: the thesis's).
     """
 
-    def __init__(self, names: Sequence[str], **settings: float | int | None) -> None:
-        self.filters = {name: PoseFilter(**settings) for name in names}  # type: ignore[arg-type]
+    def __init__(
+        self,
+        names: Sequence[str],
+        rate_hz: float = THESIS_RATE_HZ,
+        settings: FilterSettings | None = None,
+    ) -> None:
+        self.rate_hz = rate_hz
+        self.settings = settings or FilterSettings()
+        self.filters = {name: PoseFilter.at_rate(rate_hz, self.settings) for name in names}
 
     def update(self, poses: Mapping[str, FloatArray | Sequence[float] | None]) -> None:
         """Feed one frame (objects absent from ``poses`` count as dropouts)."""
@@ -173,10 +248,14 @@ class FilterBank:
             f.reset()
 
 
-def filter_array(poses: FloatArray, **settings: float | int | None) -> FloatArray:
-    """Filter a (T, 7) pose array (NaN rows: dropouts); rows before the first valid
-    sample stay NaN. Offline convenience for calibration and tests."""
-    f = PoseFilter(**settings)  # type: ignore[arg-type]
+def filter_array(
+    poses: FloatArray,
+    rate_hz: float = THESIS_RATE_HZ,
+    settings: FilterSettings | None = None,
+) -> FloatArray:
+    """Filter a (T, 7) pose array sampled at ``rate_hz`` (Hz; NaN rows: dropouts); rows
+    before the first valid sample stay NaN. Offline convenience for calibration and tests."""
+    f = PoseFilter.at_rate(rate_hz, settings)
     out = np.full(poses.shape, np.nan)
     for k, row in enumerate(poses):
         v = f.update(None if np.isnan(row).any() else row.tolist())

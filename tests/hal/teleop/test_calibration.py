@@ -44,7 +44,12 @@ def test_noise_free_calibration_is_exact_to_a_millimetre(reference: RobotReferen
 
 def test_shoulder_rule_is_configurable_per_axis(reference: RobotReference) -> None:
     op = HumanOperator(reference, 0, CLEAN)
-    cal = calibrate(op.calibration_session(), rules={"right": ("mean", "max", "max")})
+    # a rule that puts the shoulder off makes the straight arm read bent: allow it here
+    cal = calibrate(
+        op.calibration_session(),
+        rules={"right": ("mean", "max", "max")},
+        max_elbow_bend_deg=90.0,
+    )
     assert cal["right"].shoulder[1] > op.arms["right"].shoulder[1] + 0.1  # forward pose
     with pytest.raises(ValueError, match="allowed: mean, median, min, max"):
         calibrate(op.calibration_session(), rules={"right": ("avg", "min", "max")})
