@@ -10,6 +10,7 @@ from __future__ import annotations
 
 from collections.abc import Callable
 from pathlib import Path
+from typing import Any
 
 from hal.exceptions import FrameworkError
 from hal.robot import Robot
@@ -47,7 +48,12 @@ def run_teaching(
         if mocap.mapping is not None:  # outside recordings (ROS 2 bags)
             mapping = read_mapping(base_dir / mocap.mapping)
             mapping.require(tracked_objects(), "teaching")
-        calibration = read_session(base_dir / mocap.calibration, mapping)
+        if isinstance(mocap.calibration, str):
+            calibration: Any = read_session(base_dir / mocap.calibration, mapping)
+        else:  # an explicit calibration (validated with the task file)
+            from hal.teleop.calibration import Calibration
+
+            calibration = Calibration.from_dict(mocap.calibration, source="robot.mocap.calibration")
         session = read_session(base_dir / mocap.session, mapping)
         result = teach(
             robot,

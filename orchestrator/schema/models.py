@@ -106,7 +106,11 @@ class MocapSpec(Frozen):
     place the objects and the arms as the task session's metadata says (the scene the
     operator saw)."""
 
-    calibration: str = Field(description="the calibration session (straight arms)")
+    calibration: str | dict[str, dict[str, Any]] = Field(
+        description="the calibration session (straight arms), or an explicit calibration: "
+        "{left|right: {shoulder: [x, y, z] m in the body frame, arm_length: m, "
+        "misalignment: [x, y, z, w] (optional, default identity)}}"
+    )
     session: str = Field(description="the task session to teleoperate from")
     scene_from_session: bool = Field(True, description="set the scene up from the session")
     mapping: str | None = Field(

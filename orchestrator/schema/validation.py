@@ -305,7 +305,17 @@ def check_files(loaded: LoadedTask) -> list[Problem]:
         from hal.mocap.session import read_session
 
         mapping = None if mocap.mapping is None else loaded.base_dir / mocap.mapping
-        for key, name in (("calibration", mocap.calibration), ("session", mocap.session)):
+        sessions = [("session", mocap.session)]
+        if isinstance(mocap.calibration, str):
+            sessions.insert(0, ("calibration", mocap.calibration))
+        else:  # given by value: validated field by field
+            from hal.teleop.calibration import Calibration, CalibrationError
+
+            try:
+                Calibration.from_dict(mocap.calibration, source="robot.mocap.calibration")
+            except CalibrationError as err:
+                out.append(loaded.problem(("robot", "mocap", "calibration"), str(err)))
+        for key, name in sessions:
             path = loaded.base_dir / name
             if not path.exists():  # a file, or a ROS 2 bag's directory
                 out.append(

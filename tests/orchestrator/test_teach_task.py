@@ -88,3 +88,58 @@ def test_shipped_teaching_sessions_regenerate_bit_for_bit(tmp_path: Path) -> Non
     assert len(shipped) == 6
     for path in shipped:
         assert (tmp_path / path.name).read_bytes() == path.read_bytes(), path.name
+
+
+def test_an_explicit_calibration_in_the_task_file_teaches_as_the_measured_one(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    """robot.mocap.calibration given by value (the measured calibration's numbers, as a
+    demonstration's metadata holds them) records the same demonstration."""
+    import json
+
+    cal, ses = _sessions(tmp_path, "grasp_bottle")
+
+    def teach(calibration: str, demo: Path) -> None:
+        code = main(
+            [
+                str(TASKS / "teach_grasp.yaml"),
+                "--no-log",
+                "--quiet",
+                "--set",
+                f"robot.mocap.calibration={calibration}",
+                "--set",
+                f"robot.mocap.session={ses}",
+                "--set",
+                f"states.teach.teach.record={demo}",
+            ]
+        )
+        assert code == 0, capsys.readouterr().err
+
+    teach(str(cal), tmp_path / "measured.mcap")
+    measured = read_demonstration(tmp_path / "measured.mcap")
+    explicit = json.dumps(measured.metadata["calibration"])  # YAML 1.2 reads JSON
+    teach(explicit, tmp_path / "explicit.mcap")
+    given = read_demonstration(tmp_path / "explicit.mcap")
+    np.testing.assert_allclose(given.position, measured.position, rtol=0, atol=1e-9)
+    np.testing.assert_allclose(given.q, measured.q, rtol=0, atol=1e-9)
+
+
+def test_a_bad_explicit_calibration_is_invalid_input_naming_the_field(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    _, ses = _sessions(tmp_path, "grasp_bottle")
+    bad = "{right: {shoulder: [0.17, -0.05, 0.06], arm_length: 0.3}}"
+    code = main(
+        [
+            str(TASKS / "teach_grasp.yaml"),
+            "--validate",
+            "--set",
+            f"robot.mocap.calibration={bad}",
+            "--set",
+            f"robot.mocap.session={ses}",
+        ]
+    )
+    err = capsys.readouterr().err
+    assert code == 2
+    assert "robot.mocap.calibration" in err and "arm_length" in err and "0.300" in err
+    assert "Traceback" not in err
