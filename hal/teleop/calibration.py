@@ -318,7 +318,7 @@ def calibrate(
     sw = _window(session, "shoulder", shoulder_window)
     tw = _window(session, "straight", straight_window)
     t = session.times
-    filtered = {n: filter_array(session.object(n)) for n in needed}
+    filtered = {n: filter_array(session.object(n), session.rate_hz) for n in needed}
     rules = dict(rules or {})
     arms = {}
     for side in sides:

@@ -148,7 +148,7 @@ class CartesianTeleop:
             s: RobotShoulder.of(a, self.config.robot_arm_length) for s, a in self.arms.items()
         }
         names = ["body"] + [n for s in self.sides for n in (elbow_object(s), wrist_object(s))]
-        self.filters = FilterBank(names)
+        self.filters = FilterBank(names)  # at the thesis's 100 Hz until told the tracker's
         self._mis_inv = {
             s: conjugate_s(calibration[s].misalignment.tolist()) for s in self.sides
         }
@@ -170,6 +170,13 @@ class CartesianTeleop:
         self._last_pq: dict[str, list[float]] = {}
 
     # -- input ---------------------------------------------------------------------------
+    def use_tracker_rate(self, rate_hz: float) -> None:
+        """Filter at the tracker's rate ``rate_hz`` (Hz): the filters' thresholds are
+        speeds and their windows durations (:mod:`hal.teleop.filters`). Before the first
+        frame."""
+        old = self.filters
+        self.filters = FilterBank(list(old.filters), rate_hz=rate_hz, settings=old.settings)
+
     def feed(self, frame: MocapFrame) -> None:
         """Filter one tracker frame (call at the tracker rate)."""
         self.filters.update(frame.poses)

@@ -130,13 +130,20 @@ class JointMappingTeleop:
         self.sides = tuple(sides)
         self.arms = {s: robot.arm(s) for s in self.sides}
         names = ["body"] + [n for s in self.sides for n in (elbow_object(s), wrist_object(s))]
-        self.filters = FilterBank(names)
+        self.filters = FilterBank(names)  # at the thesis's 100 Hz until told the tracker's
         self._mis_inv = {
             s: conjugate_s(calibration[s].misalignment.tolist()) for s in self.sides
         }
         self._w1 = dict.fromkeys(self.sides, 0.0)
         self._prev_wrist: dict[str, tuple[float, ...] | None] = dict.fromkeys(self.sides)
         self.last_angles: dict[str, tuple[float, ...]] = {}
+
+    def use_tracker_rate(self, rate_hz: float) -> None:
+        """Filter at the tracker's rate ``rate_hz`` (Hz): the filters' thresholds are
+        speeds and their windows durations (:mod:`hal.teleop.filters`). Before the first
+        frame."""
+        old = self.filters
+        self.filters = FilterBank(list(old.filters), rate_hz=rate_hz, settings=old.settings)
 
     def feed(self, frame: MocapFrame) -> None:
         """Filter one tracker frame (call at the tracker rate)."""

@@ -149,6 +149,7 @@ def teach(
     """
     cal = calibration if isinstance(calibration, Calibration) else calibrate(calibration, sides)
     teleop = make_teleop(robot, cal, mode, sides, config)
+    teleop.use_tracker_rate(source.rate_hz)
     if align_first:
         align(robot, teleop, source, on_step=on_step)
     steps_per_tick = round(robot.rate_hz / teleop.config.rate_hz)

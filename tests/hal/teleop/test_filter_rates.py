@@ -242,3 +242,25 @@ def test_invalid_rate_or_settings_are_refused() -> None:
         FilterSettings(window_s=-1)
     with pytest.raises(ValueError, match="reacquire_after_s must be non-negative or None"):
         FilterSettings(reacquire_after_s=-0.1)
+
+
+@pytest.mark.parametrize("mode", ["cartesian", "joint_mapping"])
+def test_teleoperation_filters_at_the_trackers_rate(mode: str) -> None:
+    """teach() tells the teleoperation the tracker's rate: its filters' per-sample
+    thresholds and windows are those of that rate (at 100 Hz, the thesis's)."""
+    from hal.sim import SimBaxter
+    from hal.teleop.calibration import Calibration
+    from hal.teleop.teach import make_teleop
+
+    cal = Calibration.explicit(
+        shoulders={"left": (0.0, 0.17, 0.0), "right": (0.0, -0.17, 0.0)},
+        arm_lengths={"left": 0.57, "right": 0.57},
+    )
+    teleop = make_teleop(SimBaxter(), cal, mode)
+    assert teleop.filters.rate_hz == 100.0
+    teleop.use_tracker_rate(30.0)
+    assert teleop.filters.rate_hz == 30.0
+    at_30 = FilterBank(["body"], rate_hz=30.0).filters["body"]
+    assert all(
+        vars(f) == vars(at_30) for f in teleop.filters.filters.values()
+    )  # every object's filter, as built at 30 Hz
