@@ -17,7 +17,7 @@ from hal.exceptions import MocapError
 from hal.mocap import MocapSession, read_mapping, read_session
 from hal.mocap.mapping import MocapMapping
 from hal.teleop.teach import tracked_objects
-from hal.yaml_loader import Yaml12Loader
+from hal.yaml_loader import load_yaml
 
 ROOT = Path(__file__).resolve().parents[2]
 TASKS = ROOT / "tasks"
@@ -451,7 +451,7 @@ def test_a_teaching_task_taught_from_bags_records_the_demonstration_of_the_mcap_
     (work / "sessions").mkdir(parents=True)
     shutil.copy(TASKS / "teach_grasp.yaml", work / "teach_grasp.yaml")
     shutil.copytree(TASKS / "scenes", work / "scenes")
-    spec = yaml.load((work / "teach_grasp.yaml").read_text(), Loader=Yaml12Loader)
+    spec = load_yaml((work / "teach_grasp.yaml").read_text())
     for key in ("calibration", "session"):
         original = read_session(TASKS / spec["robot"]["mocap"][key])
         name = Path(spec["robot"]["mocap"][key]).stem

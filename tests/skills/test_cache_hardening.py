@@ -261,7 +261,7 @@ def test_saving_leaves_no_temporary_file(trained: tuple[list[Path], Path], tmp_p
 
 
 # -- names ---------------------------------------------------------------------------------
-@pytest.mark.parametrize("name", ["../../x", "/tmp/abs", "a/b", "..", ".hidden", "-x", "a b", ""])
+@pytest.mark.parametrize("name", ["../../x", "/abs/x", "a/b", "..", ".hidden", "-x", "a b", ""])
 def test_a_skill_name_that_is_a_path_is_refused_before_anything_is_written(
     name: str, trained: tuple[list[Path], Path], tmp_path: Path
 ) -> None:
