@@ -30,7 +30,7 @@ from typing import Any
 import yaml
 from pydantic import ValidationError
 
-from hal.yaml_loader import MAX_FILE_BYTES, InputFileError, check_file
+from hal.yaml_loader import MAX_FILE_BYTES, InputFileError, Yaml12Loader, check_file
 from orchestrator.exceptions import Problem, TaskFileError
 from orchestrator.schema.models import TaskFile
 from orchestrator.schema.problems import dotted, excerpt, pydantic_error, shown
@@ -40,7 +40,6 @@ from orchestrator.schema.yaml_reader import MAX_DEPTH, Located, PathKey, read_ya
 # the task file's own reader for --set values: the same tags, duplicate keys, alias and
 # node bounds (shared across the values of one load), nesting counted from the key's depth
 from orchestrator.schema.yaml_reader import _Builder as _ValueBuilder
-from orchestrator.schema.yaml_reader import _Loader as _ValueLoader
 
 #: top-level fields whose value may be the name of a YAML file holding the mapping
 INCLUDABLE: tuple[str, ...] = ("scene",)
@@ -167,7 +166,7 @@ def _value(path: Path, key: str, value: str, builder: _ValueBuilder) -> Any:
     if not value.strip():
         return ""
     try:
-        loader = _ValueLoader(value)
+        loader = Yaml12Loader(value)
     except yaml.reader.ReaderError as err:
         raise TaskFileError(
             path, 0, key, f"--set {key}: character {err.character:#06x} is not allowed in YAML"

@@ -23,42 +23,18 @@ from typing import Any
 
 import yaml
 
-from hal.yaml_loader import MAX_FILE_BYTES, InputFileError, Yaml12Loader, read_limited
+from hal.yaml_loader import (  # the bounds are the HAL reader's, shared by every YAML input
+    MAX_DEPTH,
+    MAX_FILE_BYTES,
+    MAX_NODES,
+    InputFileError,
+    Yaml12Loader,
+    read_limited,
+)
 from orchestrator.exceptions import TaskFileError
 
-MAX_ALIASES = 100
-MAX_NODES = 100_000
 MAX_BYTES = MAX_FILE_BYTES
-MAX_DEPTH = 100
 PathKey = tuple[str | int, ...]
-
-
-class _Loader(Yaml12Loader):
-    """The safe loader with YAML 1.2 booleans, bounded aliases and bounded nesting."""
-
-    alias_count = 0
-    depth = 0
-
-    def compose_node(self, parent: Any, index: Any) -> Any:
-        if self.check_event(yaml.AliasEvent):
-            self.alias_count += 1
-            if self.alias_count > MAX_ALIASES:
-                mark = self.peek_event().start_mark
-                raise yaml.MarkedYAMLError(
-                    None, None, f"more than {MAX_ALIASES} aliases (alias bomb?)", mark
-                )
-        # the composer recurses once per level: refuse deep nesting before Python's stack
-        # limit turns it into a RecursionError
-        self.depth += 1
-        try:
-            if self.depth > MAX_DEPTH:
-                mark = self.peek_event().start_mark
-                raise yaml.MarkedYAMLError(
-                    None, None, f"nested more than {MAX_DEPTH} levels deep", mark
-                )
-            return super().compose_node(parent, index)
-        finally:
-            self.depth -= 1
 
 
 _SAFE_TAGS = {
@@ -197,7 +173,7 @@ def read_yaml(path: str | Path, what: str = "task file") -> Located:
     except UnicodeDecodeError as err:
         raise TaskFileError(path, 0, "", f"not UTF-8 text ({err.reason})") from err
     try:
-        loader = _Loader(text)  # the reader checks for unprintable characters here
+        loader = Yaml12Loader(text)  # the reader checks for unprintable characters here
     except yaml.reader.ReaderError as err:
         line = text.count("\n", 0, max(err.position, 0)) + 1
         raise TaskFileError(
