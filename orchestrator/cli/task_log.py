@@ -133,24 +133,16 @@ def run_log_problem(log: Any) -> str | None:
     return None
 
 
-def _being_written(path: Path) -> int | None:
-    """The pid of the live run that holds ``path``'s lock file (``FILE.lock``), else None."""
-    try:
-        pid = int((path.parent / (path.name + ".lock")).read_text().strip())
-        os.kill(pid, 0)
-    except PermissionError:  # alive, another user's
-        return pid
-    except (OSError, ValueError):
-        return None
-    return pid
-
-
 def _summary(log: Any, as_json: bool) -> dict[str, Any]:
     run = log.metadata.get("run", {})
     per_state: dict[str, float] = {}
     for tr in log.transitions:
         per_state[tr["source"]] = per_state.get(tr["source"], 0.0) + float(tr["time_in_state"])
-    writer = _being_written(Path(log.path)) if not log.complete else None
+    writer = None
+    if not log.complete:  # a run may be writing it now
+        from orchestrator.logging.mcap_logger import LogLock
+
+        writer = LogLock.holder(log.path)
     info = {
         "file": str(log.path),
         "complete": log.complete,

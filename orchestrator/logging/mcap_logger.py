@@ -178,6 +178,30 @@ class LogLock:
             os.close(fd)
         raise LogPathError(f"{path}: its lock file {lock_path} keeps being replaced")
 
+    @staticmethod
+    def holder(path: str | Path) -> int | None:
+        """The pid of the run writing ``path`` now (its lock held; 0 when the pid cannot
+        be read), None when no run holds it."""
+        try:
+            import fcntl
+        except ImportError:  # not POSIX: no lock is ever taken
+            return None
+        path = Path(path)
+        try:
+            fd = os.open(path.with_name(path.name + ".lock"), os.O_RDONLY | os.O_CLOEXEC)
+        except OSError:
+            return None
+        try:
+            try:
+                fcntl.flock(fd, fcntl.LOCK_SH | fcntl.LOCK_NB)
+            except OSError:  # held by a writer
+                text = os.pread(fd, 32, 0).decode(errors="replace").strip()
+                return int(text) if text.isdigit() else 0
+            fcntl.flock(fd, fcntl.LOCK_UN)
+            return None
+        finally:
+            os.close(fd)
+
     def release(self) -> None:
         """Remove the lock file and let go; safe to call twice."""
         if self._fd >= 0:

@@ -19,6 +19,7 @@ from mcap.writer import Writer
 import orchestrator
 from orchestrator.cli import run_task, task_log
 from orchestrator.cli.run_task import exit_status, format_figures
+from orchestrator.logging.mcap_logger import LogLock
 
 from .conftest import cli, cli_env
 
@@ -262,7 +263,7 @@ def test_a_log_being_written_is_summarised_as_far_as_it_goes(
     live = tmp_path / "live.mcap"
     data = box_log.read_bytes()
     live.write_bytes(data[: len(data) // 2])  # what a writer has flushed so far
-    (tmp_path / "live.mcap.lock").write_text(f"{os.getpid()}\n")  # the writer holds it
+    lock = LogLock.take(live)  # as the writer holds it
     assert task_log.main([str(live)]) == 0
     out = capsys.readouterr().out
     marker = f"(TRUNCATED: being written by pid {os.getpid()})"
@@ -273,6 +274,10 @@ def test_a_log_being_written_is_summarised_as_far_as_it_goes(
     info = json.loads(capsys.readouterr().out)
     assert info["complete"] is False and info["being_written"] is True
     assert info["topics"]["/robot/joint_states"] > 0
+    lock.release()  # the writer finished: a lock file left behind is not a writer
+    (tmp_path / "live.mcap.lock").write_text(f"{os.getpid()}\n")
+    assert task_log.main(["summary", str(live), "--json"]) == 0
+    assert json.loads(capsys.readouterr().out)["being_written"] is False
 
 
 # -- outputs: -, and paths checked before the work ------------------------------------------
