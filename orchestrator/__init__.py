@@ -12,8 +12,6 @@ model nor the log reader); ``__version__`` is the installed package's version.
 
 from __future__ import annotations
 
-import json
-import math
 from collections.abc import Mapping, Sequence
 from importlib import import_module
 from pathlib import Path
@@ -79,54 +77,7 @@ def load_task_file(
     """
     from orchestrator.schema.loader import load_task_file as load
 
-    return load(path, override_strings(overrides), check_world)
-
-
-def override_strings(overrides: Overrides | None) -> list[str]:
-    """``overrides`` as the loader's ``KEY=VALUE`` strings (a mapping's values written as
-    YAML flow text that reads back as the same value)."""
-    if overrides is None:
-        return []
-    if isinstance(overrides, Mapping):
-        return [f"{key}={_yaml_text(value)}" for key, value in overrides.items()]
-    if isinstance(overrides, str) or not all(isinstance(o, str) for o in overrides):
-        raise TypeError(
-            "overrides: expected a mapping {'KEY': value} or a list of 'KEY=VALUE' strings,"
-            f" got {overrides!r}"
-        )
-    return list(overrides)
-
-
-def _yaml_text(value: Any) -> str:
-    """``value`` as YAML flow text the task file's reader (YAML 1.1 numbers, 1.2
-    booleans) reads back as ``value``; numpy arrays and scalars as their lists/numbers."""
-    if hasattr(value, "tolist"):
-        value = value.tolist()
-    if value is None:
-        return "null"
-    if isinstance(value, bool):
-        return "true" if value else "false"
-    if isinstance(value, int):
-        return str(value)
-    if isinstance(value, float):
-        if math.isnan(value):
-            return ".nan"
-        if math.isinf(value):
-            return ".inf" if value > 0 else "-.inf"
-        mantissa, e, exponent = repr(value).partition("e")
-        # YAML 1.1 reads 1e-05 as a string: it wants the dot and the exponent's sign
-        return mantissa + ("" if "." in mantissa else ".0") + (e + exponent if e else "")
-    if isinstance(value, str):
-        return json.dumps(value)  # a double-quoted YAML scalar: never a number or a bool
-    if isinstance(value, Mapping):
-        items = (f"{json.dumps(str(k))}: {_yaml_text(v)}" for k, v in value.items())
-        return "{" + ", ".join(items) + "}"
-    if isinstance(value, (list, tuple)):
-        return "[" + ", ".join(_yaml_text(v) for v in value) + "]"
-    raise TypeError(
-        f"override value {value!r}: expected YAML data (None, bool, int, float, str, list,"
-        f" dict), got {type(value).__name__}"
-    )
+    return load(path, overrides, check_world)
 
 
 def __getattr__(name: str) -> Any:

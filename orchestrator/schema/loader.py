@@ -23,6 +23,8 @@ them; every message quotes an excerpt of a long value (:mod:`orchestrator.schema
 
 from __future__ import annotations
 
+import json
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -194,57 +196,112 @@ def _value(path: Path, key: str, value: str, builder: _ValueBuilder) -> Any:
         ) from err
 
 
-def apply_overrides(located: Located, path: Path, overrides: list[str]) -> None:
-    """Apply ``KEY=VALUE`` overrides (dotted keys, YAML values) to the raw data in place.
+def apply_overrides(
+    located: Located, path: Path, overrides: Mapping[str, Any] | Sequence[str]
+) -> None:
+    """Apply overrides to the raw data in place: ``KEY=VALUE`` strings (dotted keys, YAML
+    values, as ``run-task --set``) or a mapping of dotted keys to Python values (plain data:
+    None, bool, int, float, str, lists and mappings of them; numpy arrays as lists).
 
     Raises:
         TaskFileError: not ``KEY=VALUE``, a key or value beyond the bounds (see the module),
-            a value that is not YAML, a key that is no field.
+            a value that is not YAML (or not plain data), a key that is no field.
+        TypeError: ``overrides`` is a single string.
     """
+    if isinstance(overrides, str):
+        raise TypeError(
+            "overrides: expected a mapping {'KEY': value} or a list of 'KEY=VALUE' strings,"
+            f" got {overrides!r}"
+        )
     if len(overrides) > MAX_OVERRIDES:
         raise TaskFileError(
             path, 0, "", f"{len(overrides)} --set overrides (allowed: at most {MAX_OVERRIDES})"
         )
+    if isinstance(overrides, Mapping):
+        for key, value in overrides.items():
+            _check_key(path, str(key))
+            _set(located, path, str(key), _plain_value(path, str(key), value))
+        return
     builder = _ValueBuilder(path)
     for item in overrides:
         key, sep, value = item.partition("=")
         if not sep or not key:
             raise TaskFileError(path, 0, "", f"--set expects KEY=VALUE, got {shown(item)}")
-        parts = key.split(".")
-        if len(key) > MAX_SET_KEY or len(parts) > MAX_DEPTH:
-            raise TaskFileError(
-                path,
-                0,
-                "",
-                f"--set {shown(key)}: a key of {len(key)} characters and {len(parts)} parts "
-                f"(allowed: at most {MAX_SET_KEY} characters and {MAX_DEPTH} parts)",
-            )
-        parsed = _value(path, key, value, builder)
-        node: Any = located.data
-        for i, part in enumerate(parts[:-1]):
-            index: str | int = int(part) if isinstance(node, list) and part.isdigit() else part
-            try:
-                node = node[index]
-            except (KeyError, IndexError, TypeError):
-                if isinstance(node, dict):
-                    node = node.setdefault(part, {})
-                else:
-                    raise TaskFileError(
-                        path, 0, ".".join(parts[: i + 1]), f"--set {key}: no such field"
-                    ) from None
-        if isinstance(node, list) and not parts[-1].isdigit():
-            raise TaskFileError(
-                path, 0, key, f"--set {key}: expected a list index, got {shown(parts[-1])}"
-            )
-        last: str | int = int(parts[-1]) if isinstance(node, list) else parts[-1]
+        _check_key(path, key)
+        _set(located, path, key, _value(path, key, value, builder))
+
+
+def _check_key(path: Path, key: str) -> None:
+    parts = key.split(".")
+    if len(key) > MAX_SET_KEY or len(parts) > MAX_DEPTH:
+        raise TaskFileError(
+            path,
+            0,
+            "",
+            f"--set {shown(key)}: a key of {len(key)} characters and {len(parts)} parts "
+            f"(allowed: at most {MAX_SET_KEY} characters and {MAX_DEPTH} parts)",
+        )
+
+
+def _plain_value(path: Path, key: str, value: Any) -> Any:
+    """A Python override value as the task file's plain data, bounded like a ``--set``
+    value (its JSON text at most :data:`MAX_SET_CHARS`)."""
+
+    def plain(v: Any) -> Any:
+        if hasattr(v, "tolist"):  # numpy arrays and scalars
+            v = v.tolist()
+        if v is None or isinstance(v, (bool, int, float, str)):
+            return v
+        if isinstance(v, Mapping):
+            return {str(k): plain(x) for k, x in v.items()}
+        if isinstance(v, (list, tuple)):
+            return [plain(x) for x in v]
+        raise TaskFileError(
+            path,
+            0,
+            key,
+            f"override {key}: {type(v).__name__} {shown(repr(v))} is not plain data "
+            "(allowed: None, bool, int, float, str, lists and mappings of them)",
+        )
+
+    data = plain(value)
+    if len(json.dumps(data)) > MAX_SET_CHARS:
+        raise TaskFileError(
+            path, 0, key, f"override {key}: a value of more than {MAX_SET_CHARS} characters"
+        )
+    return data
+
+
+def _set(located: Located, path: Path, key: str, parsed: Any) -> None:
+    """Put ``parsed`` at the dotted ``key`` of the raw data."""
+    parts = key.split(".")
+    node: Any = located.data
+    for i, part in enumerate(parts[:-1]):
+        index: str | int = int(part) if isinstance(node, list) and part.isdigit() else part
         try:
-            node[last] = parsed
-        except (IndexError, TypeError):
-            raise TaskFileError(path, 0, key, f"--set {key}: no such field") from None
+            node = node[index]
+        except (KeyError, IndexError, TypeError):
+            if isinstance(node, dict):
+                node = node.setdefault(part, {})
+            else:
+                raise TaskFileError(
+                    path, 0, ".".join(parts[: i + 1]), f"--set {key}: no such field"
+                ) from None
+    if isinstance(node, list) and not parts[-1].isdigit():
+        raise TaskFileError(
+            path, 0, key, f"--set {key}: expected a list index, got {shown(parts[-1])}"
+        )
+    last: str | int = int(parts[-1]) if isinstance(node, list) else parts[-1]
+    try:
+        node[last] = parsed
+    except (IndexError, TypeError):
+        raise TaskFileError(path, 0, key, f"--set {key}: no such field") from None
 
 
 def load_task_file(
-    path: str | Path, overrides: list[str] | None = None, check_world: bool = True
+    path: str | Path,
+    overrides: Mapping[str, Any] | Sequence[str] | None = None,
+    check_world: bool = True,
 ) -> LoadedTask:
     """Read, include, override, validate and check a task file.
 
@@ -272,7 +329,7 @@ def load_task_file(
             name, other = found
             included[name] = other.text
             folders[key] = (path.parent / name).parent
-    apply_overrides(located, path, list(overrides or []))
+    apply_overrides(located, path, overrides or [])
     try:
         task = TaskFile.model_validate(located.data)
     except ValidationError as err:

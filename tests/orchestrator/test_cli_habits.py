@@ -19,6 +19,7 @@ from mcap.writer import Writer
 import orchestrator
 from orchestrator.cli import run_task, task_log
 from orchestrator.cli.run_task import exit_status, format_figures
+from orchestrator.exceptions import TaskFileError
 from orchestrator.logging.mcap_logger import LogLock
 
 from .conftest import cli, cli_env
@@ -529,23 +530,22 @@ def test_overrides_that_are_neither_are_a_type_error() -> None:
     with pytest.raises(TypeError, match=r"expected a mapping .* or a list of 'KEY=VALUE'"):
         text: Any = "states.reach.timeout=5"  # one string, not a list of them
         orchestrator.load_task_file(BOX, text, check_world=False)
-    with pytest.raises(TypeError, match=r"expected YAML data .* got object"):
+    with pytest.raises(
+        TaskFileError, match=r"override states.reach.timeout: object .* is not plain data"
+    ):
         orchestrator.load_task_file(BOX, {"states.reach.timeout": object()}, check_world=False)
 
 
-def test_override_values_read_back_as_themselves() -> None:
-    from hal.yaml_loader import Yaml12Loader
-    from orchestrator import override_strings
-
-    values = [None, True, False, 0, -3, 2.5, 1e-05, -1e20, "", "on", "0o17", "a: b", [1, "x"]]
-    values += [{"k": [0.5, None]}, float("inf")]
-    for value in values:
-        (text,) = override_strings({"key": value})
-        loader = Yaml12Loader(text.removeprefix("key="))
-        try:
-            assert loader.get_single_data() == value, text
-        finally:
-            loader.dispose()
+def test_override_values_are_taken_as_they_are_not_read_as_yaml() -> None:
+    """A mapping's values are Python data: a string that YAML would read as a number or a
+    boolean stays a string."""
+    for text in ("", "on", "0o17", "a: b", "1e-05", "null"):
+        loaded = orchestrator.load_task_file(BOX, {"description": text}, check_world=False)
+        assert loaded.task.description == text
+    timed = orchestrator.load_task_file(BOX, {"states.reach.timeout": 2.5}, check_world=False)
+    assert timed.task.states["reach"].timeout == 2.5
+    with pytest.raises(TaskFileError, match=r"a value of more than 65536 characters"):
+        orchestrator.load_task_file(BOX, {"description": "x" * 70_000}, check_world=False)
 
 
 @pytest.mark.parametrize(
