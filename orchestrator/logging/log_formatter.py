@@ -84,8 +84,6 @@ class LogSetup:
     live_port: int | None = None
 
 
-#: topics written once at the start, which a live viewer gets on subscribing
-LATCHED = frozenset({"/robot_description", "/tf_static"})
 
 
 @dataclass(frozen=True)
@@ -189,7 +187,7 @@ class LogFormatter:
                 "json",
                 ns,
                 data,
-                latched=topic in LATCHED,
+                latched=topic in msg.LATCHED,
             )
 
     def batch(self, data: bytes) -> bool:

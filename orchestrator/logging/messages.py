@@ -21,6 +21,10 @@ def _nums(n: int, fmt: str = "%.6f") -> str:
     return ",".join([fmt] * n)
 
 
+#: topics written once at the start, which a late subscriber still gets (a live viewer on
+#: subscribing, a ROS 2 node through transient_local durability)
+LATCHED = frozenset({"/robot_description", "/tf_static"})
+
 _STAMP = '"timestamp":{"sec":%d,"nsec":%d}'
 
 

@@ -52,12 +52,12 @@ from rosbags.typesys import (
 from rosbags.typesys.store import Typestore
 
 from orchestrator.logging.log_reader import LogError, McapRecords, Record, RunLog, read_records
+from orchestrator.logging.messages import LATCHED
 from orchestrator.logging.ros2_mapping import build, converter, from_ros, plain, typestore
 
 #: rosbag2 metadata version of the bags (that of Jazzy)
 BAG_VERSION: Final = 9
 #: topics published once and latched: offered ``transient_local``, depth 1
-LATCHED = ("/robot_description", "/tf_static")
 #: the bag's metadata record of each topic's schema in the default log (topic -> name)
 SOURCE_SCHEMAS = "source_schemas"
 #: metadata records of the bag itself, not of the run
