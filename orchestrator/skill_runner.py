@@ -21,6 +21,9 @@ from skills.skill import Skill
 
 FloatArray = NDArray[np.float64]
 log = logging.getLogger(__name__)
+#: what is trained, and where it went: the commands show it (a first run trains for
+#: seconds; it should not look hung)
+training_log = logging.getLogger("orchestrator.training")
 
 
 @dataclass(frozen=True)
@@ -55,10 +58,14 @@ class SkillRunner:
         skill_type: its registry type.
     """
 
-    def __init__(self, name: str, skill: Skill, skill_type: str) -> None:
+    def __init__(
+        self, name: str, skill: Skill, skill_type: str, model_stem: Path | None = None
+    ) -> None:
         self.name = name
         self.skill = skill
         self.skill_type = skill_type
+        #: the stem of its model files in the cache (None: not from the cache)
+        self.model_stem = model_stem
 
     def prepare(self, dt: float) -> None:
         """Get ready to be stepped every ``dt`` s (the robot's control period): a skill
@@ -108,13 +115,17 @@ def train_runners(loaded: LoadedTask) -> dict[str, SkillRunner]:
             skill is not a pose skill (the control loop steps pose7 skills): before the
             robot moves, not in the middle of a motion.
     """
-    from skills import SkillError, get_or_train
+    from skills import SkillError
+    from skills.model_cache import fetch_model
 
     runners = {}
     for name, spec in loaded.task.skills.items():
         files = demo_files(loaded, name)
         try:
-            skill = get_or_train(name, spec.type, dict(spec.params), files, models_dir(loaded))
+            cached = fetch_model(
+                name, spec.type, dict(spec.params), files, models_dir(loaded), training_log.info
+            )
+            skill = cached.skill
         except SkillError as err:
             raise loaded.error(("skills", name), f"cannot train the skill: {err}") from err
         if getattr(skill, "is_pose", False) is not True:
@@ -124,5 +135,5 @@ def train_runners(loaded: LoadedTask) -> dict[str, SkillRunner]:
                 "[x, y, z, qx, qy, qz, qw]); the robot's control loop steps pose skills only",
             )
         log.info("skill %s ready (%d demonstrations)", name, len(files))
-        runners[name] = SkillRunner(name, skill, spec.type)
+        runners[name] = SkillRunner(name, skill, spec.type, cached.stem if cached.saved else None)
     return runners

@@ -1,20 +1,26 @@
-"""Trained models on disk: two files a model, written atomically, checked when read.
+"""Trained models on disk: slots keyed by what trained them, two files a slot, checked.
 
-A model is ``<name>.npz`` (the learned float arrays, read with ``allow_pickle=False``) and
-``<name>.json`` (the metadata: format version, skill type, constructor parameters, the
-demonstration files' names and sha256, and ``content_sha256``), never a pickle.
+A skill's models live in ``models_dir/<name>/``; each slot is ``<key>.npz`` (the learned
+float arrays, read with ``allow_pickle=False``) and ``<key>.json`` (the metadata: format
+version, skill type, constructor parameters, the demonstration files' names and sha256,
+and ``content_sha256``), never a pickle. ``key`` is a hash of the slot's inputs: the
+skill type, its parameters, the format version and the demonstrations' content (their
+sha256 in order; a renamed file is the same demonstration). So switching between two
+demonstration sets, or two sets of parameters, and back loads the earlier model instead of
+retraining; at most :data:`MAX_SLOTS` slots a skill are kept, the least recently used
+removed first.
 
 * Written atomically: each file goes to a temporary file in the same folder, is flushed
   to disk and moved into place with :func:`os.replace`; the two moves happen under an
-  exclusive :func:`fcntl.flock` of ``.<name>.lock`` and a reader holds a shared one, so
+  exclusive :func:`fcntl.flock` of ``.<key>.lock`` and a reader holds a shared one, so
   another process sees the old pair or the new pair, never a partial file or a mix.
 * Checked when read: ``content_sha256`` covers the metadata and every array (names,
   dtypes, shapes, bytes); a file that is not a regular file (a directory, a FIFO: never
   opened blocking), empty, truncated, not JSON / NPZ, of the wrong structure, edited, or
-  that does not rebuild a skill is a bad entry: :func:`get_or_train` retrains it with one
+  that does not rebuild a skill is a bad entry: :func:`fetch_model` retrains it with one
   warning naming the file and the reason, and replaces it.
-* :func:`get_or_train` loads a model whose stored inputs (type, parameters, demonstrations,
-  format version) match the task's, and trains (and saves) it otherwise.
+* :func:`fetch_model` loads the slot whose stored inputs match the task's, and trains
+  (and saves) it otherwise, saying what it trains through ``announce``.
 
 Model names are names (:mod:`skills.names`): a name that is a path is refused.
 """
@@ -29,6 +35,7 @@ import os
 import stat
 from collections.abc import Callable, Iterator, Mapping, Sequence
 from contextlib import contextmanager
+from dataclasses import dataclass
 from pathlib import Path
 from typing import IO, Any
 
@@ -46,6 +53,11 @@ FORMAT_VERSION = 2
 HASH_KEY = "content_sha256"
 #: a model file larger than this is not one (a 15-component pose model is ~60 KB)
 MAX_MODEL_BYTES = 64 * 2**20
+#: slots kept per skill (each a trained model, ~60 KB); beyond it the least recently used
+#: slot is removed when a new one is saved
+MAX_SLOTS = 8
+#: hex digits of a slot's key (64 bits: two different inputs never meet in practice)
+KEY_DIGITS = 16
 
 
 class ModelNotCached(SkillError):
@@ -57,12 +69,47 @@ class OutdatedModel(SkillError):
 
 
 def model_stem(models_dir: str | Path, name: str) -> Path:
-    """``models_dir/<name>``, the stem of the model's files.
+    """``models_dir/<name>``, the folder of the skill's slots.
 
     Raises:
         SkillError: ``name`` is not a name (:func:`skills.names.path_in`).
     """
     return path_in(models_dir, name)
+
+
+def slot_key(metadata: Mapping[str, Any]) -> str:
+    """The key of the slot for a model's inputs: a hash of its format version, skill type,
+    parameters and the demonstrations' sha256 (in order; not their file names)."""
+    inputs = {
+        "format_version": metadata.get("format_version"),
+        "skill_type": metadata.get("skill_type"),
+        "params": metadata.get("params"),
+        "demonstrations": [d.get("sha256") for d in metadata.get("demonstrations", [])],
+    }
+    text = json.dumps(inputs, sort_keys=True, separators=(",", ":"), default=str)
+    return hashlib.sha256(text.encode()).hexdigest()[:KEY_DIGITS]
+
+
+def slot_stem(models_dir: str | Path, name: str, metadata: Mapping[str, Any]) -> Path:
+    """``models_dir/<name>/<key>``: the stem of the slot's two files."""
+    return model_stem(models_dir, name) / slot_key(metadata)
+
+
+def slots(models_dir: str | Path, name: str) -> list[Path]:
+    """The stems of the skill's slots (those with a metadata file), most recently used
+    first."""
+    folder = model_stem(models_dir, name)
+    try:
+        found = [p for p in folder.glob("*.json") if not p.name.startswith(".")]
+    except OSError:
+        return []
+    stamped = []
+    for js in found:
+        try:
+            stamped.append((js.stat().st_mtime_ns, js.with_suffix("")))
+        except OSError:  # removed meanwhile
+            continue
+    return [stem for _, stem in sorted(stamped, key=lambda item: (-item[0], item[1].name))]
 
 
 def model_files(path_stem: str | Path) -> tuple[Path, Path]:
@@ -346,6 +393,92 @@ def train_skill(
     return skill
 
 
+@dataclass(frozen=True)
+class CachedModel:
+    """A trained skill and where it is kept.
+
+    Attributes:
+        skill: the trained skill.
+        stem: its slot's stem (``<stem>.npz``, ``<stem>.json``).
+        trained: True when it was trained now, False when loaded from the slot.
+        metadata: the slot's inputs (type, parameters, demonstrations, format version).
+        saved: False when it was trained but could not be saved (a read-only folder).
+    """
+
+    skill: Any
+    stem: Path
+    trained: bool
+    metadata: dict[str, Any]
+    saved: bool = True
+
+
+def fetch_model(
+    name: str,
+    skill_type: str,
+    params: Mapping[str, Any],
+    demo_paths: Sequence[str | Path],
+    models_dir: str | Path,
+    announce: Callable[[str], None] | None = None,
+) -> CachedModel:
+    """The trained skill ``name`` for these inputs: loaded from its slot when there is
+    one, else trained and saved in a new slot (the least recently used slot beyond
+    :data:`MAX_SLOTS` removed).
+
+    A bad slot (see the module) is retrained with one warning naming the file and the
+    reason; a model that cannot be saved is used all the same, with a warning.
+
+    Args:
+        name: the skill's name, the folder of its slots in ``models_dir`` (e.g.
+            ``"grasp_bottle"``; a name, not a path).
+        skill_type: registered type, e.g. ``"gmr_dmp"``.
+        params: constructor parameters from the task file.
+        demo_paths: demonstration MCAP files; their bytes' sha256 choose the slot.
+        models_dir: folder of the skills' slot folders.
+        announce: called with one line before training (what is trained, on how many
+            demonstrations, why) and one after (where the model went).
+
+    Raises:
+        SkillError: an invalid name, bad parameters, or demonstrations that cannot be used.
+    """
+    from skills.registry import create_skill
+
+    fresh = create_skill(skill_type, params)
+    wanted = _metadata(skill_type, fresh, demo_paths)
+    stem = slot_stem(models_dir, name, wanted)
+    why = "no model for these demonstrations and parameters yet"
+    try:
+        meta, arrays = read_model(stem)
+        if slot_key(meta) == slot_key(wanted):
+            skill = build_skill(stem, meta, arrays)
+            _touch(stem)
+            log.info("loaded skill %s from %s", name, stem)
+            return CachedModel(skill, stem, trained=False, metadata=meta)
+        why = f"{model_files(stem)[1]} holds another model"
+        log.warning("retraining skill %s: %s", name, why)
+    except ModelNotCached:
+        log.info("training skill %s (no model in %s yet)", name, stem.parent)
+    except OutdatedModel as err:
+        why = str(err)
+        log.info("retraining skill %s: %s", name, err)
+    except SkillError as err:
+        why = str(err)
+        log.warning("retraining skill %s: %s", name, err)
+    if announce is not None:
+        announce(f"training skill {name} ({skill_type}) on {len(demo_paths)} demonstrations: {why}")
+    skill = train_skill(skill_type, params, demo_paths)
+    saved = True
+    try:
+        save_skill(skill, skill_type, stem, wanted)
+        prune_slots(models_dir, name, keep=stem)
+    except SkillError as err:
+        saved = False
+        log.warning("skill %s trained but not cached: %s", name, err)
+    if announce is not None:
+        where = model_files(stem)[0] if saved else "not saved (see the warning)"
+        announce(f"trained skill {name}: {where}")
+    return CachedModel(skill, stem, trained=True, metadata=wanted, saved=saved)
+
+
 def get_or_train(
     name: str,
     skill_type: str,
@@ -353,43 +486,32 @@ def get_or_train(
     demo_paths: Sequence[str | Path],
     models_dir: str | Path,
 ) -> Any:
-    """A trained skill ``name``: loaded if its stored inputs match, else trained and saved.
+    """The trained skill of :func:`fetch_model` (loaded or trained), without where it is
+    kept."""
+    return fetch_model(name, skill_type, params, demo_paths, models_dir).skill
 
-    A bad cache entry (see the module) is retrained with one warning naming the file and
-    the reason; a model that cannot be saved is used all the same, with a warning.
 
-    Args:
-        name: model name, the file stem in ``models_dir`` (e.g. ``"grasp_bottle"``; a name,
-            not a path).
-        skill_type: registered type, e.g. ``"gmr_dmp"``.
-        params: constructor parameters from the task file.
-        demo_paths: demonstration MCAP files; their bytes' sha256 decide staleness.
-        models_dir: folder of ``<name>.npz`` / ``<name>.json``.
+def _touch(stem: Path) -> None:
+    """Mark the slot used now (its metadata file's time orders the slots for removal)."""
+    try:
+        os.utime(model_files(stem)[1])
+    except OSError:  # a read-only cache: the order of removal is then the writing order
+        pass
 
-    Raises:
-        SkillError: an invalid name, bad parameters, or demonstrations that cannot be used.
+
+def prune_slots(
+    models_dir: str | Path, name: str, keep: Path, limit: int | None = None
+) -> None:
+    """Remove the skill's least recently used slots beyond ``limit`` (default
+    :data:`MAX_SLOTS`), never ``keep``.
+
+    Each slot goes under its exclusive lock, so a process reading it finishes first.
     """
-    from skills.registry import create_skill
-
-    stem = model_stem(models_dir, name)
-    fresh = create_skill(skill_type, params)
-    wanted = _metadata(skill_type, fresh, demo_paths)
-    try:
-        meta, arrays = read_model(stem)
-        if meta == wanted:
-            skill = build_skill(stem, meta, arrays)
-            log.info("loaded skill %s from %s", name, stem)
-            return skill
-        log.info("skill %s is stale (inputs or parameters changed): retraining", name)
-    except ModelNotCached:
-        log.info("training skill %s (no model in %s yet)", name, stem.parent)
-    except OutdatedModel as err:
-        log.info("retraining skill %s: %s", name, err)
-    except SkillError as err:
-        log.warning("retraining skill %s: %s", name, err)
-    skill = train_skill(skill_type, params, demo_paths)
-    try:
-        save_skill(skill, skill_type, stem, wanted)
-    except SkillError as err:
-        log.warning("skill %s trained but not cached: %s", name, err)
-    return skill
+    bound = MAX_SLOTS if limit is None else limit
+    stale = [stem for stem in slots(models_dir, name) if stem != keep][max(bound - 1, 0) :]
+    for stem in stale:
+        with _locked(stem, exclusive=True):
+            for path in model_files(stem):
+                path.unlink(missing_ok=True)
+            stem.with_name(f".{stem.name}.lock").unlink(missing_ok=True)
+        log.info("removed the least recently used model of skill %s: %s", name, stem)

@@ -144,6 +144,9 @@ def _main(argv: list[str] | None, stop: StopSignals) -> int:
         )
         return EXIT_INVALID
     logging.basicConfig(level=logging.WARNING, format="%(levelname)s %(name)s: %(message)s")
+    from orchestrator.cli.run_task import show_training
+
+    show_training(args.quiet)
     from orchestrator.sweep.runner import SweepOptions, run_sweep
     from orchestrator.sweep.seed_range import parse_seeds
 

@@ -96,12 +96,22 @@ def snapshot_models(loaded: LoadedTask, dest: Path) -> Path:
     """Train (or load) the task's skills here, then copy their model files to ``dest``."""
     from orchestrator.skill_runner import models_dir, train_runners
 
-    train_runners(loaded)
+    from skills.model_cache import model_files
+
+    runners = train_runners(loaded)
     src = models_dir(loaded)
-    dest.mkdir(parents=True, exist_ok=True)
-    for name in loaded.task.skills:
-        for suffix in (".json", ".npz"):
-            shutil.copy2(src / f"{name}{suffix}", dest / f"{name}{suffix}")
+    for runner in runners.values():
+        if runner.model_stem is None:
+            raise loaded.error(
+                ("models_dir",),
+                f"the model of skill {runner.name} could not be saved in {src} (see the "
+                "warning): the sweep's workers load the models from files",
+            )
+        rel = runner.model_stem.relative_to(src)
+        for path in model_files(runner.model_stem):
+            target = dest / rel.parent / path.name
+            target.parent.mkdir(parents=True, exist_ok=True)
+            shutil.copy2(path, target)
     return dest
 
 

@@ -15,6 +15,7 @@ from orchestrator.exceptions import TaskFileError
 from orchestrator.schema.loader import load_task_file
 from orchestrator.testing.synthetic_demos import write_pour_demos
 from skills import SkillError
+from skills.model_cache import slots
 from skills.names import name_problem, path_in
 
 from .conftest import POUR_YAML, REPO, cli, cli_env
@@ -121,12 +122,17 @@ def test_run_task_refuses_a_broken_demonstration_in_one_line_and_caches_nothing(
             check=False,
         )
         assert done.returncode == 2, done.stderr
-        lines = done.stderr.strip().splitlines()
+        # what trains is said (the skills before pour train), then the one error line
+        lines = [
+            line
+            for line in done.stderr.strip().splitlines()
+            if not line.startswith(("run-task: training skill ", "run-task: trained skill "))
+        ]
         assert len(lines) == 1, done.stderr
         assert "Traceback" not in done.stderr
         line = _line(task, "  pour:")
         assert lines[0].startswith(f"run-task: {task}:{line}: field skills.pour: cannot train ")
         assert f"{bad}: orientation: sample 40 (t = " in lines[0]
         assert "has a quaternion of norm 0, expected a unit quaternion" in lines[0]
-        assert not list(models.glob("pour.*"))
-        assert (models / "grasp_bottle.npz").is_file()
+        assert not slots(models, "pour")
+        assert slots(models, "grasp_bottle")

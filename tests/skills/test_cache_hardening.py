@@ -1,5 +1,6 @@
 """The model cache: a bad entry is retrained with one warning, writes are atomic, names
-stay names."""
+stay names. (The slots of :mod:`skills.model_cache` hold one model each here: the
+damage is done to the one slot of skill ``s``.)"""
 
 from __future__ import annotations
 
@@ -21,8 +22,10 @@ from skills.model_cache import (
     HASH_KEY,
     content_sha256,
     load_skill,
+    model_files,
     read_model,
     save_skill,
+    slots,
 )
 
 PARAMS = {"n_components": 4, "formulation": "forcing", "smoothing_sigma": 1.0, "random_state": 2}
@@ -67,6 +70,17 @@ def models(trained: tuple[list[Path], Path], tmp_path: Path) -> Path:
     return tmp_path / "models"
 
 
+def _stem(models: Path, name: str = NAME) -> Path:
+    """The stem of the skill's one slot in ``models``."""
+    (stem,) = slots(models, name)
+    return stem
+
+
+def _files(models: Path) -> tuple[Path, Path]:
+    """``(npz, json)`` of the skill's one slot."""
+    return model_files(_stem(models))
+
+
 def _arrays(path: Path) -> dict[str, np.ndarray]:
     with np.load(path, allow_pickle=False) as data:
         return {k: data[k] for k in data.files}
@@ -74,16 +88,17 @@ def _arrays(path: Path) -> dict[str, np.ndarray]:
 
 def _rewrite_model(models: Path, arrays: dict[str, np.ndarray], rehash: bool) -> None:
     """Write ``arrays`` as the model's NPZ; with ``rehash`` also a matching content hash."""
-    with (models / f"{NAME}.npz").open("wb") as f:
+    npz, js = _files(models)
+    with npz.open("wb") as f:
         np.savez(f, **arrays)  # type: ignore[arg-type]
     if rehash:
-        meta = json.loads((models / f"{NAME}.json").read_text())
+        meta = json.loads(js.read_text())
         meta[HASH_KEY] = content_sha256(meta, arrays)
-        (models / f"{NAME}.json").write_text(json.dumps(meta))
+        js.write_text(json.dumps(meta))
 
 
 def _damage(kind: str, models: Path) -> None:
-    npz, js = models / f"{NAME}.npz", models / f"{NAME}.json"
+    npz, js = _files(models)
     if kind == "truncated npz":
         npz.write_bytes(npz.read_bytes()[: npz.stat().st_size // 2])
     elif kind == "zero-byte npz":
@@ -145,32 +160,35 @@ def _damage(kind: str, models: Path) -> None:
 
 
 CORRUPTIONS = [
-    ("truncated npz", r"s\.npz: truncated or not an NPZ file \(BadZipFile"),
-    ("zero-byte npz", r"s\.npz: empty \(0 bytes\)"),
-    ("zero-byte json", r"s\.json: empty \(0 bytes\)"),
-    ("json list", r"s\.json: expected a JSON object, got list"),
-    ("json not json", r"s\.json: not JSON \(Expecting value"),
-    ("json without params", r"s\.json: expected 'params' as a JSON object, got None"),
-    ("missing npz", r"s\.npz: missing \(the model's other file is there\)"),
-    ("directory as npz", r"s\.npz: not a regular file \(a directory\)"),
-    ("directory as json", r"s\.json: not a regular file \(a directory\)"),
-    ("fifo as npz", r"s\.npz: not a regular file \(a FIFO\)"),
-    ("fifo as json", r"s\.json: not a regular file \(a FIFO\)"),
-    ("device as npz", r"s\.npz: not a regular file \(a character device\)"),
-    ("edited number in npz", r"s\.npz and .*s\.json: content hash mismatch"),
-    ("edited hash in json", r"s\.npz and .*s\.json: content hash mismatch"),
-    ("wrongly shaped npz", r"s\.npz and .*s\.json: content hash mismatch"),
+    ("truncated npz", r"/[0-9a-f]{16}\.npz: truncated or not an NPZ file \(BadZipFile"),
+    ("zero-byte npz", r"/[0-9a-f]{16}\.npz: empty \(0 bytes\)"),
+    ("zero-byte json", r"/[0-9a-f]{16}\.json: empty \(0 bytes\)"),
+    ("json list", r"/[0-9a-f]{16}\.json: expected a JSON object, got list"),
+    ("json not json", r"/[0-9a-f]{16}\.json: not JSON \(Expecting value"),
+    ("json without params", r"/[0-9a-f]{16}\.json: expected 'params' as a JSON object, got None"),
+    ("missing npz", r"/[0-9a-f]{16}\.npz: missing \(the model's other file is there\)"),
+    ("directory as npz", r"/[0-9a-f]{16}\.npz: not a regular file \(a directory\)"),
+    ("directory as json", r"/[0-9a-f]{16}\.json: not a regular file \(a directory\)"),
+    ("fifo as npz", r"/[0-9a-f]{16}\.npz: not a regular file \(a FIFO\)"),
+    ("fifo as json", r"/[0-9a-f]{16}\.json: not a regular file \(a FIFO\)"),
+    ("device as npz", r"/[0-9a-f]{16}\.npz: not a regular file \(a character device\)"),
+    ("edited number in npz", r"/[0-9a-f]{16}\.npz and .*[0-9a-f]{16}\.json: content hash mismatch"),
+    ("edited hash in json", r"/[0-9a-f]{16}\.npz and .*[0-9a-f]{16}\.json: content hash mismatch"),
+    ("wrongly shaped npz", r"/[0-9a-f]{16}\.npz and .*[0-9a-f]{16}\.json: content hash mismatch"),
     (
         "wrongly shaped npz, hash matching",
-        r"s\.npz: does not rebuild a 'gmr_dmp' skill \(expected model array 'start' of "
+        r"/[0-9a-f]{16}\.npz: does not rebuild a 'gmr_dmp' skill \(expected model array 'start' of "
         r"shape \(7,\), got \(3,\)\)",
     ),
     (
         "mixture of the wrong width, hash matching",
-        r"s\.npz: does not rebuild a 'gmr_dmp' skill \(expected a mixture with 6 outputs "
-        r"for 7-D pose, got 3\)",
+        r"/[0-9a-f]{16}\.npz: does not rebuild a 'gmr_dmp' skill \(expected a mixture with 6 "
+        r"outputs for 7-D pose, got 3\)",
     ),
-    ("integer array, hash matching", r"s\.npz: array 'scalars' of dtype int64, expected float64"),
+    (
+        "integer array, hash matching",
+        r"/[0-9a-f]{16}\.npz: array 'scalars' of dtype int64, expected float64",
+    ),
     ("nan in npz, hash matching", r"model array 'gmm0_means' holds NaN or inf"),
 ]
 
@@ -192,6 +210,7 @@ def test_a_bad_cache_entry_is_retrained_with_one_warning_naming_the_file(
     caplog: pytest.LogCaptureFixture,
 ) -> None:
     paths, pristine = trained
+    stem = _stem(models)
     _damage(kind, models)
     caplog.set_level(logging.INFO, logger="skills.model_cache")
     skill = get_or_train(NAME, "gmr_dmp", PARAMS, paths, models)
@@ -204,15 +223,15 @@ def test_a_bad_cache_entry_is_retrained_with_one_warning_naming_the_file(
         assert text.startswith(start), text
     assert str(models) in warnings[0]
     assert re.search(pattern, warnings[0]), warnings[0]
-    want = _arrays(pristine / f"{NAME}.npz")
+    want = _arrays(_files(pristine)[0])
     for k, v in skill.to_arrays().items():  # retrained: the same model as before
         np.testing.assert_array_equal(v, want[k])
     if not kind.startswith("directory"):  # replaced by a good entry: loads quietly
-        load_skill(models / NAME)
+        load_skill(stem)
         caplog.clear()
         get_or_train(NAME, "gmr_dmp", PARAMS, paths, models)
         assert _warnings(caplog) == []
-        assert [r.getMessage() for r in caplog.records] == [f"loaded skill s from {models / NAME}"]
+        assert [r.getMessage() for r in caplog.records] == [f"loaded skill s from {stem}"]
 
 
 def test_an_oversized_file_is_not_read_as_a_model(
@@ -224,13 +243,15 @@ def test_an_oversized_file_is_not_read_as_a_model(
     monkeypatch.setattr("skills.model_cache.MAX_MODEL_BYTES", 1000)
     get_or_train(NAME, "gmr_dmp", PARAMS, trained[0], models)
     assert len(_warnings(caplog)) == 1
-    assert re.search(r"s\.json: larger than 1000 bytes: not a model file", _warnings(caplog)[0])
+    assert re.search(
+        r"/[0-9a-f]{16}\.json: larger than 1000 bytes: not a model file", _warnings(caplog)[0]
+    )
 
 
 def test_a_model_of_an_older_format_is_retrained_without_a_warning(
     trained: tuple[list[Path], Path], models: Path, caplog: pytest.LogCaptureFixture
 ) -> None:
-    js = models / f"{NAME}.json"
+    js = _files(models)[1]
     meta = json.loads(js.read_text())
     meta["format_version"] = 1
     del meta[HASH_KEY]
@@ -254,7 +275,7 @@ def test_the_hash_covers_the_metadata_and_every_array() -> None:
 
 
 def test_saving_leaves_no_temporary_file(trained: tuple[list[Path], Path], tmp_path: Path) -> None:
-    skill, meta = load_skill(trained[1] / NAME)
+    skill, meta = load_skill(_stem(trained[1]))
     for _ in range(3):
         save_skill(skill, "gmr_dmp", tmp_path / NAME, meta)
     assert sorted(p.name for p in tmp_path.iterdir()) == [".s.lock", "s.json", "s.npz"]
@@ -277,14 +298,9 @@ def test_names_with_dots_are_two_models_not_one(
     paths = trained[0]
     get_or_train("reach.left", "gmr_dmp", PARAMS, paths, tmp_path)
     get_or_train("reach.right", "gmr_dmp", {**PARAMS, "n_components": 3}, paths, tmp_path)
-    assert sorted(p.name for p in tmp_path.glob("reach*")) == [
-        "reach.left.json",
-        "reach.left.npz",
-        "reach.right.json",
-        "reach.right.npz",
-    ]
-    assert load_skill(tmp_path / "reach.left")[0].model_.gmm.n_components == 4
-    assert load_skill(tmp_path / "reach.right")[0].model_.gmm.n_components == 3
+    assert sorted(p.name for p in tmp_path.glob("reach*")) == ["reach.left", "reach.right"]
+    assert load_skill(_stem(tmp_path, "reach.left"))[0].model_.gmm.n_components == 4
+    assert load_skill(_stem(tmp_path, "reach.right"))[0].model_.gmm.n_components == 3
 
 
 # -- concurrent readers and writers --------------------------------------------------------
@@ -321,9 +337,9 @@ def test_a_reader_never_sees_a_partial_or_mixed_model_while_another_process_resa
     trained: tuple[list[Path], Path], tmp_path: Path
 ) -> None:
     paths, pristine = trained
-    first = read_model(pristine / NAME)
+    first = read_model(_stem(pristine))
     other = get_or_train(NAME, "gmr_dmp", {**PARAMS, "n_components": 3}, paths, tmp_path / "b")
-    second = read_model(tmp_path / "b" / NAME)
+    second = read_model(_stem(tmp_path / "b"))
     assert other.model_.gmm.n_components == 3
     stem = tmp_path / "shared" / NAME
     save_skill(_Model(first[1]), "gmr_dmp", stem, first[0])

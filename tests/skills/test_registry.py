@@ -10,6 +10,7 @@ import pytest
 
 from hal.demonstration import Demonstration, write_demonstration
 from skills import GMRDMP, SkillError, create_skill, get_or_train, register_skill, skill_types
+from skills.model_cache import model_files, slots
 from skills.registry import load_skill, save_skill
 
 PARAMS = {"n_components": 4, "formulation": "forcing", "smoothing_sigma": 1.0, "random_state": 2}
@@ -88,13 +89,15 @@ def test_get_or_train_trains_once_then_loads(tmp_path: Path, demos_pose) -> None
     paths = _write_demos(tmp_path / "demos", demos_pose)
     models = tmp_path / "models"
     first = get_or_train("grasp_bottle", "gmr_dmp", PARAMS, paths, models)
-    meta = json.loads((models / "grasp_bottle.json").read_text())
+    (stem,) = slots(models, "grasp_bottle")
+    npz, js = model_files(stem)
+    meta = json.loads(js.read_text())
     assert meta["params"]["n_components"] == 4
     assert [d["file"] for d in meta["demonstrations"]] == [p.name for p in paths]
     assert all(len(d["sha256"]) == 64 for d in meta["demonstrations"])
-    mtime = (models / "grasp_bottle.npz").stat().st_mtime_ns
+    mtime = npz.stat().st_mtime_ns
     second = get_or_train("grasp_bottle", "gmr_dmp", PARAMS, paths, models)
-    assert (models / "grasp_bottle.npz").stat().st_mtime_ns == mtime  # loaded, not retrained
+    assert npz.stat().st_mtime_ns == mtime  # loaded, not retrained
     for k, v in first.to_arrays().items():
         np.testing.assert_array_equal(second.to_arrays()[k], v)
 
@@ -108,7 +111,7 @@ def test_get_or_train_retrains_when_params_or_demonstrations_change(
     b = get_or_train("s", "gmr_dmp", {**PARAMS, "n_components": 3}, paths, models)
     assert b.model_.gmm.n_components == 3 and a.model_.gmm.n_components == 4
     c = get_or_train("s", "gmr_dmp", PARAMS, paths[:3], models)
-    meta = json.loads((models / "s.json").read_text())
+    meta = json.loads(model_files(slots(models, "s")[0])[1].read_text())  # the newest slot
     assert len(meta["demonstrations"]) == 3
     assert c.model_.gmm.n_components == 4
 
@@ -125,10 +128,11 @@ def test_corrupt_model_files_are_retrained(tmp_path: Path, demos_pose) -> None:
     paths = _write_demos(tmp_path / "demos", demos_pose)
     models = tmp_path / "models"
     get_or_train("s", "gmr_dmp", PARAMS, paths, models)
-    (models / "s.npz").write_bytes(b"not a zip")
+    (stem,) = slots(models, "s")
+    model_files(stem)[0].write_bytes(b"not a zip")
     prim = get_or_train("s", "gmr_dmp", PARAMS, paths, models)
     assert prim.model_ is not None
-    load_skill(models / "s")  # rewritten and readable
+    load_skill(stem)  # rewritten and readable
 
 
 def test_missing_demonstration_file_is_a_skill_error(tmp_path: Path) -> None:
