@@ -24,6 +24,7 @@ file, position before yaw; only the components a range names are drawn.
 from __future__ import annotations
 
 import math
+from collections.abc import Mapping
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Annotated, Any, Literal
@@ -358,6 +359,36 @@ class ResolvedScene:
                 yaw = math.degrees(math.atan2(pose[1, 0], pose[0, 0]))
                 out["objects"][name] = {"position": _rounded(pose[:3, 3]), "yaw_deg": round(yaw, 6)}
         return out
+
+    def with_record(self, record: Mapping[str, Any]) -> ResolvedScene:
+        """This scene with the start poses a :meth:`draw_record` chose (another run's
+        world, e.g. a logged one replayed with another task file): every object of both
+        takes the record's position and yaw (its other rotation kept), or a held one its
+        gripper shift; the others stay as drawn here.
+
+        Raises:
+            SceneError: the record is not a draw record (names the object and the key).
+        """
+        objects = record.get("objects")
+        if not isinstance(objects, Mapping):
+            raise SceneError(f"expected a draw record with 'objects', got {record!r:.80}")
+        poses = {k: v.copy() for k, v in self.poses.items()}
+        held = dict(self.held)
+        for name, entry in objects.items():
+            if name not in poses:
+                continue
+            try:
+                if name in held and "shift" in entry:
+                    held[name] = (held[name][0], np.asarray(entry["shift"], dtype=float))
+                elif name not in held and "position" in entry:
+                    pose = poses[name]
+                    drawn = math.degrees(math.atan2(pose[1, 0], pose[0, 0]))
+                    turn = Rotation.from_euler("z", float(entry["yaw_deg"]) - drawn, degrees=True)
+                    pose[:3, :3] = turn.as_matrix() @ pose[:3, :3]
+                    pose[:3, 3] = np.asarray(entry["position"], dtype=float)
+            except (KeyError, TypeError, ValueError) as err:
+                raise SceneError(f"draw record of object {name!r}: {err}") from err
+        return ResolvedScene(self.spec, poses, held, self.base_dir, record.get("seed", self.seed))
 
     def mesh_path(self, name: str) -> Path:
         """The mesh file of object ``name``, resolved against the scene's folder."""

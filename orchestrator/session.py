@@ -14,18 +14,20 @@ import multiprocessing
 import os
 import signal
 import sys
-from collections.abc import Callable
+from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field, replace
 from datetime import datetime, timezone
 from pathlib import Path
 from types import FrameType
 from typing import Any
 
+from hal.exceptions import FrameworkError
 from orchestrator.control_loop import ControlLoop, RunResult
+from orchestrator.exceptions import TaskRuntimeError
 from orchestrator.logging.log_batch import LOG_ERROR, LogWriterError
 from orchestrator.schema.loader import LoadedTask
 from orchestrator.schema.validation import check_goals
-from orchestrator.skill_runner import train_runners
+from orchestrator.skill_runner import SkillRunner, train_runners
 from orchestrator.world_setup import build_robot_in, draw_scene
 
 log = logging.getLogger(__name__)
@@ -128,6 +130,9 @@ def run_task(
     on_loop: Callable[[ControlLoop], None] | None = None,
     argv: list[str] | None = None,
     live_port: int | None = None,
+    world: Mapping[str, Any] | None = None,
+    runners: Mapping[str, SkillRunner] | None = None,
+    replay_of: str | None = None,
 ) -> tuple[RunResult, Path | None]:
     """Run ``loaded`` once; returns the result and the log's path (None: no log).
 
@@ -144,6 +149,10 @@ def run_task(
         on_loop: called with the control loop before the first tick (progress display).
         live_port: serve the run to Foxglove over WebSocket on this loopback port (the
             log's messages, as they are written; pair it with ``realtime``).
+        world: start poses of another run (its log's ``world`` draw record) to impose on
+            the drawn scene (:meth:`hal.scene.ResolvedScene.with_record`).
+        runners: trained skills to use instead of the task's (a log's models, replayed).
+        replay_of: the log this run replays (kept in the log's metadata).
 
     Raises:
         LogPathError: the log path cannot be written, or another run writes it.
@@ -155,9 +164,14 @@ def run_task(
     if path is not None:
         check_log_path(path)  # a bad path fails before anything is built; nothing written
     scene = draw_scene(loaded, seed)
+    if world is not None:
+        try:
+            scene = scene.with_record(world)
+        except FrameworkError as err:
+            raise TaskRuntimeError(f"cannot impose the logged world: {err}") from err
     robot = build_robot_in(loaded, scene)
     check_goals(loaded, robot)  # the checks of --validate, on the robot that runs
-    runners = train_runners(loaded)
+    runners = dict(runners) if runners is not None else train_runners(loaded)
     loop = ControlLoop(loaded, robot, runners)
     logger = None
     if path is not None:
@@ -171,8 +185,11 @@ def run_task(
                 "world": scene.draw_record(),
                 "rate_hz": robot.rate_hz,
                 "argv": argv if argv is not None else sys.argv,
+                "overrides": loaded.overrides,
                 "started": datetime.now(timezone.utc).isoformat(),
             }
+            if replay_of is not None:
+                info["replay_of"] = replay_of
             # the log's formatting and writing go to a forked process on the other core; a
             # world of a sweep (a pool worker) keeps them inline: every core runs a world
             in_worker = multiprocessing.parent_process() is not None

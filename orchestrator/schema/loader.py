@@ -62,6 +62,7 @@ class LoadedTask:
         path: the task file.
         located: the raw data, the line and the file of every field (for later messages).
         text: the task file's text (logged as an attachment).
+        overrides: the ``--set`` overrides applied, as given (logged, replayed).
         included: the included files' texts by their path as the task file names them,
             relative to it (``{"scenes/pour.yaml": "..."}``; logged as attachments too).
         scene_dir: the folder of the scene file, which paths in the scene (meshes) are
@@ -75,6 +76,8 @@ class LoadedTask:
     text: str
     included: dict[str, str] = field(default_factory=dict)
     scene_dir: Path | None = None
+    #: the overrides applied (``KEY=VALUE`` strings, or a mapping), for the log's metadata
+    overrides: Any = ()
 
     @property
     def base_dir(self) -> Path:
@@ -302,6 +305,7 @@ def load_task_file(
     path: str | Path,
     overrides: Mapping[str, Any] | Sequence[str] | None = None,
     check_world: bool = True,
+    check_demos: bool = True,
 ) -> LoadedTask:
     """Read, include, override, validate and check a task file.
 
@@ -312,6 +316,8 @@ def load_task_file(
         check_world: also build the robot in the nominal scene and check every goal on
             it (workspace, reachability: :func:`~orchestrator.schema.validation.check_goals`;
             a run checks its goals on its own robot instead).
+        check_demos: the skills' demonstration globs must match files (False: the
+            skills come from elsewhere, e.g. a log's models replayed).
 
     Raises:
         TaskFileError: anything wrong, with file and line (every pydantic problem at once).
@@ -334,8 +340,12 @@ def load_task_file(
         task = TaskFile.model_validate(located.data)
     except ValidationError as err:
         raise pydantic_error(path, located, err) from err
-    loaded = LoadedTask(task, path, located, located.text, included, folders.get("scene"))
-    check_task(loaded)
+    given = overrides or []
+    kept = dict(given) if isinstance(given, Mapping) else [str(o) for o in given]
+    loaded = LoadedTask(
+        task, path, located, located.text, included, folders.get("scene"), overrides=kept
+    )
+    check_task(loaded, demos=check_demos)
     if check_world:
         from orchestrator.exceptions import TaskRuntimeError
         from orchestrator.world_setup import build_robot

@@ -294,10 +294,11 @@ def check_plugins(loaded: LoadedTask) -> list[Problem]:
     return out
 
 
-def check_files(loaded: LoadedTask) -> list[Problem]:
-    """Every skill's demonstration globs match files; the mocap sessions exist and read."""
+def check_files(loaded: LoadedTask, demos: bool = True) -> list[Problem]:
+    """Every skill's demonstration globs match files (unless not ``demos``); the mocap
+    sessions exist and read."""
     out: list[Problem] = []
-    for skill in loaded.task.skills:
+    for skill in loaded.task.skills if demos else ():
         out += _demo_files(loaded, skill)[1]
     mocap = loaded.task.robot.mocap
     if mocap is not None:
@@ -341,8 +342,9 @@ def check_files(loaded: LoadedTask) -> list[Problem]:
     return out
 
 
-def check_task(loaded: LoadedTask) -> None:
-    """Every check that needs no robot: the graph, the names, the plug-ins, the files.
+def check_task(loaded: LoadedTask, demos: bool = True) -> None:
+    """Every check that needs no robot: the graph, the names, the plug-ins, the files
+    (the demonstration files too, unless not ``demos``).
 
     Raises:
         TaskFileError: with every problem found.
@@ -357,7 +359,7 @@ def check_task(loaded: LoadedTask) -> None:
     else:
         problems += check_names(loaded, description)
     problems += check_plugins(loaded)
-    problems += check_files(loaded)
+    problems += check_files(loaded, demos)
     if problems:
         raise TaskFileError.of(bounded(problems))
 
