@@ -50,6 +50,9 @@ PROG = "run-task"
 #: the subcommands ``main`` dispatches on its first argument, with their usage
 SUBCOMMANDS = {
     "sweep": "sweep TASK [--seeds A:B] [--workers N] [--ray ADDRESS] [--out DIR] ...",
+    "teach": "teach TASK --skill NAME [--n N] [--out DIR] [--session S --calibration C]",
+    "learn": "learn TASK [--skill NAME] [--json]",
+    "replay": "replay LOG [--task OTHER.yaml] [--models logged|current] [--log PATH]",
 }
 #: the port of ``--live`` without one (Foxglove's default for a WebSocket connection)
 LIVE_PORT = 8765
@@ -74,6 +77,22 @@ def version_text(prog: str) -> str:
 def add_version(parser: argparse.ArgumentParser) -> None:
     """``--version`` (no short option: ``-v`` means nothing in these commands)."""
     parser.add_argument("--version", action="version", version=version_text(parser.prog))
+
+
+def show_training(quiet: bool) -> None:
+    """Print what is trained (a first run trains for seconds) and where the model went, one
+    line each on stderr, unless ``quiet``."""
+    log = logging.getLogger("orchestrator.training")
+    log.propagate = False
+    for handler in list(log.handlers):
+        log.removeHandler(handler)
+    if quiet:
+        log.setLevel(logging.WARNING)
+        return
+    handler = logging.StreamHandler(sys.stderr)
+    handler.setFormatter(logging.Formatter(f"{PROG}: %(message)s"))
+    log.addHandler(handler)
+    log.setLevel(logging.INFO)
 
 
 def format_figures(figures: Mapping[str, Any]) -> str:
@@ -188,10 +207,22 @@ def _stop_on_signals() -> dict[int, Any]:
 
 
 def _main(raw: list[str]) -> int:
-    if raw and raw[0] in SUBCOMMANDS:
+    if raw and raw[0] == "sweep":
         from orchestrator.sweep.cli import main as sweep_main
 
         return sweep_main(raw[1:])
+    if raw and raw[0] == "learn":
+        from orchestrator.cli.learn import main as learn_main
+
+        return learn_main(raw[1:])
+    if raw and raw[0] == "replay":
+        from orchestrator.cli.replay import main as replay_main
+
+        return replay_main(raw[1:])
+    if raw and raw[0] == "teach":
+        from orchestrator.cli.teach import main as teach_main
+
+        return teach_main(raw[1:])
     args = build_parser().parse_args(raw)
     if args.schema:
         from orchestrator.schema.models import TaskFile
@@ -208,6 +239,7 @@ def _main(raw: list[str]) -> int:
         format="%(levelname)s %(name)s: %(message)s",
     )
     logging.getLogger("transitions").setLevel(logging.WARNING)  # its every callback
+    show_training(args.quiet)
     from orchestrator.schema.loader import load_task_file
 
     try:

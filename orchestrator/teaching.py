@@ -1,0 +1,183 @@
+"""Teaching a task's skill: new demonstrations into the folder its ``demos`` glob reads.
+
+:func:`teach_skill` records ``n`` demonstrations of one skill, each by teleoperation of
+the arm the task moves with it: performed by the seeded simulated operator
+(:func:`hal.teleop.simulated.record_simulated`), or replayed from a recorded mocap
+session and its calibration. Files are numbered after the highest number already in the
+folder (``<skill>_<NN>.mcap``) and never overwrite one: each is written to a hidden
+temporary file and linked into place under a free name. ``run-task teach`` is its command
+(:mod:`orchestrator.cli.teach`); ``run-task learn`` and ``run-task TASK`` then train on
+the larger set.
+"""
+
+from __future__ import annotations
+
+import os
+import re
+from collections.abc import Callable
+from dataclasses import dataclass
+from pathlib import Path
+
+from orchestrator.schema.loader import LoadedTask
+
+#: the name of a taught demonstration: ``<skill>_<number>.mcap``
+NUMBERED = "{skill}_{index:02d}.mcap"
+
+
+@dataclass(frozen=True)
+class Recording:
+    """A mocap recording to teach from: the task session and its calibration (files)."""
+
+    session: Path
+    calibration: Path
+
+
+def skill_arm(loaded: LoadedTask, skill: str) -> str:
+    """The arm the task moves with ``skill`` (its first state using it).
+
+    Raises:
+        TaskFileError: no state uses the skill.
+    """
+    for state in loaded.task.states.values():
+        if getattr(state, "skill", None) == skill:
+            return str(state.arm)
+        for motion in getattr(state, "motions", None) or ():
+            if getattr(motion, "skill", None) == skill:
+                return str(motion.arm)
+    raise loaded.error(("skills", skill), f"no state uses the skill {skill!r}: no arm to teach")
+
+
+def demo_folder(loaded: LoadedTask, skill: str) -> Path:
+    """The folder the skill's first ``demos`` glob reads (``demos/pour/*.mcap`` ->
+    ``<task dir>/demos/pour``).
+
+    Raises:
+        TaskFileError: the glob's folder part has wildcards (say ``--out``).
+    """
+    pattern = loaded.task.skills[skill].demos[0]
+    parts = Path(pattern).parts
+    fixed = []
+    for part in parts[:-1]:
+        if any(c in part for c in "*?["):
+            raise loaded.error(
+                ("skills", skill, "demos", 0),
+                f"the folder of {pattern!r} has wildcards: give the folder with --out",
+            )
+        fixed.append(part)
+    folder = Path(*fixed) if fixed else Path(".")
+    return folder if folder.is_absolute() else loaded.base_dir / folder
+
+
+def next_index(folder: Path, skill: str) -> int:
+    """One more than the highest ``<skill>_<NN>.mcap`` number in ``folder`` (0 if none)."""
+    pattern = re.compile(rf"{re.escape(skill)}_(\d+)\.mcap")
+    numbers = [int(m.group(1)) for p in folder.glob("*.mcap") if (m := pattern.fullmatch(p.name))]
+    return max(numbers, default=-1) + 1
+
+
+def _place(temp: Path, folder: Path, skill: str, index: int) -> Path:
+    """Link ``temp`` into ``folder`` under the first free number from ``index``."""
+    while True:
+        final = folder / NUMBERED.format(skill=skill, index=index)
+        try:
+            os.link(temp, final)  # fails if the name is taken: never overwrites
+        except FileExistsError:
+            index += 1
+            continue
+        temp.unlink()
+        return final
+
+
+def teach_skill(
+    loaded: LoadedTask,
+    skill: str,
+    n: int = 1,
+    out: Path | None = None,
+    seed: int = 0,
+    mode: str = "cartesian",
+    recording: Recording | None = None,
+    announce: Callable[[str], None] | None = None,
+) -> list[Path]:
+    """Record ``n`` demonstrations of ``skill`` (one with a ``recording``).
+
+    Args:
+        out: the folder to write to (default: the skill's demo folder).
+        seed: the simulated operator's set seed; demonstration ``i`` is performed by the
+            operator seeded ``demo_seed(seed, skill, i)`` (the shipped ones are 0..13 of
+            seed 0: the next ones continue that set).
+        mode: ``cartesian`` or ``joint_mapping`` teleoperation.
+        recording: teach from these files instead of the simulated operator.
+        announce: called with one line per demonstration written.
+
+    Returns:
+        The files written.
+
+    Raises:
+        TaskFileError: the skill has no arm or folder; the simulated operator has no motion
+            for it; a demonstration failed (naming the cause; nothing written for it).
+    """
+    from hal.sim.operator.task_motions import TASKS
+
+    from hal.exceptions import FrameworkError
+
+    arm = skill_arm(loaded, skill)
+    folder = demo_folder(loaded, skill) if out is None else out
+    if recording is None and skill not in TASKS:
+        raise loaded.error(
+            ("skills", skill),
+            f"the simulated operator has no motion for {skill!r} (it performs "
+            f"{', '.join(TASKS)}): teach from a recording (--session, --calibration)",
+        )
+    folder.mkdir(parents=True, exist_ok=True)
+    written: list[Path] = []
+    start = next_index(folder, skill)
+    for index in range(start, start + (1 if recording is not None else n)):
+        temp = folder / f".{skill}.{os.getpid()}.{index}.tmp.mcap"
+        try:
+            _record(loaded, skill, arm, index, seed, mode, recording, temp)
+            path = _place(temp, folder, skill, index)
+        except FrameworkError as err:
+            raise loaded.error(("skills", skill), f"teaching failed: {err}") from err
+        finally:
+            temp.unlink(missing_ok=True)
+        written.append(path)
+        if announce is not None:
+            announce(f"taught {skill}: {path}")
+    return written
+
+
+def _record(
+    loaded: LoadedTask,
+    skill: str,
+    arm: str,
+    index: int,
+    seed: int,
+    mode: str,
+    recording: Recording | None,
+    path: Path,
+) -> None:
+    """One demonstration to ``path``."""
+    meta: dict[str, object] = {"index": index, "set_seed": seed, "taught_for": loaded.task.name}
+    if recording is None:
+        from hal.teleop.simulated import demo_seed, record_simulated
+
+        record_simulated(skill, demo_seed(seed, skill, index), mode, path, metadata=meta)
+        return
+    from hal.mocap.replay import ReplaySource
+    from hal.mocap.session import read_session
+    from hal.sim.operator.scene import build_robot
+    from hal.teleop.simulated import scene_from_metadata
+    from hal.teleop.teach import teach
+
+    session = read_session(recording.session)
+    calibration = read_session(recording.calibration)
+    task, scene, intended = scene_from_metadata(session)
+    teach(
+        build_robot(task, scene, intended),
+        calibration,
+        ReplaySource(session),
+        arm=arm,
+        mode=mode,
+        out_path=path,
+        metadata={**meta, "task": skill, "session": recording.session.stem},
+    )
