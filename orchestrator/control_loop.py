@@ -22,6 +22,7 @@ from hal.events import Signal
 from hal.pose import to_pose7
 from hal.robot import Robot
 from hal.snapshot import Snapshot
+from orchestrator.contracts import ContractRecord
 from orchestrator.goals import GoalResolver
 from orchestrator.machine import INTERRUPTED, TaskMachine, TransitionRecord
 from orchestrator.plugin import PluginContext
@@ -43,6 +44,9 @@ class RunResult:
         checks: every check evaluated, in order (state, check, passed, reason, figures);
         figures: the checks' figures by name, the last evaluation of each (e.g.
             ``poured_ml``, ``spilled_ml``, ``error_m``).
+        contracts: every motion's request against its skill's contract, in order (state,
+            arm, skill, start and goal distance in demonstration spreads, verdict:
+            :mod:`orchestrator.contracts`).
         signal: the number of the signal that stopped the run (SIGINT, SIGTERM), None
             when none did.
     """
@@ -56,6 +60,7 @@ class RunResult:
     checks: list[dict[str, Any]] = field(default_factory=list)
     figures: dict[str, Any] = field(default_factory=dict)
     signal: int | None = None
+    contracts: list[dict[str, Any]] = field(default_factory=list)
 
     def to_dict(self) -> dict[str, Any]:
         """The result as JSON-able data; the figures at the top level (a figure named like
@@ -68,6 +73,7 @@ class RunResult:
             "states": self.states,
             "wall_s": round(self.wall_s, 3),
             "checks": self.checks,
+            "contracts": self.contracts,
         }
         if self.signal is not None:
             core["signal"] = self.signal
@@ -99,6 +105,7 @@ class ControlLoop:
         self.machine = TaskMachine(self.task)
         self.last_ending: Ending | None = None
         self.check_records: list[CheckRecord] = []
+        self.contract_records: list[ContractRecord] = []
         self.ticks: Signal[ControlLoop] = Signal()
         self._should_stop: Callable[[], str | None] | None = None
         self._end: Ending | None = None  # an observer's end_run, until the state ends
@@ -125,6 +132,7 @@ class ControlLoop:
         if self.active is not None:
             self.active.terminate()
             self.check_records += self.active.check_records
+            self.contract_records += self.active.contract_records
         if record.dest in self.machine.finals:
             self.active = None
             for arm in self.robot.arms.values():
@@ -290,8 +298,10 @@ class ControlLoop:
         """The run's result so far."""
         ending = self.last_ending
         records = list(self.check_records)
+        contracts = list(self.contract_records)
         if self.active is not None:
             records += self.active.check_records
+            contracts += self.active.contract_records
         figures: dict[str, Any] = {}
         for record in records:
             figures.update(record.result.figures)
@@ -304,4 +314,5 @@ class ControlLoop:
             wall_s=wall_s,
             checks=[r.to_dict() for r in records],
             figures=figures,
+            contracts=[c.to_dict() for c in contracts],
         )

@@ -133,6 +133,7 @@ def logged_runners(run: LoggedRun) -> dict[str, SkillRunner]:
         ReplayError: a model that does not rebuild (names it).
     """
     from skills import SkillError
+    from skills.contract import SkillContract
     from skills.registry import skill_class
 
     out = {}
@@ -141,11 +142,13 @@ def logged_runners(run: LoggedRun) -> dict[str, SkillRunner]:
             cls = skill_class(model["type"])
             arrays = {k: np.asarray(v, dtype=np.float64) for k, v in model["arrays"].items()}
             skill = cls.from_arrays(dict(model["params"]), arrays)  # type: ignore[attr-defined]
+            stored = model.get("contract")
+            contract = SkillContract.from_dict(stored) if stored is not None else None
         except (SkillError, KeyError, TypeError, ValueError) as err:
             raise ReplayError(
                 f"{run.path}: the logged model of {name!r} does not rebuild: {err}"
             ) from err
-        out[name] = SkillRunner(name, skill, model["type"])
+        out[name] = SkillRunner(name, skill, model["type"], contract=contract)
     return out
 
 
@@ -194,7 +197,10 @@ def replay(
             path, run.overrides, check_world=False, check_demos=models == "current"
         )
         runners = logged_runners(run) if models == "logged" else None
-        if runners is not None:
+        if runners is not None:  # the task file's limits on them
+            for name, runner in runners.items():
+                if name in loaded.task.skills:
+                    runner.limits = loaded.task.skills[name].contract
             missing = sorted(set(loaded.task.skills) - set(runners))
             if missing:
                 raise ReplayError(

@@ -16,7 +16,9 @@ import numpy as np
 from numpy.typing import NDArray
 
 from orchestrator.schema.loader import LoadedTask
+from orchestrator.schema.models import ContractSpec
 from orchestrator.schema.validation import demo_files
+from skills.contract import SkillContract
 from skills.skill import Skill
 
 FloatArray = NDArray[np.float64]
@@ -59,13 +61,22 @@ class SkillRunner:
     """
 
     def __init__(
-        self, name: str, skill: Skill, skill_type: str, model_stem: Path | None = None
+        self,
+        name: str,
+        skill: Skill,
+        skill_type: str,
+        model_stem: Path | None = None,
+        contract: SkillContract | None = None,
+        limits: ContractSpec | None = None,
     ) -> None:
         self.name = name
         self.skill = skill
         self.skill_type = skill_type
         #: the stem of its model files in the cache (None: not from the cache)
         self.model_stem = model_stem
+        #: the region its demonstrations covered (None: unknown), and the task's limits
+        self.contract = contract
+        self.limits = limits if limits is not None else ContractSpec()
 
     def prepare(self, dt: float) -> None:
         """Get ready to be stepped every ``dt`` s (the robot's control period): a skill
@@ -98,6 +109,7 @@ class SkillRunner:
             "type": self.skill_type,
             "params": self.skill.get_params(),
             "arrays": {k: np.asarray(v).tolist() for k, v in arrays.items()},
+            "contract": self.contract.to_dict() if self.contract is not None else None,
         }
 
 
@@ -135,5 +147,6 @@ def train_runners(loaded: LoadedTask) -> dict[str, SkillRunner]:
                 "[x, y, z, qx, qy, qz, qw]); the robot's control loop steps pose skills only",
             )
         log.info("skill %s ready (%d demonstrations)", name, len(files))
-        runners[name] = SkillRunner(name, skill, spec.type, cached.stem if cached.saved else None)
+        stem = cached.stem if cached.saved else None
+        runners[name] = SkillRunner(name, skill, spec.type, stem, cached.contract, spec.contract)
     return runners

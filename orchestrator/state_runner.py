@@ -23,6 +23,7 @@ from hal.diff_ik import DifferentialIK
 from hal.robot import Robot
 from hal.snapshot import Snapshot
 from orchestrator.check import CHECKS, Check, CheckResult
+from orchestrator.contracts import REFUSED, ContractRecord, judge
 from orchestrator.goals import FloatArray, GoalResolver
 from orchestrator.monitor import DEFAULT_MONITORS, MONITORS, Monitor
 from orchestrator.motion_runner import MotionRunner
@@ -99,6 +100,7 @@ class StateRunner:
         self.motions: dict[str, MotionRunner] = {}
         self.monitors: list[Monitor] = []
         self.check_records: list[CheckRecord] = []
+        self.contract_records: list[ContractRecord] = []
         self._pending: list[GripperAction] = []
         self._pending_since = 0
 
@@ -190,10 +192,24 @@ class StateRunner:
         self.phase = phase
         self.phase_started = self.robot.time
 
-    def _begin_motion(self) -> None:
+    def _begin_motion(self) -> Ending | None:
+        """The motions start (or the state ends: a request outside a skill's contract)."""
         self._set_phase("move")
+        refused = None
+        for arm, motion in self.motions.items():
+            if motion.runner is None:
+                continue
+            entry = self.resolver.gripper_pose(arm)
+            record = judge(self.name, arm, motion.runner, entry, motion.goal)
+            if record is not None:
+                self.contract_records.append(record)
+                if record.verdict == REFUSED and refused is None:
+                    refused = Ending("outside_contract", record.message())
+        if refused is not None:
+            return refused
         for motion in self.motions.values():
             motion.start()
+        return None
 
     # -- each tick ---------------------------------------------------------------------
     def update(self) -> Ending | None:
@@ -208,7 +224,9 @@ class StateRunner:
         if self.phase == "enter":
             if not self._actions_done():
                 return None
-            self._begin_motion()
+            refused = self._begin_motion()
+            if refused is not None:
+                return refused
         if self.phase == "move" and self.spec.teach is not None and self.teaching is not None:
             self._set_phase("teach")
             ending = self.teaching(self)

@@ -42,6 +42,7 @@ from typing import IO, Any
 import numpy as np
 from numpy.typing import NDArray
 
+from skills.contract import SkillContract
 from skills.exceptions import SkillError
 from skills.names import path_in
 
@@ -376,21 +377,58 @@ def train_skill(
         SkillError: a file that cannot be used (naming it, the sample and why), files that
             do not belong together, or the skill's own refusal.
     """
+    return _train(skill_type, params, demo_paths)[0]
+
+
+def _read_demonstrations(demo_paths: Sequence[str | Path]) -> list[Any]:
     from hal.demonstration import read_demonstration
     from hal.exceptions import DemonstrationError
+
+    try:
+        return [read_demonstration(p) for p in demo_paths]
+    except DemonstrationError as err:
+        raise SkillError(str(err)) from err
+
+
+def _train(
+    skill_type: str, params: Mapping[str, Any], demo_paths: Sequence[str | Path]
+) -> tuple[Any, SkillContract]:
+    """The trained skill and the contract of its demonstrations."""
     from skills.demonstration_set import check_demonstration_set
     from skills.registry import create_skill
 
     skill = create_skill(skill_type, params)
-    try:
-        demos = [read_demonstration(p) for p in demo_paths]
-    except DemonstrationError as err:
-        raise SkillError(str(err)) from err
+    demos = _read_demonstrations(demo_paths)
     check_demonstration_set(list(zip(demo_paths, demos)))
     use_pose = getattr(skill, "pose", None) is not False
     Y = [d.pose if use_pose else d.position for d in demos]
     skill.imitate([d.t for d in demos], Y)
-    return skill
+    return skill, contract_of(demos)
+
+
+def contract_of(demos: Sequence[Any]) -> SkillContract:
+    """The region demonstrations (:class:`hal.demonstration.Demonstration`) covered."""
+    return SkillContract.from_demonstrations([d.t for d in demos], [d.position for d in demos])
+
+
+def demonstration_contract(demo_paths: Sequence[str | Path]) -> SkillContract:
+    """The region of demonstration files, without training on them.
+
+    Raises:
+        SkillError: a file that cannot be read (naming it).
+    """
+    return contract_of(_read_demonstrations(demo_paths))
+
+
+def _stored_contract(meta: Mapping[str, Any], demo_paths: Sequence[str | Path]) -> SkillContract:
+    """The contract kept with a model, or (a model saved before contracts were) the one
+    of its demonstrations."""
+    if isinstance(meta.get("contract"), Mapping):
+        try:
+            return SkillContract.from_dict(meta["contract"])
+        except SkillError as err:
+            log.warning("the stored contract is unusable (%s): taken from the demonstrations", err)
+    return demonstration_contract(demo_paths)
 
 
 @dataclass(frozen=True)
@@ -402,6 +440,7 @@ class CachedModel:
         stem: its slot's stem (``<stem>.npz``, ``<stem>.json``).
         trained: True when it was trained now, False when loaded from the slot.
         metadata: the slot's inputs (type, parameters, demonstrations, format version).
+        contract: the region the demonstrations covered (:mod:`skills.contract`).
         saved: False when it was trained but could not be saved (a read-only folder).
     """
 
@@ -409,6 +448,7 @@ class CachedModel:
     stem: Path
     trained: bool
     metadata: dict[str, Any]
+    contract: SkillContract
     saved: bool = True
 
 
@@ -450,9 +490,10 @@ def fetch_model(
         meta, arrays = read_model(stem)
         if slot_key(meta) == slot_key(wanted):
             skill = build_skill(stem, meta, arrays)
+            contract = _stored_contract(meta, demo_paths)
             _touch(stem)
             log.info("loaded skill %s from %s", name, stem)
-            return CachedModel(skill, stem, trained=False, metadata=meta)
+            return CachedModel(skill, stem, trained=False, metadata=meta, contract=contract)
         why = f"{model_files(stem)[1]} holds another model"
         log.warning("retraining skill %s: %s", name, why)
     except ModelNotCached:
@@ -465,10 +506,10 @@ def fetch_model(
         log.warning("retraining skill %s: %s", name, err)
     if announce is not None:
         announce(f"training skill {name} ({skill_type}) on {len(demo_paths)} demonstrations: {why}")
-    skill = train_skill(skill_type, params, demo_paths)
+    skill, contract = _train(skill_type, params, demo_paths)
     saved = True
     try:
-        save_skill(skill, skill_type, stem, wanted)
+        save_skill(skill, skill_type, stem, {**wanted, "contract": contract.to_dict()})
         prune_slots(models_dir, name, keep=stem)
     except SkillError as err:
         saved = False
@@ -476,7 +517,7 @@ def fetch_model(
     if announce is not None:
         where = model_files(stem)[0] if saved else "not saved (see the warning)"
         announce(f"trained skill {name}: {where}")
-    return CachedModel(skill, stem, trained=True, metadata=wanted, saved=saved)
+    return CachedModel(skill, stem, True, wanted, contract, saved)
 
 
 def get_or_train(

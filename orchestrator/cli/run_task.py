@@ -251,14 +251,40 @@ def _main(raw: list[str]) -> int:
             if code != EXIT_SUCCESS or not args.validate:
                 return code
         if args.validate:
+            records = _validate_contracts(loaded)
             if not args.quiet:
                 print(f"{args.task}: valid ({len(loaded.task.states)} states)")
+                for record in records:
+                    flag = " WARNING" if record.verdict != "inside" else ""
+                    print(
+                        f"  {record.state}: skill {record.skill} asked {record.spreads:.1f} "
+                        f"demonstration spreads out (start {record.start_spreads:.1f}, goal "
+                        f"{record.goal_spreads:.1f}){flag}"
+                    )
             return EXIT_SUCCESS
         return _run(args, loaded, raw)
     except TaskFileError as err:
         for line in str(err).splitlines():  # one line a problem, each naming file and line
             print(f"{PROG}: {line}", file=sys.stderr)
         return EXIT_INVALID
+
+
+def _validate_contracts(loaded: Any) -> list[Any]:
+    """The contracts of ``--validate``: on the nominal robot, from the demonstration files
+    (:func:`orchestrator.contracts.check_contracts`); warnings logged."""
+    from orchestrator.contracts import INSIDE, check_contracts
+    from orchestrator.exceptions import TaskRuntimeError
+    from orchestrator.world_setup import build_robot
+
+    try:
+        robot = build_robot(loaded)
+    except TaskRuntimeError as err:
+        raise loaded.error(("robot",), str(err)) from err
+    records = check_contracts(loaded, robot)
+    for record in records:
+        if record.verdict != INSIDE:
+            logging.getLogger("orchestrator.contracts").warning("%s", record.message())
+    return records
 
 
 def _argument_problem(args: argparse.Namespace) -> str | None:

@@ -49,6 +49,7 @@ CORE_OUTCOMES: tuple[str, ...] = (
     "timeout",
     "check_failed",
     "skill_error",
+    "outside_contract",
     "retries_exhausted",
 )
 #: the target that re-enters the same state (counted against ``retries``).
@@ -156,6 +157,25 @@ def default_robot() -> Any:
     return TypeAdapter(RobotSpec).validate_python({"type": "sim_baxter"})
 
 
+class ContractSpec(Frozen):
+    """How far outside its demonstrations a skill may be asked to go (in demonstration
+    spreads: :mod:`skills.contract`): past ``warn`` the run and ``--validate`` warn, past
+    ``refuse`` the state ends with the outcome ``outside_contract`` before it moves."""
+
+    warn: PositiveFloat = Field(4.0, description="warn past this many spreads")
+    refuse: PositiveFloat | None = Field(
+        None, description="refuse past this many spreads (null: never)"
+    )
+
+    @model_validator(mode="after")
+    def _ordered(self) -> ContractSpec:
+        if self.refuse is not None and self.refuse < self.warn:
+            raise ValueError(
+                f"expected refuse >= warn, got refuse {self.refuse} < warn {self.warn}"
+            )
+        return self
+
+
 class SkillSpec(Frozen):
     """A skill: a registry type trained on demonstration files (globs, relative to the
     task file) with constructor parameters."""
@@ -167,6 +187,9 @@ class SkillSpec(Frozen):
     ]
     params: dict[str, int | float | str | bool | None] = Field(
         {}, description="the skill type's constructor parameters"
+    )
+    contract: ContractSpec = Field(
+        ContractSpec(), description="limits on requests outside the demonstrated region"
     )
 
 

@@ -17,6 +17,7 @@ import glob
 import itertools
 from collections import deque
 from collections.abc import Iterable
+from dataclasses import dataclass
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
@@ -364,6 +365,50 @@ def check_task(loaded: LoadedTask, demos: bool = True) -> None:
         raise TaskFileError.of(bounded(problems))
 
 
+@dataclass(frozen=True)
+class PlannedMotion:
+    """A motion of the success path, resolved before anything moves: the state, the arm,
+    the motion, where its field is in the file, and its start and goal poses ((4, 4),
+    base frame; the start is where the arm's previous motion ended). ``problem``: why the
+    goal could not be resolved (then ``goal`` is None)."""
+
+    state: str
+    arm: str
+    motion: Any
+    where: tuple[Any, ...]
+    start: Any
+    goal: Any
+    problem: str | None = None
+
+
+def planned_motions(loaded: LoadedTask, robot: Robot) -> list[PlannedMotion]:
+    """Every motion's goal, resolved on ``robot`` along the states' success path (then the
+    states off it), each starting where the previous motion of its arm ended."""
+    from orchestrator.goals import GoalResolver
+
+    task = loaded.task
+    resolver = GoalResolver(robot)
+    predicted: dict[str, Any] = {side: resolver.gripper_pose(side) for side in robot.arms}
+    out = []
+    order = _success_path(task)
+    for name in order + [n for n in task.states if n not in order]:
+        for arm, motion in task.states[name].motion_list():
+            where = (
+                ("states", name, "goal")
+                if task.states[name].goal is not None
+                else ("states", name, "motions", arm, "goal")
+            )
+            start = predicted[arm]
+            try:
+                goal = resolver.resolve(motion.goal, start)
+            except FrameworkError as err:
+                out.append(PlannedMotion(name, arm, motion, where, start, None, str(err)))
+                continue
+            out.append(PlannedMotion(name, arm, motion, where, start, goal))
+            predicted[arm] = goal
+    return out
+
+
 def check_goals(loaded: LoadedTask, robot: Robot) -> None:
     """Every goal, resolved on ``robot`` along the states' success path (each motion
     starting where the previous one of its arm ended), lies in the workspace and is
@@ -374,48 +419,36 @@ def check_goals(loaded: LoadedTask, robot: Robot) -> None:
         TaskFileError: with every goal that fails.
     """
     from hal.diff_ik import solve_ik
-    from orchestrator.goals import GoalResolver
 
     task = loaded.task
-    resolver = GoalResolver(robot)
     box_min, box_max = np.asarray(task.robot.workspace.min), np.asarray(task.robot.workspace.max)
-    predicted: dict[str, Any] = {side: resolver.gripper_pose(side) for side in robot.arms}
     q = {side: robot.arm(side).positions() for side in robot.arms}
     problems = []
-    order = _success_path(task)
-    for name in order + [n for n in task.states if n not in order]:
-        for arm, motion in task.states[name].motion_list():
-            where = (
-                ("states", name, "goal")
-                if task.states[name].goal is not None
-                else ("states", name, "motions", arm, "goal")
+    for planned in planned_motions(loaded, robot):
+        where, arm, goal = planned.where, planned.arm, planned.goal
+        if planned.problem is not None:
+            problems.append(loaded.problem(where, planned.problem))
+            continue
+        p = goal[:3, 3]
+        rounded = [round(float(v), 3) for v in p]
+        if np.any(p < box_min) or np.any(p > box_max):
+            problems.append(
+                loaded.problem(
+                    where,
+                    f"goal position {rounded} m is outside the workspace "
+                    f"(min {box_min.tolist()}, max {box_max.tolist()})",
+                )
             )
-            try:
-                goal = resolver.resolve(motion.goal, predicted[arm])
-            except FrameworkError as err:
-                problems.append(loaded.problem(where, str(err)))
-                continue
-            p = goal[:3, 3]
-            rounded = [round(float(v), 3) for v in p]
-            if np.any(p < box_min) or np.any(p > box_max):
+        else:
+            sol, residual = solve_ik(robot.arm(arm), goal, q0=q[arm])
+            if residual > 5e-3:
                 problems.append(
                     loaded.problem(
                         where,
-                        f"goal position {rounded} m is outside the workspace "
-                        f"(min {box_min.tolist()}, max {box_max.tolist()})",
+                        f"the {arm} arm cannot reach {rounded} m (IK residual {residual:.3g})",
                     )
                 )
-            else:
-                sol, residual = solve_ik(robot.arm(arm), goal, q0=q[arm])
-                if residual > 5e-3:
-                    problems.append(
-                        loaded.problem(
-                            where,
-                            f"the {arm} arm cannot reach {rounded} m (IK residual {residual:.3g})",
-                        )
-                    )
-                q[arm] = sol
-            predicted[arm] = goal
+            q[arm] = sol
     if problems:
         raise TaskFileError.of(problems)
 

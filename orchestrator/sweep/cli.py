@@ -120,6 +120,11 @@ def report_lines(s: dict[str, Any]) -> list[str]:
             f"{n} {figures[n + '.mean']:g} [{figures[n + '.min']:g}, {figures[n + '.max']:g}]"
             for n in names
         ))
+    bins = s.get("by_contract_spreads") or {}
+    if len(bins) > 1 or any(b["success_rate"] < 1 for b in bins.values()):
+        lines.append("success by demonstration spreads asked: " + ", ".join(
+            f"{name} {100 * b['success_rate']:.0f} % of {b['worlds']}" for name, b in bins.items()
+        ))
     return lines
 
 

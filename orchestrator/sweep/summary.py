@@ -73,6 +73,37 @@ def _sorted_counts(counter: Counter[str]) -> dict[str, int]:
     return {k: counter[k] for k in sorted(counter, key=lambda k: (-counter[k], k))}
 
 
+#: bin edges (demonstration spreads) of ``by_contract_spreads``
+CONTRACT_BINS = (0.0, 2.0, 4.0, 6.0, 8.0)
+
+
+def by_contract_spreads(records: Sequence[WorldRecord]) -> dict[str, dict[str, Any]]:
+    """Worlds and their success by how far the run asked a skill outside its
+    demonstrations (the record's ``contract_spreads``), in bins ``"a-b"`` (and ``">=8"``)."""
+    out: dict[str, dict[str, Any]] = {}
+    for r in records:
+        if r.contract_spreads is None:
+            continue
+        edges = [e for e in CONTRACT_BINS if e <= r.contract_spreads]
+        low = edges[-1] if edges else CONTRACT_BINS[0]
+        i = CONTRACT_BINS.index(low)
+        name = f">={low:g}" if i == len(CONTRACT_BINS) - 1 else f"{low:g}-{CONTRACT_BINS[i + 1]:g}"
+        entry = out.setdefault(name, {"worlds": 0, "success": 0, "causes": Counter()})
+        entry["worlds"] += 1
+        entry["success"] += int(r.success)
+        if not r.success:
+            entry["causes"][r.cause] += 1
+    ordered = sorted(out.items(), key=lambda kv: float(kv[0].lstrip(">=").split("-")[0]))
+    return {
+        name: {
+            "worlds": e["worlds"],
+            "success_rate": round(e["success"] / e["worlds"], 6),
+            "causes": _sorted_counts(e["causes"]),
+        }
+        for name, e in ordered
+    }
+
+
 def summarise(
     task: str,
     seeds: str,
@@ -118,6 +149,7 @@ def summarise(
         "figures": figure_stats(succeeded),
         "errors": [{"seed": r.seed, "error": r.reason} for r in recs if r.errored][:MAX_ERRORS],
         "failed_seeds": [r.seed for r in recs if not r.success][:MAX_FAILED_SEEDS],
+        "by_contract_spreads": by_contract_spreads(recs),
     }
     if plot is not None:
         summary["failures_plot"] = plot

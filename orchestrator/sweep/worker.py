@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import ctypes
 import functools
+import logging
 import os
 import signal
 import sys
@@ -164,6 +165,9 @@ def run_chunk(job: ChunkJob, cancelled: Callable[[], bool] | None = None) -> Chu
     from orchestrator.sweep.world_record import WorldCancelled, run_world
 
     is_cancelled = cancelled or _cancelled
+    # a world's contract warnings are in its record (the summary relates them), not
+    # printed by every worker
+    logging.getLogger("orchestrator.contracts").setLevel(logging.ERROR)
     cpu0 = time.process_time()
     loaded = loaded_task(job.task_path, job.overrides)
     records: list[dict[str, Any]] = []

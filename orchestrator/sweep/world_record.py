@@ -43,6 +43,7 @@ FIELDS = (
     "world",
     "figures",
     "log",
+    "contract_spreads",
 )
 
 
@@ -72,6 +73,9 @@ class WorldRecord:
             ``{"poured_ml": 149.4, "holding": "bottle"}``); empty for an error, and a
             figure is missing when its check did not run.
         log: the MCAP log, relative to the sweep's output folder (None: no log).
+        contract_spreads: the farthest any motion of the run was asked outside its skill's
+            demonstrations (demonstration spreads, :mod:`orchestrator.contracts`; None: no
+            skill was started).
     """
 
     seed: int
@@ -84,6 +88,7 @@ class WorldRecord:
     world: dict[str, Any] = field(default_factory=dict)
     figures: dict[str, Any] = field(default_factory=dict)
     log: str | None = None
+    contract_spreads: float | None = None
 
     @property
     def errored(self) -> bool:
@@ -228,4 +233,11 @@ def run_world(
         world=world,
         figures={k: _plain(v) for k, v in result.figures.items()},
         log=log_name,
+        contract_spreads=_farthest(result.contracts),
     )
+
+
+def _farthest(contracts: list[dict[str, Any]]) -> float | None:
+    """The largest request of a run's contract records, spreads (None: none)."""
+    spreads = [max(c["start_spreads"], c["goal_spreads"]) for c in contracts]
+    return round(max(spreads), 3) if spreads else None

@@ -48,11 +48,12 @@ def test_the_schema_lists_every_registered_check_monitor_and_robot(
 
 def test_outcomes_are_the_core_ones_and_those_the_plugins_declare() -> None:
     outcomes = known_outcomes()
-    assert outcomes[:5] == (
+    assert outcomes[:6] == (
         "succeeded",
         "timeout",
         "check_failed",
         "skill_error",
+        "outside_contract",
         "retries_exhausted",
     )
     assert {"collision", "dropped", "tracking_error"} <= set(outcomes)
