@@ -8,7 +8,9 @@ regularised). Two choices a robotics user would expect and sklearn does not make
   unitless phase live side by side);
 * the default initialisation splits the samples into K equal slices of the first column
   (the phase), the classic time-based init for GMR: deterministic and free of k-means'
-  tendency to cluster by the output with the largest magnitude.
+  tendency to cluster by the output with the largest magnitude;
+* ``init="kmeans"`` runs EM from ``n_init`` (10) seeded k-means starts and keeps the most
+  likely fit (sklearn's ``n_init``), not from one start.
 
 Threads: every fit runs with the native thread pools (OpenMP of scikit-learn's k-means,
 BLAS) limited to one thread (:func:`threadpoolctl.threadpool_limits`): the mixtures are
@@ -63,11 +65,38 @@ def fit_threads() -> int | None:
 
 @dataclass(frozen=True)
 class GMMParameters:
-    """A fitted mixture: ``priors`` (K,), ``means`` (K, D), ``covariances`` (K, D, D)."""
+    """A fitted mixture: ``priors`` (K,), ``means`` (K, D), ``covariances`` (K, D, D).
+
+    Any array-like (lists, tuples) is accepted and stored as float arrays.
+
+    Raises:
+        SkillError: shapes that do not fit one another, or NaN/inf.
+    """
 
     priors: FloatArray
     means: FloatArray
     covariances: FloatArray
+
+    def __post_init__(self) -> None:
+        priors = np.asarray(self.priors, dtype=float).reshape(-1)
+        means = np.asarray(self.means, dtype=float)
+        covs = np.asarray(self.covariances, dtype=float)
+        k = len(priors)
+        if means.ndim != 2 or len(means) != k:
+            raise SkillError(
+                f"expected means of shape ({k}, D) for {k} priors, got {means.shape}"
+            )
+        d = means.shape[1]
+        if covs.shape != (k, d, d):
+            raise SkillError(
+                f"expected covariances of shape ({k}, {d}, {d}), got {covs.shape}"
+            )
+        for name, a in (("priors", priors), ("means", means), ("covariances", covs)):
+            if not np.isfinite(a).all():
+                raise SkillError(f"expected finite GMM {name}, got NaN or inf")
+        object.__setattr__(self, "priors", priors)
+        object.__setattr__(self, "means", means)
+        object.__setattr__(self, "covariances", covs)
 
     @property
     def n_components(self) -> int:
@@ -75,7 +104,13 @@ class GMMParameters:
 
 
 def _fit_one(
-    X: FloatArray, k: int, reg_covar: float, random_state: int, init: str, max_iter: int
+    X: FloatArray,
+    k: int,
+    reg_covar: float,
+    random_state: int,
+    init: str,
+    max_iter: int,
+    n_init: int,
 ) -> tuple[GaussianMixture, float]:
     # imported here: scikit-learn takes ~0.7 s and ~30 MB to import, and a run whose
     # skills come from the model cache never fits a mixture
@@ -96,6 +131,8 @@ def _fit_one(
         random_state=random_state,
         max_iter=max_iter,
         init_params="kmeans",
+        # the phase init is deterministic: one run; k-means' seeds: the best of n_init
+        n_init=1 if init == "phase" else n_init,
         **kwargs,  # type: ignore[arg-type]
     )
     # small (D, D) matrices: the native pools' threads (k-means' OpenMP, BLAS) only add
@@ -117,6 +154,7 @@ def fit_gmm(
     init: str = "phase",
     max_iter: int = 200,
     bic_range: Sequence[int] = range(2, 16),
+    n_init: int = 10,
 ) -> GMMParameters:
     """Fit a full-covariance GMM to (n_samples, D) data.
 
@@ -128,13 +166,20 @@ def fit_gmm(
             variance (the data are standardised first).
         random_state: seed of EM's initialisation; same seed, same model.
         init: ``"phase"`` (K equal slices of column 0) or ``"kmeans"``.
+        n_init: ``"kmeans"`` only: EM is run from this many k-means initialisations (all
+            drawn from ``random_state``) and the one of highest likelihood bound is kept.
+            One k-means start lands in a poor local optimum often (gmr's two-line
+            regression data: 4 of 10 seeds, MSE 0.29 instead of 0.0033).
 
     Raises:
-        SkillError: K below 1 or above the number of samples, unknown ``init``.
+        SkillError: K below 1 or above the number of samples, unknown ``init``,
+            ``n_init`` below 1.
     """
     X = np.asarray(X, dtype=float)
     if init not in ("phase", "kmeans"):
         raise SkillError(f"unknown GMM init {init!r}; valid: kmeans, phase")
+    if isinstance(n_init, bool) or not isinstance(n_init, int) or n_init < 1:
+        raise SkillError(f"expected n_init as a whole number >= 1, got {n_init!r}")
     if isinstance(n_components, str):
         if n_components != "bic":
             raise SkillError(f"expected n_components as an integer or 'bic', got {n_components!r}")
@@ -154,7 +199,7 @@ def fit_gmm(
     best: GaussianMixture | None = None
     best_bic = np.inf
     for k in candidates:
-        gm, bic = _fit_one(Xs, k, reg_covar, random_state, init, max_iter)
+        gm, bic = _fit_one(Xs, k, reg_covar, random_state, init, max_iter, n_init)
         if bic < best_bic:
             best, best_bic = gm, bic
     assert best is not None

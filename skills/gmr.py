@@ -9,7 +9,9 @@ and the per-component conditional covariances. For a one-dimensional input (the 
 ``S_zz^-1`` is a scalar per component and :meth:`GMR.predict_one` is a handful of
 vectorised numpy operations over (K,) and (K, D) arrays - about 50 times faster than the
 ``gmr`` library for one query. Weights are normalised in log space (log-sum-exp), so a query
-far from every component still gets finite weights.
+far from every component still gets finite weights. A singular input covariance (a
+component over one input value) gives finite predictions, as in the gmr library: the
+gains use the pseudo-inverse, the weights the covariance regularised by ``1e-3 I``.
 """
 
 from __future__ import annotations
@@ -23,6 +25,18 @@ from skills.exceptions import SkillError
 from skills.gmm import GMMParameters
 
 FloatArray = NDArray[np.float64]
+#: added to the diagonal of a singular input covariance for the weights (the gmr library's
+#: fallback), in the input's units squared
+SINGULAR_REGULARISATION = 1e-3
+
+
+def _positive_definite(cov: FloatArray) -> FloatArray:
+    """``cov`` (n, n) if Cholesky accepts it, else ``cov + 1e-3 I`` (as the gmr library)."""
+    try:
+        np.linalg.cholesky(cov)
+    except np.linalg.LinAlgError:
+        return cov + SINGULAR_REGULARISATION * np.eye(len(cov))  # type: ignore[no-any-return]
+    return cov
 
 
 class GMR:
@@ -46,10 +60,14 @@ class GMR:
         self._mu_z = means[:, i]  # (K, nin)
         s_zz = covs[:, i, i]
         s_xz = covs[:, o, i]
-        self._inv_zz = np.linalg.inv(s_zz)  # (K, nin, nin)
-        self._gain = s_xz @ self._inv_zz  # (K, nout, nin)
+        # the regression gains by the pseudo-inverse (finite for a singular S_zz, the
+        # inverse otherwise); the weights by S_zz, regularised where it is singular
+        pinv_zz = np.linalg.pinv(s_zz, hermitian=True)  # (K, nin, nin)
+        self._gain = s_xz @ pinv_zz  # (K, nout, nin)
         self._offset = means[:, o] - np.einsum("koi,ki->ko", self._gain, self._mu_z)
-        _, logdet = np.linalg.slogdet(2.0 * np.pi * s_zz)
+        dens_zz = np.array([_positive_definite(c) for c in s_zz])
+        self._inv_zz = np.linalg.inv(dens_zz)  # (K, nin, nin)
+        _, logdet = np.linalg.slogdet(2.0 * np.pi * dens_zz)
         with np.errstate(divide="ignore"):
             self._logc = np.log(priors) - 0.5 * logdet  # (K,)
         self._cond_cov = covs[:, o, o] - self._gain @ np.swapaxes(s_xz, 1, 2)  # (K, no, no)

@@ -83,3 +83,49 @@ def test_per_component_mode_equals_one_gmr_library_model_per_output(
 def test_gmr_rejects_a_model_without_outputs(params: GMMParameters) -> None:
     with pytest.raises(SkillError, match="expected n_inputs between 1 and 6, got 7"):
         GMR(params, n_inputs=7)
+
+
+def test_parameters_given_as_lists_are_stored_as_arrays() -> None:
+    p = GMMParameters([0.5, 0.5], [[0.0, 1.0], [1.0, 2.0]],
+                      [[[1.0, 0.2], [0.2, 1.0]], [[1.0, 0.0], [0.0, 1.0]]])
+    assert isinstance(p.priors, np.ndarray) and p.means.shape == (2, 2)
+    assert p.n_components == 2
+    assert np.isfinite(GMR(p).predict(np.array([0.3]))).all()
+
+
+def test_parameters_of_mismatched_shapes_are_refused() -> None:
+    expected = r"expected covariances of shape \(2, 2, 2\), got \(2, 3, 3\)"
+    with pytest.raises(SkillError, match=expected):
+        GMMParameters([0.5, 0.5], [[0.0, 1.0], [1.0, 2.0]], np.zeros((2, 3, 3)))
+
+
+@pytest.mark.parametrize(
+    ("means", "covs", "n_inputs", "Z"),
+    [
+        (  # one component over a single input value: S_zz = 0
+            [[0.0, 1.0], [1.0, 2.0]],
+            [[[0.0, 0.0], [0.0, 1.0]], [[1.0, 0.5], [0.5, 1.0]]],
+            1,
+            np.array([[0.0], [0.5], [1.0]]),
+        ),
+        (  # two inputs that are one: a rank-1 S_zz
+            [[0.0, 0.0, 1.0], [1.0, 1.0, -1.0]],
+            [[[1.0, 1.0, 0.5], [1.0, 1.0, 0.5], [0.5, 0.5, 1.0]], np.eye(3)],
+            2,
+            np.array([[0.2, 0.2], [0.5, 0.7], [1.0, 1.0]]),
+        ),
+    ],
+)
+def test_a_singular_input_covariance_gives_the_gmr_librarys_finite_answer(
+    means: list, covs: list, n_inputs: int, Z: np.ndarray
+) -> None:
+    p = GMMParameters([0.5, 0.5], means, covs)
+    ours = GMR(p, n_inputs=n_inputs)
+    ref = GMM(2, priors=p.priors, means=p.means, covariances=p.covariances)
+    expected = ref.predict(list(range(n_inputs)), Z)
+    np.testing.assert_allclose(ours.predict(Z), expected, atol=1e-9)
+    mean, cov = ours.predict_with_covariance(Z)
+    assert np.isfinite(mean).all() and np.isfinite(cov).all()
+    if n_inputs == 1:
+        for z, e in zip(Z[:, 0], expected):
+            np.testing.assert_allclose(ours.predict_one(float(z)), e, atol=1e-9)
