@@ -24,7 +24,16 @@ Two formulations behind one movement_primitives-style API (``imitate``, ``config
     a norm ratio against a training constant and a rotation never divide by a small number,
     and when the new start and goal coincide ``f`` fades out and the skill simply holds.
     On LASA "similarity" beats "amplitude" (pure norm scaling) and "none" (f as learned):
-    mean RMSE 2.8 / 3.6 / 3.4 on 10 shapes.
+    leave-one-out mean RMSE 3.31 / 4.48 / 4.52 over the 30 shapes, each demonstration at its
+    own time stamps (``benchmarks/lasa.py``); "none" is, as expected, the DMP of the mean
+    demonstration's 4.50. Demonstrations whose start and goal nearly coincide (a gesture)
+    are kept at their size, not divided by their tiny displacement (:mod:`skills.goal_scaling`).
+
+Temporal scaling, both formulations: ``configure(execution_time=T)`` (or the settable
+``execution_time_``, as movement_primitives) runs the same path in the time ``T`` instead of
+the demonstrations' mean ``tau_`` (:attr:`RolloutMixin.execution_time_`). In the modulated
+formulation the learned velocity is faded near a zero displacement, so a motion whose start
+is its goal holds still (:func:`skills.goal_scaling.velocity_gain`).
 
 Pose skills (7-D data ``[x, y, z, qx, qy, qz, qw]``) learn linear and angular velocity
 jointly. ``orientation="geodesic"`` (default) runs the spring-damper / DMP on the angular
@@ -98,8 +107,9 @@ class GMRDMP(RolloutMixin, Skill):
 
     @property
     def duration(self) -> float:
-        """The learned motion's duration in s: the demonstrations' mean."""
-        return float(self.tau_)
+        """The motion's duration in s: :attr:`execution_time_`, by default the
+        demonstrations' mean ``tau_``."""
+        return float(self.execution_time_)
 
     @property
     def is_pose(self) -> bool:
@@ -223,7 +233,9 @@ class GMRDMP(RolloutMixin, Skill):
             inv: list[FloatArray] = [
                 np.asarray(np.linalg.pinv(m), dtype=float)
                 for m in (
-                    goal_transform(d, self.direction_, self.amplitude_, self.goal_scaling)
+                    goal_transform(
+                        d, self.direction_, self.amplitude_, self.goal_scaling, self.extent_
+                    )
                     for d in disp
                 )
             ]

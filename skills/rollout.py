@@ -22,7 +22,7 @@ import numpy as np
 from hal.pose import Quat, error_rotvec_s, integrate_s
 from skills.exceptions import SkillError
 from skills.gmr import GMR, PerComponentGMR
-from skills.goal_scaling import goal_transform
+from skills.goal_scaling import goal_transform, velocity_gain
 from skills.schedule import Schedule
 from skills.skill import FloatArray, SkillStep
 
@@ -51,6 +51,11 @@ class RolloutMixin:
     _terms: Mapping[float, list[float]] = MappingProxyType({})
     _terms_model: object = None
     _terms_dt: float = 0.0
+    _terms_tau: float = 0.0
+    #: the motion's duration [s] when set (:attr:`execution_time_`); None: ``tau_``
+    _execution_time: float | None = None
+    #: learned velocity's weight of the modulated formulation (:func:`velocity_gain`)
+    _vgain: float = 1.0
 
     def _split(self, y: Any, what: str) -> tuple[FloatArray, Quat]:
         """pose or position -> (linear channel, quaternion); validates the shape."""
@@ -77,17 +82,43 @@ class RolloutMixin:
     def _geodesic(self) -> bool:
         return self.pose_ and self.orientation == "geodesic"
 
-    def configure(self, start: Any = None, goal: Any = None) -> None:
-        """Set the start (resets the state to it, time 0) and/or the goal.
+    @property
+    def execution_time_(self) -> float:
+        """The motion's duration [s]: the demonstrations' mean ``tau_`` unless set.
+
+        Temporal scaling (movement_primitives' ``execution_time_``): the same path in scaled
+        time. The forcing formulation runs its DMP with ``tau`` = this duration; the
+        modulated one reads its profile at ``s = t / T``, scaled by ``tau_ / T`` (a
+        velocity), and its spring-damper's gains by ``(tau_ / T)^2`` and ``tau_ / T``, so
+        both laws are the learned ones in the time ``t tau_ / T``. Set it between motions.
+        """
+        return self._execution_time if self._execution_time is not None else self.tau_
+
+    @execution_time_.setter
+    def execution_time_(self, value: float | None) -> None:
+        if value is not None:
+            value = float(value)
+            if not (math.isfinite(value) and value > 0.0):
+                raise SkillError(f"expected execution_time > 0 s, got {value!r}")
+        self._execution_time = value
+
+    def configure(
+        self, start: Any = None, goal: Any = None, execution_time: float | None = None
+    ) -> None:
+        """Set the start (resets the state to it, time 0), the goal and/or the duration.
 
         Args:
             start: (n_dims,) start; pose7 ``[x, y, z, qx, qy, qz, qw]`` for a pose skill.
             goal: (n_dims,) goal, same layout. May be called mid-run with only ``goal``.
+            execution_time: the motion's duration [s] (:attr:`execution_time_`); None
+                keeps the current one (initially the demonstrations' mean).
 
         Raises:
             SkillError: wrong number of elements ("expected goal with 7 elements, got 3"),
-                NaN/inf, a zero quaternion, or an untrained skill.
+                NaN/inf, a zero quaternion, a duration <= 0, or an untrained skill.
         """
+        if execution_time is not None:
+            self.execution_time_ = execution_time
         if start is not None:
             self._x0, self._q0 = self._split(start, "start")
             if goal is None and not hasattr(self, "_g"):
@@ -110,10 +141,12 @@ class RolloutMixin:
         step at any other phase (another ``dt``, a motion past its schedule) queries the
         mixture. ``dt`` is the robot's fixed control period, known before the first motion.
         """
-        if self._terms_model is self.model_ and self._terms_dt == dt:
+        tau = self.execution_time_
+        if self._terms_model is self.model_ and self._terms_dt == dt and self._terms_tau == tau:
             return  # ready
         terms: dict[float, list[float]] = {}
         self._terms, self._terms_model, self._terms_dt = terms, self.model_, dt
+        self._terms_tau = tau
         if (
             self.model_ is None
             or self.formulation != "modulated"
@@ -121,7 +154,6 @@ class RolloutMixin:
             or not (dt > 0.0 and math.isfinite(dt))
         ):
             return
-        tau = self.tau_
         steps = int(tau / dt) + 2
         if steps > 100_000:  # a period far below the skill's timescale: not worth a table
             return
@@ -142,12 +174,18 @@ class RolloutMixin:
         self._update_scale()
 
     def _update_scale(self) -> None:
-        """The forcing term's goal transform for the current start and goal."""
+        """The forcing term's goal transform (forcing) or the learned velocity's weight
+        (modulated) for the current start and goal."""
         self._fmat: FloatArray | None = None
-        if self.formulation == "forcing" and self.goal_scaling != "none" and hasattr(self, "_x0"):
-            n_pos = 3 if self.pose_ else self.n_dims_
-            d = self._g[:n_pos] - self._x0[:n_pos]
-            m = goal_transform(d, self.direction_, self.amplitude_, self.goal_scaling)
+        self._vgain = 1.0
+        if not hasattr(self, "_x0"):
+            return
+        n_pos = 3 if self.pose_ else self.n_dims_
+        d = self._g[:n_pos] - self._x0[:n_pos]
+        if self.formulation == "modulated":
+            self._vgain = velocity_gain(d, self.amplitude_, self.extent_)
+        elif self.goal_scaling != "none":
+            m = goal_transform(d, self.direction_, self.amplitude_, self.goal_scaling, self.extent_)
             full = np.eye(self.model_.n_outputs)  # type: ignore[union-attr]
             full[:n_pos, :n_pos] = m
             self._fmat = full
@@ -163,8 +201,28 @@ class RolloutMixin:
 
     @property
     def phase(self) -> float:
-        """``t / tau``: 0 at the start, 1 at the demonstrations' mean duration."""
-        return self._t / self.tau_
+        """``t / T``: 0 at the start, 1 at the motion's duration :attr:`execution_time_`."""
+        return self._t / self.execution_time_
+
+    def _blend(self, s: float, rate: float) -> float:
+        """The modulated formulation's per-tick weight of the learned velocity at phase
+        ``s``: the schedule's gamma, or at a scaled duration (``rate = tau_ / T != 1``)
+        ``gamma rate / (gamma rate + 1 - gamma)``.
+
+        The thesis's blend acts per tick: while gamma > 0 the velocity lags the profile by
+        ``(1 - gamma) / gamma`` ticks' worth of the spring-damper's pull, a lag that is a
+        number of ticks, not a time. This weight keeps that lag the same time-scaled one
+        when a motion covers its phase in ``1 / rate`` times as many ticks."""
+        gam = self._gamma(s)
+        if rate == 1.0 or gam <= 0.0:
+            return gam
+        return gam * rate / (gam * rate + 1.0 - gam)
+
+    def _timing(self) -> tuple[float, float, float, float]:
+        """``(T, rate, kp, kd)``: the duration, ``tau_ / T`` and the modulated gains at it."""
+        tau = self.execution_time_
+        rate = self.tau_ / tau
+        return tau, rate, self.kp * rate * rate, self.kd * rate
 
     def state(self) -> FloatArray:
         """(n_dims,) current state in the data's layout (pose7 for pose skills)."""
@@ -196,18 +254,19 @@ class RolloutMixin:
 
     def _step_arrays(self, dt: float) -> SkillStep:
         """:meth:`step` after the measured state is taken in, for every variant."""
-        tau = self.tau_
+        tau, rate, kp, kd = self._timing()
         s = self._t / tau
         model = self.model_
         x, v = self._x, self._v
         nl = len(x)
         if self.formulation == "modulated":
-            gam = self._gamma(s)
-            kp, kd = self.kp, self.kd
+            gam = self._blend(s, rate)
             v = v + dt * (kp * (self._g - x) - kd * v)
             if gam > 0.0:
                 F = model.predict_one((self._t + dt) / tau)  # type: ignore[union-attr]
-                v = gam * F[:nl] + (1.0 - gam) * v
+                Fl = rate * F[:nl]
+                Fl[: 3 if self.pose_ else nl] *= self._vgain
+                v = gam * Fl + (1.0 - gam) * v
             else:
                 F = None
         else:
@@ -238,13 +297,13 @@ class RolloutMixin:
         """:meth:`step` of a geodesic pose skill, modulated formulation (the control loop's
         case): the same arithmetic in the same order on plain floats, so the same numbers
         bit for bit, in a quarter of the time (no numpy operations on (3,) arrays)."""
-        tau = self.tau_
+        tau, rate, kp, kd = self._timing()
+        gl = rate * self._vgain  # the learned linear velocity's weight
         t = self._t
         x0, x1, x2 = self._x.tolist()
         v0, v1, v2 = self._v.tolist()
         g0, g1, g2 = self._g.tolist()
-        kp, kd = self.kp, self.kd
-        gamma = self._gamma
+        gamma = self._gamma if rate == 1.0 else lambda z: self._blend(z, rate)
         gam = gamma(t / tau)
         v0 = v0 + dt * (kp * (g0 - x0) - kd * v0)
         v1 = v1 + dt * (kp * (g1 - x1) - kd * v1)
@@ -252,11 +311,14 @@ class RolloutMixin:
         F = None
         if gam > 0.0:
             z = (t + dt) / tau
-            F = self._terms.get(z) if self._terms_model is self.model_ else None
+            tabled = self._terms_model is self.model_ and self._terms_tau == tau
+            F = self._terms.get(z) if tabled else None
             if F is None:
                 F = self.model_.predict_one(z).tolist()  # type: ignore[union-attr]
             c = 1.0 - gam
-            v0, v1, v2 = gam * F[0] + c * v0, gam * F[1] + c * v1, gam * F[2] + c * v2
+            v0 = gam * (gl * F[0]) + c * v0
+            v1 = gam * (gl * F[1]) + c * v1
+            v2 = gam * (gl * F[2]) + c * v2
         x0, x1, x2 = x0 + dt * v0, x1 + dt * v1, x2 + dt * v2
         t += dt
         self._t = t
@@ -269,7 +331,9 @@ class RolloutMixin:
         wz = wz + dt * (kp * ez - kd * wz)
         if F is not None:
             c = 1.0 - gam
-            wx, wy, wz = gam * F[3] + c * wx, gam * F[4] + c * wy, gam * F[5] + c * wz
+            wx = gam * (rate * F[3]) + c * wx
+            wy = gam * (rate * F[4]) + c * wy
+            wz = gam * (rate * F[5]) + c * wz
         self._w = (wx, wy, wz)
         q = self._q = integrate_s(self._q, wx, wy, wz, dt)
         self._x = np.array([x0, x1, x2])
@@ -283,9 +347,9 @@ class RolloutMixin:
     def _step_rotation(self, F: FloatArray | None, nl: int, dt: float) -> None:
         ex, ey, ez = error_rotvec_s(self._gq, self._q)
         wx, wy, wz = self._w
+        tau, rate, kp, kd = self._timing()
         if self.formulation == "modulated":
-            gam = self._gamma((self._t - dt) / self.tau_)
-            kp, kd = self.kp, self.kd
+            gam = self._blend((self._t - dt) / tau, rate)
             wx, wy, wz = (
                 wx + dt * (kp * ex - kd * wx),
                 wy + dt * (kp * ey - kd * wy),
@@ -294,12 +358,11 @@ class RolloutMixin:
             if F is not None:
                 c = 1.0 - gam
                 wx, wy, wz = (
-                    gam * F[nl] + c * wx,
-                    gam * F[nl + 1] + c * wy,
-                    gam * F[nl + 2] + c * wz,
+                    gam * (rate * F[nl]) + c * wx,
+                    gam * (rate * F[nl + 1]) + c * wy,
+                    gam * (rate * F[nl + 2]) + c * wz,
                 )
         else:
-            tau = self.tau_
             a, b = self.alpha_z, 0.25 * self.alpha_z
             fx, fy, fz = (F[nl], F[nl + 1], F[nl + 2]) if F is not None else (0.0, 0.0, 0.0)
             k = dt / (tau * tau)
@@ -351,7 +414,8 @@ class RolloutMixin:
     def open_loop(
         self, dt: float | None = None, max_time: float | None = None, run_t: float | None = None
     ) -> tuple[FloatArray, FloatArray]:
-        """Roll out from the configured start until done (or ``max_time``, default 5 tau).
+        """Roll out from the configured start until done (or ``max_time``, default 5 T, T the
+        duration :attr:`execution_time_`).
 
         Args:
             dt: tick [s], default the demonstrations' sampling period.
@@ -362,7 +426,7 @@ class RolloutMixin:
         """
         dt = self.dt_ if dt is None else float(dt)
         self.reset()
-        limit = run_t if run_t is not None else (max_time or 5.0 * self.tau_)
+        limit = run_t if run_t is not None else (max_time or 5.0 * self.execution_time_)
         n_max = round(limit / dt)
         ys = [self.state()]
         for _ in range(n_max):
