@@ -4,6 +4,7 @@ Usage::
 
     python benchmarks/report.py [--quick] [--out docs/results.md] [--seed 0]
                                 [--sweep-summary SWEEP.json] [--only 1,3]
+                                [--lasa-json LASA.json]
 
 Every number and figure in the report is computed by this run (nothing is copied from an
 earlier one), except section 6, which reads the summary a sweep wrote
@@ -18,6 +19,7 @@ benchmarks; ~25 s); the full run takes about 3 minutes on 2 cores. Sections live
 from __future__ import annotations
 
 import argparse
+import json
 import os
 import platform
 import shutil
@@ -31,7 +33,7 @@ if str(REPO) not in sys.path:
     sys.path.insert(0, str(REPO))
 os.environ.setdefault("MPLBACKEND", "Agg")
 
-from benchmarks.report_sections import SECTIONS, sweep  # noqa: E402
+from benchmarks.report_sections import SECTIONS, lasa_table, sweep  # noqa: E402
 from benchmarks.report_sections.common import (  # noqa: E402
     Context,
     Section,
@@ -112,12 +114,19 @@ def main(argv: list[str] | None = None) -> int:
                     help="JSON summary of a sweep run (section 6; default "
                     "docs/sweep/summary.json when it exists)")
     ap.add_argument("--only", default="", help="comma-separated section numbers, e.g. 1,3")
+    ap.add_argument("--lasa-json", type=Path, default=None,
+                    help="the JSON a full `benchmarks/lasa.py --out FILE` run wrote: sections "
+                    "2 and 4 use it instead of running the benchmark again")
     args = ap.parse_args(argv)
     out: Path = args.out.resolve()
     summary = args.sweep_summary
     if summary is None and sweep.DEFAULT_SUMMARY.is_file():
         summary = sweep.DEFAULT_SUMMARY
     ctx = Context(out=out, quick=args.quick, seed=args.seed, sweep_summary=summary)
+    if args.lasa_json is not None:
+        data = json.loads(args.lasa_json.read_text(encoding="utf-8"))
+        ctx.cache["lasa"] = {"data": data, "elapsed_s": float(data.get("runtime_s", 0.0)),
+                             "cmd": lasa_table.lasa_command(ctx)}
     if ctx.fig_dir.exists():  # from scratch: no figure of an earlier run survives
         shutil.rmtree(ctx.fig_dir)
     ctx.fig_dir.mkdir(parents=True)
