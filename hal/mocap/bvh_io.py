@@ -13,7 +13,12 @@ vectorised over frames:
 
 Positions are converted to metres by the mapping's ``units`` and both positions and
 orientations to the session axes (BVH is usually Y up: ``axes: {x: x, y: -z, z: y}``).
-The frame rate is the file's (``1 / Frame Time``).
+An object is at its ``segment``; its orientation is that of its ``orientation`` joint (default
+the segment: an elbow object sits at the forearm joint but turns with the upper arm) turned
+by its ``rotation_deg`` (so that a skeleton's rest pose gives the project's limb frames,
+:mod:`hal.teleop.body_frame`). The result is checked to be a person
+(:func:`hal.mocap.plausibility.check_human`). The frame rate is the file's
+(``1 / Frame Time``).
 """
 
 from __future__ import annotations
@@ -26,7 +31,9 @@ from scipy.spatial.transform import Rotation
 
 from hal.exceptions import MocapError, did_you_mean
 from hal.mocap.mapping import MocapMapping
+from hal.mocap.plausibility import check_human
 from hal.mocap.session import MAX_FRAMES, FloatArray, MocapSession
+from hal.pose import align_hemisphere
 
 #: a BVH file larger than this is refused (a long recording at 120 Hz is a few MB)
 MAX_BYTES = 200_000_000
@@ -102,8 +109,10 @@ def read_bvh_session(path: Path, mapping: MocapMapping) -> MocapSession:
         "mapping": ...}``.
 
     Raises:
-        MocapError: not a readable BVH file (the message names the line); a segment that is
-            not in the skeleton (the joints are listed); a ``rate_hz`` that is not the file's.
+        MocapError: not a readable BVH file (the message names the line); a segment or
+            orientation joint that is not in the skeleton (the joints are listed); a
+            ``rate_hz`` that is not the file's; a result that is not a person (arm lengths,
+            body tilt: :func:`~hal.mocap.plausibility.check_human`).
     """
     path = Path(path)
     if mapping.source != "bvh":
@@ -112,14 +121,15 @@ def read_bvh_session(path: Path, mapping: MocapMapping) -> MocapSession:
         )
     motion = parse_bvh(path)
     for name, spec in mapping.objects.items():
-        segment = str(spec.segment)
-        if segment not in motion.names:
-            joints = list(motion.names)
-            raise MocapError(
-                f"{path}: object {name!r} ({mapping.where('objects', name, 'segment')}): "
-                f"segment {segment!r} is not in the skeleton; joints: {', '.join(joints)}"
-                f"{did_you_mean(segment, joints)}"
-            )
+        for key in ("segment", "orientation"):
+            joint = getattr(spec, key)
+            if joint is not None and joint not in motion.names:
+                joints = list(motion.names)
+                raise MocapError(
+                    f"{path}: object {name!r} ({mapping.where('objects', name, key)}): "
+                    f"{key} {joint!r} is not in the skeleton; joints: {', '.join(joints)}"
+                    f"{did_you_mean(joint, joints)}"
+                )
     rate = 1.0 / motion.frame_time
     _check_rate(path, mapping, rate)
     pos, rot = motion.world()
@@ -127,9 +137,12 @@ def read_bvh_session(path: Path, mapping: MocapMapping) -> MocapSession:
     poses = {}
     for name, spec in mapping.objects.items():
         j = motion.names[str(spec.segment)]
+        k = motion.names[spec.orientation or str(spec.segment)]
         p = pos[j] * mapping.scale @ a.T
-        r = a @ rot[j] @ a.T
-        poses[name] = np.hstack([p, Rotation.from_matrix(r).as_quat()])
+        r = a @ rot[k] @ a.T @ spec.frame_rotation()
+        # q and -q are one rotation, but the filters compare elements: no sign flips
+        poses[name] = np.hstack([p, align_hemisphere(Rotation.from_matrix(r).as_quat())])
+    check_human(str(path), poses, mapping)
     metadata: dict[str, object] = {
         "format": "bvh",
         "frame_time": motion.frame_time,

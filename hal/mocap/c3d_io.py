@@ -29,6 +29,7 @@ from hal.exceptions import MocapError, did_you_mean
 from hal.mocap.bvh_io import _check_rate
 from hal.mocap.mapping import UNITS, MocapMapping
 from hal.mocap.session import MAX_FRAMES, FloatArray, MocapSession
+from hal.pose import align_hemisphere
 
 logger = logging.getLogger(__name__)
 
@@ -113,6 +114,8 @@ def read_c3d_session(path: Path, mapping: MocapMapping) -> MocapSession:
         r = a @ Rotation.from_quat(np.nan_to_num(pose[:, 3:], nan=1.0)).as_matrix() @ a.T
         seen = ~np.isnan(pose).any(axis=1)
         pose[:, 3:] = np.where(seen[:, None], Rotation.from_matrix(r).as_quat(), np.nan)
+        # q and -q are one rotation, but the filters compare elements: no sign flips
+        pose[seen, 3:] = align_hemisphere(pose[seen, 3:])
         poses[name] = pose
     metadata: dict[str, object] = {
         "format": "c3d",

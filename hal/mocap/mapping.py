@@ -14,8 +14,12 @@ importer reads it (ROS 2 bags: :mod:`hal.mocap.rosbag2_io`, BVH skeletons:
       wrist_left: {topic: /tf, frame: LeftWrist}
 
 An object's keys depend on the source (:data:`OBJECT_KEYS`): ``topic`` (and ``frame``) in a
-bag, ``segment`` (a joint) in a BVH skeleton, ``marker`` or the three-marker frame
-``{origin, x_toward, plane}`` (with an optional ``marker`` for the position) in a C3D file.
+bag, ``segment`` (a joint; optionally ``orientation``, another joint whose orientation the
+object takes, and ``rotation_deg``, a fixed turn of the object's frame) in a BVH skeleton,
+``marker`` or the three-marker frame ``{origin, x_toward, plane}`` (with an optional
+``marker`` for the position) in a C3D file. ``checks`` bounds what a human recording can
+show (:mod:`hal.mocap.plausibility`). Mappings shipped with the framework
+(``hal/mocap/mappings/``, e.g. ``cmu_bvh``) are read by name.
 
 The file is read with the safe loader (YAML 1.2 booleans, no tags, no duplicate keys) into
 the frozen :class:`MocapMapping`; an error names the file, the line, the field and the
@@ -29,7 +33,6 @@ from pathlib import Path
 from typing import Annotated, Any, Literal
 
 import numpy as np
-import yaml
 from pydantic import (
     BaseModel,
     ConfigDict,
@@ -42,30 +45,33 @@ from pydantic import (
     model_validator,
 )
 from pydantic_core import PydanticCustomError
+from scipy.spatial.transform import Rotation
 
 from hal.exceptions import MocapError, did_you_mean
 from hal.mocap.session import FloatArray
-from hal.yaml_loader import InputFileError, Yaml12Loader, read_limited
+from hal.mocap.yaml_lines import PathKey, line_of, load_with_lines
+from hal.yaml_loader import InputFileError, read_limited
 
 #: importers of outside recordings, by ``source``
 SOURCES = ("ros2_bag", "bvh", "c3d")
-#: metres per unit of the recorded positions
-UNITS = {"m": 1.0, "cm": 0.01, "mm": 0.001, "in": 0.0254}
+#: metres per unit of the recorded positions; ``cmu``: the CMU database's skeleton unit,
+#: 1/0.45 inch (its ASF files say ``length 0.45``; mocap.cs.cmu.edu FAQ)
+UNITS = {"m": 1.0, "cm": 0.01, "mm": 0.001, "in": 0.0254, "cmu": 0.0254 / 0.45}
+#: mapping files shipped with the framework, read by name (``read_mapping("cmu_bvh")``)
+SHIPPED = Path(__file__).resolve().parent / "mappings"
 #: the keys an object takes, per source
 OBJECT_KEYS = {
     "ros2_bag": ("topic", "frame"),
-    "bvh": ("segment",),
+    "bvh": ("segment", "orientation", "rotation_deg"),
     "c3d": ("marker", "origin", "x_toward", "plane"),
 }
 #: the three keys of a frame built from C3D markers
 MARKER_FRAME = ("origin", "x_toward", "plane")
 #: what a session axis may be taken from
 AXIS_NAMES = ("x", "y", "z", "-x", "-y", "-z")
-#: a mapping file is a few lines: refuse anything much larger (or an alias bomb)
+#: a mapping file is a few lines: refuse anything much larger
 MAX_BYTES = 1_000_000
-MAX_NODES = 100_000
 
-PathKey = tuple[str | int, ...]
 AxisName = Literal["x", "y", "z", "-x", "-y", "-z"]
 ObjectName = Annotated[str, StringConstraints(pattern=r"^[^\s/]+$")]
 
@@ -97,6 +103,16 @@ class ObjectSource(MappingModel):
     )
     segment: str | None = Field(
         None, min_length=1, description="bvh: the joint (ROOT or JOINT name) that is the object"
+    )
+    orientation: str | None = Field(
+        None,
+        min_length=1,
+        description="bvh: the joint whose orientation the object takes (default: segment)",
+    )
+    rotation_deg: tuple[float, float, float] | None = Field(
+        None,
+        description="bvh: the object's frame in that joint's frame (both in session axes), "
+        "as extrinsic x, y, z angles in degrees",
     )
     marker: str | None = Field(
         None,
@@ -141,6 +157,12 @@ class ObjectSource(MappingModel):
                 return "origin, x_toward and plane must be three different markers"
         return None
 
+    def frame_rotation(self) -> FloatArray:
+        """(3, 3) ``rotation_deg`` as a matrix (identity if not given)."""
+        if self.rotation_deg is None:
+            return np.eye(3)
+        return np.asarray(Rotation.from_euler("xyz", self.rotation_deg, degrees=True).as_matrix())
+
     def markers(self) -> tuple[str, ...]:
         """c3d: the markers the object reads (position marker first, if any)."""
         names = (self.marker, self.origin, self.x_toward, self.plane)
@@ -181,6 +203,22 @@ class Axes(MappingModel):
         return (self.x, self.y, self.z) == ("x", "y", "z")
 
 
+class Checks(MappingModel):
+    """What a recording of a person can show (:mod:`hal.mocap.plausibility`); a mapping with
+    wrong units, axes or objects gives values outside these."""
+
+    arm_length_m: tuple[float, float] = Field(
+        (0.30, 1.00),
+        description="shoulder_<side> to elbow plus elbow to wrist (needs shoulder objects), m",
+    )
+    forearm_length_m: tuple[float, float] = Field(
+        (0.12, 0.50), description="elbow_<side> to wrist_<side>, m"
+    )
+    max_body_tilt_deg: float = Field(
+        60.0, ge=0.0, le=180.0, description="median angle of body's z axis from vertical, deg"
+    )
+
+
 class MocapMapping(MappingModel):
     """A mapping file, validated (see the module docstring and docs/mocap_import.md).
 
@@ -196,11 +234,12 @@ class MocapMapping(MappingModel):
     version: Literal[1] = Field(description="format version")
     source: Literal["ros2_bag", "bvh", "c3d"] = Field(description="the importer")
     rate_hz: float | None = Field(None, gt=0.0, le=10_000.0, description="frame rate, Hz")
-    units: Literal["m", "cm", "mm", "in"] = Field("m", description="unit of the positions")
+    units: Literal["m", "cm", "mm", "in", "cmu"] = Field("m", description="position unit")
     axes: Axes = Field(Axes(), description="session axis: recorded axis")
     objects: dict[ObjectName, ObjectSource] = Field(
         min_length=1, description="tracked object -> source"
     )
+    checks: Checks = Field(Checks(), description="plausibility bounds of the result")
 
     @field_validator("objects")
     @classmethod
@@ -262,8 +301,13 @@ class MocapMapping(MappingModel):
         return out
 
 
+def shipped_mappings() -> tuple[str, ...]:
+    """Names of the mappings in :data:`SHIPPED` (``cmu_bvh``, ...)."""
+    return tuple(sorted(p.stem for p in SHIPPED.glob("*.yaml")))
+
+
 def read_mapping(path: str | Path) -> MocapMapping:
-    """Read and validate a mapping file.
+    """Read and validate a mapping file, or a shipped mapping by name (``"cmu_bvh"``).
 
     Raises:
         MocapError: a missing or unreadable file, a YAML error, a tag, a duplicate key, an
@@ -271,6 +315,15 @@ def read_mapping(path: str | Path) -> MocapMapping:
             the message is ``FILE:LINE: field F: what is wrong; allowed: ...``.
     """
     path = Path(path)
+    name = str(path)
+    if not path.exists() and path.suffix == "" and len(path.parts) == 1:
+        if name not in shipped_mappings():
+            names = shipped_mappings()
+            raise MocapError(
+                f"{name}: no such mapping file, and not a shipped mapping; shipped: "
+                f"{', '.join(names)}{did_you_mean(name, names)}"
+            )
+        path = SHIPPED / f"{name}.yaml"
     try:
         raw = read_limited(path, MAX_BYTES, "mapping file")  # never a FIFO or a device
     except FileNotFoundError:
@@ -283,7 +336,7 @@ def read_mapping(path: str | Path) -> MocapMapping:
         text = raw.decode("utf-8")
     except UnicodeDecodeError as err:
         raise MocapError(f"{path}: not UTF-8 text ({err.reason})") from err
-    data, lines = _load(path, text)
+    data, lines = load_with_lines(path, text)
     try:
         mapping = MocapMapping.model_validate(data)
     except ValidationError as err:
@@ -292,7 +345,7 @@ def read_mapping(path: str | Path) -> MocapMapping:
         loc: PathKey = tuple(first["loc"])
         if first["type"] == "object_keys":  # raised for the objects: point at the object
             loc = (*loc, first["ctx"]["name"])
-        line = _line(lines, loc)
+        line = line_of(lines, loc)
         where = f"{path}:{line}" if line else str(path)
         field = ".".join(str(p) for p in loc if p != "[key]") or "(top)"
         source = data.get("source") if data.get("source") in SOURCES else None
@@ -302,84 +355,14 @@ def read_mapping(path: str | Path) -> MocapMapping:
     return mapping
 
 
-# -- YAML with lines --------------------------------------------------------------------
-
-
-def _load(path: Path, text: str) -> tuple[Any, dict[PathKey, int]]:
-    """The plain data of ``text`` and the 1-based line of every field path."""
-    try:
-        loader = Yaml12Loader(text)
-    except yaml.reader.ReaderError as err:
-        raise MocapError(f"{path}: character {err.character:#06x} is not allowed in YAML") from err
-    try:
-        node = loader.get_single_node()
-    except yaml.MarkedYAMLError as err:
-        mark = err.problem_mark or err.context_mark
-        where = f"{path}:{mark.line + 1}" if mark is not None else str(path)
-        raise MocapError(f"{where}: YAML syntax error: {err.problem or err.context}") from err
-    except (yaml.YAMLError, RecursionError) as err:
-        raise MocapError(f"{path}: not a readable YAML file ({err})") from err
-    finally:
-        loader.dispose()
-    if node is None:
-        raise MocapError(f"{path}: the mapping file is empty (expected a mapping)")
-    lines: dict[PathKey, int] = {}
-    count = [0]
-
-    def build(node: yaml.Node, where: PathKey) -> Any:
-        count[0] += 1
-        line = node.start_mark.line + 1
-        if count[0] > MAX_NODES or len(where) > 50:
-            raise MocapError(f"{path}:{line}: document too large or too deeply nested")
-        lines.setdefault(where, line)
-        if isinstance(node, yaml.MappingNode):
-            out: dict[str, Any] = {}
-            for key_node, value_node in node.value:
-                key = str(key_node.value) if isinstance(key_node, yaml.ScalarNode) else None
-                if key is None or key_node.tag == "tag:yaml.org,2002:merge":
-                    raise MocapError(f"{path}:{key_node.start_mark.line + 1}: keys must be names")
-                here = (*where, key)
-                if key in out:
-                    raise MocapError(
-                        f"{path}:{key_node.start_mark.line + 1}: field "
-                        f"{'.'.join(map(str, here))}: duplicate key {key!r} "
-                        f"(first at line {lines[here]})"
-                    )
-                lines[here] = key_node.start_mark.line + 1
-                out[key] = build(value_node, here)
-            return out
-        if isinstance(node, yaml.SequenceNode):
-            return [build(item, (*where, i)) for i, item in enumerate(node.value)]
-        try:
-            return _SCALARS.construct_object(node, deep=True)
-        except (yaml.constructor.ConstructorError, ValueError) as err:
-            raise MocapError(
-                f"{path}:{line}: value {node.value!r} not allowed (tag {node.tag}): plain "
-                "data only (maps, lists, strings, numbers, true/false, null)"
-            ) from err
-
-    data = build(node, ())
-    if not isinstance(data, dict):
-        raise MocapError(f"{path}:{node.start_mark.line + 1}: expected a mapping of keys")
-    return data, lines
-
-
-_SCALARS = yaml.constructor.SafeConstructor()
-
-
-def _line(lines: dict[PathKey, int], loc: PathKey) -> int:
-    p = loc
-    while p and p not in lines:
-        p = p[:-1]
-    return lines.get(p, 0)
-
-
 def _allowed_keys(parent: PathKey, source: str | None) -> tuple[str, ...]:
     """The keys a mapping at ``parent`` takes (an object's: those of ``source``)."""
     if parent == ():
         model: type[BaseModel] = MocapMapping
     elif parent == ("axes",):
         model = Axes
+    elif parent == ("checks",):
+        model = Checks
     elif source is not None:
         return OBJECT_KEYS[source]
     else:

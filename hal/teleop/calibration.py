@@ -7,7 +7,12 @@ Per arm, in the body frame:
   per axis, a statistic of those samples. The thesis rule is (mean of x, min of y, max of
   z); with the body frame of :mod:`hal.teleop.body_frame` (y forward) it holds for both
   arms. The rule is configurable per axis and per arm (``"mean"``, ``"median"``, ``"min"``,
-  ``"max"``).
+  ``"max"``). The rule is exact only if the upper arm is exactly horizontal and exactly
+  vertical at the extremes; a person is not (issue 13: 85-92 mm off on a real recording).
+  ``shoulder_method="sphere"`` instead fits the centre the elbow turns about
+  (:func:`hal.mocap.joint_centre.fit_joint_centre`): the elbow stays at one distance from
+  the shoulder whatever the arm does, so any motion of the upper arm over a wide enough
+  arc (``min_arc_deg``) gives the shoulder, with no assumed pose.
 * *elbow-wrist misalignment* ``R_E,MISS``: the operator holds the arm straight and still;
   the wrist-in-elbow orientation is averaged (hemisphere-aligned, normalised).
 * *human arm length* ``H_arm``: mean shoulder-to-wrist distance while straight.
@@ -33,15 +38,23 @@ import numpy as np
 from scipy.spatial.transform import Rotation
 
 from hal.exceptions import MocapError, did_you_mean
+from hal.mocap.joint_centre import fit_joint_centre
 from hal.mocap.session import MocapSession
+from hal.mocap.skeleton import skeleton_arms
 from hal.pose import average_quat, relative_pose
 from hal.teleop.body_frame import SIDES, FloatArray, elbow_object, wrist_object
 from hal.teleop.filters import filter_array
 
 RULES = ("mean", "median", "min", "max")
 DEFAULT_SHOULDER_RULE: tuple[str, str, str] = ("mean", "min", "max")
-#: plausible human shoulder-to-wrist length, m
-ARM_LENGTH_RANGE: tuple[float, float] = (0.45, 0.85)
+#: how the shoulder is found: the thesis's per-axis rule, or the elbow's centre of rotation
+SHOULDER_METHODS = ("rule", "sphere")
+#: the elbow's directions from the fitted shoulder must span this much (sphere method), deg
+MIN_ARC_DEG = 30.0
+#: largest rms distance of the elbow samples from the fitted sphere (sphere method), m
+MAX_FIT_RMS = 0.01
+#: plausible human shoulder-to-wrist length, m (CMU subject 131's skeleton: 0.425 m)
+ARM_LENGTH_RANGE: tuple[float, float] = (0.40, 0.85)
 #: largest angle at the elbow in the straight-arm phase, deg
 MAX_ELBOW_BEND_DEG = 15.0
 #: largest elbow and wrist speed in the straight-arm phase, m/s
@@ -268,6 +281,16 @@ def _window(session: MocapSession, key: str, given: Sequence[float] | None) -> t
     return float(t0), float(t1)
 
 
+def _sphere_shoulder(elbow: FloatArray, where: str, min_arc_deg: float) -> FloatArray:
+    """The centre the (N, 3) elbow samples (body frame, m) turn about, checked."""
+    try:
+        return fit_joint_centre(elbow, min_arc_deg, MAX_FIT_RMS).centre
+    except MocapError as err:
+        raise CalibrationError(
+            f"{where}: {err} (raise and lower the upper arm; a shrug moves the shoulder)"
+        ) from err
+
+
 def _statistic(values: FloatArray, rule: str) -> float:
     if rule not in RULES:
         raise ValueError(f"unknown shoulder rule {rule!r}; allowed: {', '.join(RULES)}")
@@ -286,6 +309,8 @@ def calibrate(
     arm_length_range: tuple[float, float] = ARM_LENGTH_RANGE,
     max_elbow_bend_deg: float = MAX_ELBOW_BEND_DEG,
     max_still_speed: float = MAX_STILL_SPEED,
+    shoulder_method: str = "rule",
+    min_arc_deg: float = MIN_ARC_DEG,
 ) -> Calibration:
     """Calibrate ``sides`` from a calibration recording (filtered as in METHOD §1 first).
 
@@ -303,6 +328,11 @@ def calibrate(
             elbow->wrist) while the arm is held straight.
         max_still_speed: largest elbow and wrist speed (m/s) while the arm is held still:
             displacement over ``SPEED_LAG_S``, ``SPEED_PERCENTILE``-th percentile.
+        shoulder_method: ``"rule"`` (``rules``, the thesis) or ``"sphere"`` (the centre the
+            elbow samples of the shoulder window turn about; ``rules`` and
+            ``min_elbow_travel`` then do not apply).
+        min_arc_deg: sphere method: the elbow's directions from the shoulder must span at
+            least this angle in the shoulder window.
 
     Raises:
         CalibrationError: missing objects, too few samples, poses not performed, arm not
@@ -310,6 +340,11 @@ def calibrate(
             recording, the window, the object and the measured and allowed values.
     """
     src = session.source
+    if shoulder_method not in SHOULDER_METHODS:
+        raise CalibrationError(
+            f"{src}: unknown shoulder method {shoulder_method!r}; allowed: "
+            f"{', '.join(SHOULDER_METHODS)}{did_you_mean(shoulder_method, SHOULDER_METHODS)}"
+        )
     needed = ["body"] + [n for s in sides for n in (elbow_object(s), wrist_object(s))]
     try:
         session.require(needed)
@@ -339,17 +374,31 @@ def calibrate(
                 )
         ms, mt = in_s & ok, in_t & ok
         pe = relative_pose(filtered["body"][ms], filtered[e_name][ms])[:, :3]
-        travel = float(pe[:, 2].max() - pe[:, 2].min())
-        if travel < min_elbow_travel:
-            raise CalibrationError(
-                f"{src}: {side} arm: object {e_name!r} moved {100 * travel:.1f} cm vertically "
-                f"during the shoulder phase; the operator must alternate 'upper limb "
-                f"horizontal, forward' and 'upper limb down' (>= {100 * min_elbow_travel:.0f} cm)"
-            )
-        shoulder = np.array([_statistic(pe[:, i], rule[i]) for i in range(3)])
+        if shoulder_method == "sphere":
+            at = f"{src}: shoulder window [{sw[0]:.2f}, {sw[1]:.2f}] s: {side} arm: {e_name!r}"
+            shoulder = _sphere_shoulder(pe, at, min_arc_deg)
+            found_by = "the fitted shoulder"
+        else:
+            travel = float(pe[:, 2].max() - pe[:, 2].min())
+            if travel < min_elbow_travel:
+                raise CalibrationError(
+                    f"{src}: {side} arm: object {e_name!r} moved {100 * travel:.1f} cm "
+                    f"vertically during the shoulder phase; the operator must alternate 'upper "
+                    f"limb horizontal, forward' and 'upper limb down' "
+                    f"(>= {100 * min_elbow_travel:.0f} cm)"
+                )
+            shoulder = np.array([_statistic(pe[:, i], rule[i]) for i in range(3)])
+            found_by = f"the shoulder rule {rule}"
         p_w = relative_pose(filtered["body"][mt], filtered[w_name][mt])[:, :3]
         p_e = relative_pose(filtered["body"][mt], filtered[e_name][mt])[:, :3]
         where = f"{src}: straight window [{tw[0]:.2f}, {tw[1]:.2f}] s: {side} arm"
+        bend = float(_elbow_angle_deg(shoulder, p_e, p_w).mean())
+        if bend > max_elbow_bend_deg:  # straightness first: a bent arm is the usual mistake
+            raise CalibrationError(
+                f"{where}: elbow {e_name!r} bent {bend:.1f} deg (shoulder->elbow against "
+                f"elbow->{w_name!r}); the arm must be held straight "
+                f"(max {max_elbow_bend_deg} deg), or {found_by} put the shoulder off"
+            )
         for name, p in ((e_name, p_e), (w_name, p_w)):
             speed = _speed(t[mt], p, SPEED_LAG_S)
             if speed > max_still_speed:
@@ -357,19 +406,12 @@ def calibrate(
                     f"{where}: object {name!r} moved at {speed:.3f} m/s; the arm must be held "
                     f"still (max {max_still_speed} m/s)"
                 )
-        bend = float(_elbow_angle_deg(shoulder, p_e, p_w).mean())
-        if bend > max_elbow_bend_deg:
-            raise CalibrationError(
-                f"{where}: elbow {e_name!r} bent {bend:.1f} deg (shoulder->elbow against "
-                f"elbow->{w_name!r}); the arm must be held straight "
-                f"(max {max_elbow_bend_deg} deg), or the shoulder rule {rule} put the shoulder off"
-            )
         q_we = relative_pose(filtered[e_name][mt], filtered[w_name][mt])[:, 3:]
         mis = average_quat(q_we)
         spread = np.degrees((Rotation.from_quat(mis).inv() * Rotation.from_quat(q_we)).magnitude())
         if spread.max() > max_straight_spread_deg:
             raise CalibrationError(
-                f"{src}: {side} arm: object {w_name!r} turned {spread.max():.1f} deg relative "
+                f"{where}: object {w_name!r} turned {spread.max():.1f} deg relative "
                 f"to {e_name!r} while the arm should be held straight and still "
                 f"(max {max_straight_spread_deg} deg)"
             )
@@ -382,3 +424,25 @@ def calibrate(
             )
         arms[side] = ArmCalibration(side, shoulder, mis, length)
     return Calibration(arms, src, rules)
+
+
+def skeleton_calibration(
+    session: MocapSession,
+    sides: Sequence[str] = SIDES,
+    window: Sequence[float] | None = None,
+    arm_length_range: tuple[float, float] = ARM_LENGTH_RANGE,
+) -> Calibration:
+    """The calibration a skeleton recording knows (:func:`hal.mocap.skeleton.skeleton_arms`:
+    the shoulders in the body frame, the bone lengths), no calibration motion needed. The
+    misalignment is the identity: the mapping's ``rotation_deg`` makes the skeleton's rest
+    pose, a straight arm, the project's limb frames for elbow and wrist alike.
+
+    Raises:
+        CalibrationError: a missing ``shoulder_<side>``, elbow or wrist object (named), an
+            empty window, or an arm length outside ``arm_length_range``.
+    """
+    try:
+        arms = skeleton_arms(session, sides, window)
+    except MocapError as err:
+        raise CalibrationError(str(err)) from err
+    return Calibration.from_dict(arms, f"{session.source} (skeleton)", arm_length_range)

@@ -45,7 +45,7 @@ def _motion(seed: int = 3) -> dict[str, np.ndarray]:
 
 def _bvh_text(motion: dict[str, np.ndarray], frame_time: float = FRAME_TIME) -> str:
     lines = ["HIERARCHY"]
-    depth = {None: -1}
+    depth: dict[str | None, int] = {None: -1}
     children = {name: [n for n, p, *_ in SKELETON if p == name] for name, *_ in SKELETON}
 
     def block(name: str, level: int) -> None:
@@ -120,7 +120,11 @@ def _bvh_mapping(tmp_path: Path, extra: str = "", objects: str | None = None) ->
         "  wrist_right: {segment: RightHand}\n"
     )
     path = tmp_path / "skeleton.yaml"
-    path.write_text(f"version: 1\nsource: bvh\nunits: cm\naxes: {Y_UP}\n{extra}objects:\n{objects}")
+    # random joint angles up to 80 deg: the body is not a person's upright one
+    checks = "checks: {max_body_tilt_deg: 180}\n"
+    path.write_text(
+        f"version: 1\nsource: bvh\nunits: cm\naxes: {Y_UP}\n{extra}objects:\n{objects}{checks}"
+    )
     return path
 
 
@@ -149,6 +153,27 @@ def test_bvh_poses_are_the_skeletons_forward_kinematics_in_metres_z_up(
         np.testing.assert_allclose(got[:, :3], 0.01 * p @ A_Y_UP.T, atol=1e-9)
         want = A_Y_UP @ r @ A_Y_UP.T
         np.testing.assert_allclose(Rotation.from_quat(got[:, 3:]).as_matrix(), want, atol=1e-9)
+
+
+def test_an_object_can_turn_with_another_joint_and_a_fixed_rotation(
+    tmp_path: Path, bvh_file: tuple[Path, dict[str, np.ndarray]]
+) -> None:
+    """``orientation`` takes another joint's rotation, ``rotation_deg`` turns the object's
+    frame in it (session axes): R = A R_joint A^T R_fixed; the position stays the segment's."""
+    path, motion = bvh_file
+    objects = (
+        "  elbow_left: {segment: LeftForeArm, orientation: LeftArm, rotation_deg: [10, 90, -5]}\n"
+    )
+    session = read_session(path, _bvh_mapping(tmp_path, objects=objects))
+    p, _ = _truth(motion, "LeftForeArm")
+    _, r = _truth(motion, "LeftArm")
+    fixed = Rotation.from_euler("xyz", [10.0, 90.0, -5.0], degrees=True).as_matrix()
+    got = session.object("elbow_left")
+    np.testing.assert_allclose(got[:, :3], 0.01 * p @ A_Y_UP.T, atol=1e-9)
+    want = A_Y_UP @ r @ A_Y_UP.T @ fixed
+    np.testing.assert_allclose(Rotation.from_quat(got[:, 3:]).as_matrix(), want, atol=1e-9)
+    q = got[:, 3:]
+    assert (np.sum(q[1:] * q[:-1], axis=1) > 0.0).all()  # no sign flips between frames
 
 
 def test_bvh_frame_rate_is_the_files_frame_time(
@@ -219,7 +244,10 @@ def test_bvh_mapping_keys_are_checked_against_the_source(tmp_path: Path) -> None
     ):
         read_mapping(mapping)
     mapping = _bvh_mapping(tmp_path, objects="  body: {segmnt: Spine2}\n")
-    with pytest.raises(MocapError, match=r"unknown key 'segmnt'; allowed: segment; did you mean"):
+    with pytest.raises(
+        MocapError,
+        match=r"unknown key 'segmnt'; allowed: segment, orientation, rotation_deg; did you mean",
+    ):
         read_mapping(mapping)
 
 

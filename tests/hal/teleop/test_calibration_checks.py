@@ -180,7 +180,7 @@ def test_a_too_short_arm_is_refused_naming_the_length_and_range(
     with pytest.raises(
         CalibrationError,
         match=r"operator0-calibration: straight window \[7\.30, 8\.50\] s: left arm: "
-        r"shoulder-to-'wrist_left' length 0\.3\d\d m outside the human range \[0\.45, 0\.85\] m",
+        r"shoulder-to-'wrist_left' length 0\.3\d\d m outside the human range \[0\.4, 0\.85\] m",
     ):
         calibrate(session)
 
