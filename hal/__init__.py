@@ -1,9 +1,9 @@
 """Hardware-abstraction layer: the only way the framework talks to a robot or a tracker.
 
->>> from hal import SimBaxter  # doctest: +SKIP
+>>> from hal import SimBaxter, SimPanda  # doctest: +SKIP
 
-``SimBaxter`` is imported when first used (``import hal`` does not load Pinocchio or the
-robot model); ``__version__`` is the installed package's version.
+The simulated robots are imported when first used (``import hal`` does not load Pinocchio
+or a robot model); ``__version__`` is the installed package's version.
 """
 
 from __future__ import annotations
@@ -20,7 +20,7 @@ from hal.exceptions import (
 )
 
 if TYPE_CHECKING:
-    from hal.sim import SimBaxter
+    from hal.sim import SimBaxter, SimPanda
 
     __version__: str
 
@@ -31,6 +31,7 @@ __all__ = [
     "HalError",
     "MocapError",
     "SimBaxter",
+    "SimPanda",
     "UnknownNameError",
     "__version__",
 ]
@@ -54,6 +55,8 @@ def __getattr__(name: str) -> Any:
         value: Any = _package_version()
     elif name == "SimBaxter":
         from hal.sim import SimBaxter as value
+    elif name == "SimPanda":
+        from hal.sim import SimPanda as value
     else:
         raise AttributeError(f"module 'hal' has no attribute {name!r}")
     globals()[name] = value

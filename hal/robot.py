@@ -207,4 +207,6 @@ class Robot(ABC):
 
 
 #: robot backends by ``robot.type``
-ROBOTS: Registry[type[Robot]] = Registry("robot", builtins=("hal.sim.sim_baxter",))
+ROBOTS: Registry[type[Robot]] = Registry(
+    "robot", builtins=("hal.sim.sim_baxter", "hal.sim.sim_panda")
+)

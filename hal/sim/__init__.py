@@ -1,4 +1,4 @@
-"""The simulated Baxter and its world."""
+"""The simulated robots (one generic class, a description per robot) and their world."""
 
 from hal.sim.sim_arm import SimArm
 from hal.sim.sim_baxter import (
@@ -9,6 +9,9 @@ from hal.sim.sim_baxter import (
     SimBaxterParams,
 )
 from hal.sim.sim_gripper import SimGripper
+from hal.sim.sim_panda import SimPanda, SimPandaParams
+from hal.sim.sim_robot import SimRobot
+from hal.sim.sim_robot_config import SimRobotConfig, SimRobotParams
 from hal.sim.sim_world import SimWorld
 from hal.sim.world_plugin import WORLD_PLUGINS, WorldPlugin
 
@@ -21,6 +24,11 @@ __all__ = [
     "SimBaxterConfig",
     "SimBaxterParams",
     "SimGripper",
+    "SimPanda",
+    "SimPandaParams",
+    "SimRobot",
+    "SimRobotConfig",
+    "SimRobotParams",
     "SimWorld",
     "WorldPlugin",
 ]

@@ -21,7 +21,6 @@ from numpy.typing import NDArray
 
 from hal.exceptions import HalError
 from hal.mesh import MeshError, load_mesh
-from hal.sim.baxter_model import load_collision_model, remove_disabled_pairs
 
 if TYPE_CHECKING:
     from hal.sim.sim_world import SimWorld
@@ -48,7 +47,7 @@ CONTACT_SLACK = 1e-3
 #: the links are 0.06-0.12 m across), so no part of Baxter can pass through an obstacle
 #: between two checked configurations (a held object thinner than this could); a 100 Hz
 #: step of the pour job moves at most 25 mm by the bound (median 1.3 mm, 72 % of the
-#: steps below this), and a step below CLEARANCE takes one check where it is clear.
+#: steps below this), and a step below WIDE_CLEARANCE takes one check where it is clear.
 RESOLUTION = 0.005
 
 #: Clearance (m) that :meth:`CollisionChecker.is_clear` asks for: every checked pair at
@@ -56,12 +55,36 @@ RESOLUTION = 0.005
 #: displacement bound from a clear one is below it is free.
 CLEARANCE = 0.02
 
+#: Clearance (m) of the wide check of :meth:`CollisionChecker.first_collision`: a step whose
+#: displacement bound is between :data:`CLEARANCE` and this (the fast steps of a held
+#: object's transport) takes one check where it is clear, instead of up to
+#: ``WIDE_CLEARANCE / RESOLUTION`` checks. Pairs that only prismatic joints separate (a
+#: gripper's two fingers) keep their own margin in it: they do not move relative to each
+#: other along a segment that leaves those joints where they are, the only segments it
+#: is used for.
+WIDE_CLEARANCE = 0.04
+
 _PRISMATIC = frozenset(
     ("JointModelPX", "JointModelPY", "JointModelPZ", "JointModelPrismaticUnaligned")
 )
 _REVOLUTE = frozenset(
     ("JointModelRX", "JointModelRY", "JointModelRZ", "JointModelRevoluteUnaligned")
 )
+
+
+def _prismatic_only(model: pin.Model, a: int, b: int) -> tuple[int, ...] | None:
+    """The configuration indices of the joints between joints ``a`` and ``b`` of the
+    kinematic tree when every one of them is prismatic, else None."""
+    chains = []
+    for joint in (a, b):
+        chain = [joint]
+        while chain[-1] != 0:
+            chain.append(model.parents[chain[-1]])
+        chains.append(chain)
+    path = set(chains[0]).symmetric_difference(chains[1])
+    if any(model.joints[j].shortname() not in _PRISMATIC for j in path):
+        return None
+    return tuple(sorted(model.joints[j].idx_q for j in path))
 
 
 def shape_radius(shape: coal.CollisionGeometry) -> float:
@@ -155,23 +178,32 @@ class CollisionChecker:
 
     Args:
         model: the robot's Pinocchio model.
+        geometry: the robot's collision geometry with its pairs (every pair but the
+            SRDF's disabled ones: :func:`hal.sim.robot_model.collision_model`); kept.
         objects: the scene's objects (:meth:`set_objects` replaces them).
+        static_joints: joints whose geometry never moves (the world, 0, and joints never
+            commanded, e.g. Baxter's head pan).
     """
 
-    def __init__(self, model: pin.Model, objects: Sequence[CollisionObject] = ()) -> None:
+    def __init__(
+        self,
+        model: pin.Model,
+        geometry: pin.GeometryModel,
+        objects: Sequence[CollisionObject] = (),
+        static_joints: frozenset[int] = frozenset({0}),
+    ) -> None:
         self.model = model
-        robot = load_collision_model(model)
-        robot.addAllCollisionPairs()
-        remove_disabled_pairs(model, robot)
+        robot = geometry
+        self._static_joints = static_joints
         # the robot's own pairs, once: those on one body never move relative to each
-        # other; those among the torso, head and pedestal (joints 0 and head_pan) are
-        # static relative to the arms' concerns (the head pan is never commanded here)
+        # other; those among the static joints' links (Baxter's torso, head and pedestal)
+        # are static relative to the arms' concerns (never commanded)
         self._robot_pairs = [
             (i, j)
             for i, j in _pair_indices(robot)
             if robot.geometryObjects[i].parentJoint != robot.geometryObjects[j].parentJoint
             and not {robot.geometryObjects[i].parentJoint, robot.geometryObjects[j].parentJoint}
-            <= {0, 1}
+            <= static_joints
         ]
         robot.removeAllCollisionPairs()
         self._robot_geom = robot
@@ -200,6 +232,7 @@ class CollisionChecker:
         #: may collide after it)
         self.version = 0
         self._clear_data = model.createData()
+        self._prismatic_paths: dict[tuple[int, int], tuple[int, ...] | None] = {}
         self._object_names: list[str] | None = None
         self._object_shapes: list[object] = []
         self.set_objects(objects)
@@ -231,14 +264,22 @@ class CollisionChecker:
         joints = self._robot_joints + [o.joint for o in objects]
         names = self.names
         slack = slack or {}
-        datas = (self.geom_data, self._broad_geom_data, self._clear_geom_data)
+        datas = (
+            self.geom_data,
+            self._broad_geom_data,
+            self._clear_geom_data,
+            self._wide_geom_data,
+        )
+        wide = self._wide_geom_data.collisionRequests
         for index, i, j in self._object_pairs:  # i < j, j an object
             obj = objects[j - n_robot]
+            margin = 0.0  # against the robot: exact contact
             if i < n_robot:  # against the robot: not what it may touch, not its own body
                 active = not (
                     joints[i] == obj.joint
                     or names[i] in obj.touch
-                    or (obj.joint == 0 and joints[i] == 1)  # a free object, the head: static
+                    # a free object and a static link (Baxter's head): both static
+                    or (obj.joint == 0 and joints[i] in self._static_joints)
                 )
             else:  # two objects: when one of them moves (a free object does not)
                 other = objects[i - n_robot]
@@ -256,6 +297,12 @@ class CollisionChecker:
                 for gd in datas[:2]:
                     gd.collisionRequests[index].security_margin = margin
                 self._clear_geom_data.collisionRequests[index].security_margin = margin + CLEARANCE
+            fixed = self._prismatic_path(joints[i], obj.joint)
+            wide[index].security_margin = margin + (WIDE_CLEARANCE if fixed is None else 0.0)
+            if fixed is not None and active:
+                self._wide_fixed[index] = fixed
+            else:
+                self._wide_fixed.pop(index, None)
             for gd in datas:
                 if gd.activeCollisionPairs[index] != active:
                     if active:
@@ -263,6 +310,8 @@ class CollisionChecker:
                     else:
                         gd.deactivateCollisionPair(index)
 
+        fixed_q = sorted({i for fixed in self._wide_fixed.values() for i in fixed})
+        self._wide_fixed_q = np.array(fixed_q, dtype=int)
         held = [
             (o.joint, float(np.linalg.norm(o.pose[:3, 3])) + shape_radius(o.shape))
             for o in objects
@@ -312,6 +361,33 @@ class CollisionChecker:
         for request in self._clear_geom_data.collisionRequests:
             request.security_margin = CLEARANCE
         self._clear_broad = BROAD_PHASE(model, geom, self._clear_geom_data)
+        # the wide check (first_collision): margins grown by WIDE_CLEARANCE but for the
+        # pairs only prismatic joints separate, which keep theirs (set_objects: the
+        # objects' pairs); their joints' indices by pair index
+        self._wide_geom_data = pin.GeometryData(geom)
+        self._wide_fixed: dict[int, tuple[int, ...]] = {}
+        for index, pair in enumerate(geom.collisionPairs):
+            if pair.second >= n_robot:
+                continue
+            fixed = self._prismatic_path(
+                geom.geometryObjects[pair.first].parentJoint,
+                geom.geometryObjects[pair.second].parentJoint,
+            )
+            if fixed is None:
+                self._wide_geom_data.collisionRequests[index].security_margin = WIDE_CLEARANCE
+            else:
+                self._wide_fixed[index] = fixed
+        self._wide_broad = BROAD_PHASE(model, geom, self._wide_geom_data)
+        self._wide_data = model.createData()
+
+    def _prismatic_path(self, a: int, b: int) -> tuple[int, ...] | None:
+        """:func:`_prismatic_only` of joints ``a`` and ``b``, computed once."""
+        key = (a, b) if a <= b else (b, a)
+        try:
+            return self._prismatic_paths[key]
+        except KeyError:
+            path = self._prismatic_paths[key] = _prismatic_only(self.model, a, b)
+            return path
 
     def geometry_names_on(self, joints: set[int]) -> frozenset[str]:
         """Names of the robot geometries fixed to any of ``joints``."""
@@ -357,7 +433,9 @@ class CollisionChecker:
         The segment is cut into ``k = ceil(bound / RESOLUTION)`` equal steps and the
         configuration at the end of each is checked, ``q1`` last; when ``k > 1`` and
         ``bound < CLEARANCE``, first ``q1`` with the clearance (:meth:`is_clear`): if it
-        is clear, the whole segment is free (one check instead of ``k``).
+        is clear, the whole segment is free (one check instead of ``k``); the same with
+        :data:`WIDE_CLEARANCE` when ``CLEARANCE <= bound < WIDE_CLEARANCE`` and the
+        segment leaves the joints of the pairs it exempts where they are.
 
         Guaranteed: between two checked configurations no point of the robot or of a held
         object moves more than :data:`RESOLUTION` relative to any other, so a collision on
@@ -370,7 +448,10 @@ class CollisionChecker:
         k = math.ceil(bound / RESOLUTION)
         if k <= 1:
             return q1 if self.in_collision(q1) else None
-        if bound < CLEARANCE and self.is_clear(q1):
+        if bound < CLEARANCE:
+            if self.is_clear(q1):
+                return None
+        elif bound < WIDE_CLEARANCE and self._is_wide_clear(q0, q1):
             return None
         step = np.subtract(q1, q0) * (1.0 / k)
         for i in range(1, k + 1):
@@ -378,6 +459,16 @@ class CollisionChecker:
             if self.in_collision(q):
                 return q
         return None
+
+    def _is_wide_clear(self, q0: FloatArray, q1: FloatArray) -> bool:
+        """Whether the segment from ``q0`` to ``q1`` (displacement bound below
+        :data:`WIDE_CLEARANCE`) is free by the wide check at ``q1``: every pair that much
+        farther apart than it must be, but those only prismatic joints separate, which
+        must be free, and whose joints the segment does not move (else False)."""
+        fixed = self._wide_fixed_q
+        if fixed.size and np.not_equal(q0[fixed], q1[fixed]).any():
+            return False
+        return not pin.computeCollisions(self.model, self._wide_data, self._wide_broad, q1, True)
 
     def in_collision_pairwise(self, q: FloatArray) -> bool:
         """:meth:`in_collision` by testing every pair in turn (no broad phase)."""

@@ -15,11 +15,11 @@ import pinocchio as pin
 from hal.robot import LinkTree
 
 
-@lru_cache(maxsize=4)
-def frame_names(model: pin.Model) -> tuple[str, ...]:
-    """The frames goals may name: each gripper and every link."""
+@lru_cache(maxsize=8)
+def frame_names(model: pin.Model, grippers: tuple[str, ...]) -> tuple[str, ...]:
+    """The frames goals may name: each of the ``grippers`` frames and every link."""
     links = [f.name for f in model.frames if f.type == pin.FrameType.BODY]
-    return tuple(sorted({"left_gripper", "right_gripper", *links}))
+    return tuple(sorted({*grippers, *links}))
 
 
 @lru_cache(maxsize=4)

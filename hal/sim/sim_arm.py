@@ -1,9 +1,9 @@
-"""One arm of the simulated Baxter: a view on the robot's joint vector."""
+"""One arm of a simulated robot: a view on the robot's joint vector."""
 
 from __future__ import annotations
 
 import math
-from collections.abc import Mapping
+from collections.abc import Mapping, Sequence, Set
 from typing import TYPE_CHECKING
 
 import numpy as np
@@ -17,28 +17,43 @@ from hal.arm import (
     JointState,
     describe,
     real_number,
-    side_joint_names,
 )
 from hal.events import Event, EventKind
 from hal.exceptions import CommandError, HalError
 
 if TYPE_CHECKING:
-    from hal.sim.sim_baxter import SimBaxter
+    from hal.sim.sim_robot import SimRobot
 
 _LWA = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
 
 
 class SimArm(Arm):
-    """An arm of :class:`~hal.sim.sim_baxter.SimBaxter`.
+    """An arm of a :class:`~hal.sim.sim_robot.SimRobot`.
 
-    Commands are stored here and applied by the robot's :meth:`~SimBaxter.step`, which
-    processes them like Baxter's motor controller (see there).
+    Commands are stored here and applied by the robot's :meth:`~SimRobot.step`, which
+    processes them like the robot's motor controller (see there).
+
+    Args:
+        robot: the robot it belongs to.
+        side: the arm's name.
+        joints: its 7 joints, base to tip (joints of the robot's model).
+        modes: the control modes it accepts (a command of another is refused).
+        position_speed: the position mode's speed, a fraction of the velocity limits.
     """
 
-    def __init__(self, robot: SimBaxter, side: str) -> None:
+    def __init__(
+        self,
+        robot: SimRobot,
+        side: str,
+        joints: Sequence[str],
+        modes: Set[ControlMode] = frozenset(ControlMode),
+        position_speed: float = 0.3,
+    ) -> None:
         self._robot = robot
         self.name = side
-        self.joint_names = side_joint_names(side)
+        self.joint_names = tuple(joints)
+        self.modes = frozenset(modes)
+        self._velocity_mode = ControlMode.VELOCITY in self.modes
         model = robot.model
         joint_ids = [model.getJointId(j) for j in self.joint_names]
         self.idx_q = np.array([model.joints[j].idx_q for j in joint_ids])
@@ -59,20 +74,16 @@ class SimArm(Arm):
         self._vmax.flags.writeable = False
         self.default_frame = f"{side}_gripper"
         arm_joints = set(joint_ids)
-        self._frames = tuple(
-            f.name
-            for f in model.frames
-            if f.parentJoint in arm_joints and not f.name.startswith(("l_gripper", "r_gripper"))
-        )
+        self._frames = tuple(f.name for f in model.frames if f.parentJoint in arm_joints)
         self._frame_ids = {name: model.getFrameId(name) for name in self._frames}
         self.default_frame_id = self._frame_ids[self.default_frame]
-        # command state (applied by SimBaxter.step)
+        # command state (applied by SimRobot.step)
         self._mode = ControlMode.POSITION
         self.target = np.array(robot.q[self.idx_q], dtype=float)
         self.velocity_command = np.zeros(7)
         self.velocity_stamp = -np.inf
         self.timed_out = False
-        self.position_speed = 0.3
+        self.position_speed = position_speed
         self.dq = np.zeros(7)
         self.dq.flags.writeable = False  # shared with the robot's snapshots
 
@@ -129,6 +140,7 @@ class SimArm(Arm):
                     f"{self.name} arm: raw (the position mode) must be True or False, "
                     f"got {describe(raw)}"
                 )
+            self._check_mode(ControlMode.RAW_POSITION if raw else ControlMode.POSITION)
         except CommandError as err:
             self.reject(err)
             raise
@@ -149,6 +161,10 @@ class SimArm(Arm):
         self._mode = ControlMode.RAW_POSITION if raw else ControlMode.POSITION
 
     def set_joint_velocities(self, dq: ArrayLike | Mapping[str, float]) -> None:
+        if not self._velocity_mode:
+            err = self._mode_error(ControlMode.VELOCITY)
+            self.reject(err)
+            raise err
         if (
             type(dq) is np.ndarray
             and dq.shape == (7,)
@@ -167,6 +183,16 @@ class SimArm(Arm):
         self.velocity_stamp = self._robot.time
         self.timed_out = False
         self._mode = ControlMode.VELOCITY
+
+    def _mode_error(self, mode: ControlMode) -> CommandError:
+        allowed = ", ".join(m.value for m in ControlMode if m in self.modes)
+        return CommandError(
+            f"{self.name} arm: the {mode.value} control mode is not available (allowed: {allowed})"
+        )
+
+    def _check_mode(self, mode: ControlMode) -> None:
+        if mode not in self.modes:
+            raise self._mode_error(mode)
 
     def set_position_speed(self, ratio: float) -> None:
         value = real_number(ratio)

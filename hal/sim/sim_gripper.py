@@ -1,4 +1,4 @@
-"""Baxter's electric parallel gripper, simulated kinematically."""
+"""A parallel gripper, simulated kinematically."""
 
 from __future__ import annotations
 
@@ -8,7 +8,7 @@ from hal.events import Event, EventKind
 from hal.gripper import Gripper
 
 if TYPE_CHECKING:
-    from hal.sim.sim_baxter import SimBaxter
+    from hal.sim.sim_robot import SimRobot
 
 
 class SimGripper(Gripper):
@@ -20,14 +20,17 @@ class SimGripper(Gripper):
 
     Args:
         robot: the robot it belongs to.
-        side: "left" or "right".
-        max_width: finger distance fully open, in m (Baxter's wide finger slots).
-        speed: finger-distance rate in m/s (a full stroke takes about a second).
+        side: the name of the arm it is on.
+        max_width: finger distance fully open, in m (the robot description's; 0.09 m:
+            Baxter's wide finger slots).
+        speed: finger-distance rate in m/s (0.09 m/s: Baxter's full stroke in about a
+            second).
+        radial_tolerance: how far off the gripper frame's origin an object is grasped, m.
     """
 
     def __init__(
         self,
-        robot: SimBaxter,
+        robot: SimRobot,
         side: str,
         max_width: float = 0.09,
         speed: float = 0.09,

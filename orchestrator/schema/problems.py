@@ -257,7 +257,9 @@ def _describe(
             )
         tag, tags = str(ctx.get("tag", "")), _values(str(ctx.get("expected_tags", "")))
         allowed = f"(allowed: {', '.join(tags)}){did_you_mean(tag, tags)}"
-        return here, f"unknown {name} {shown(tag)} {allowed}"
+        # robot.type chooses the robot: "unknown robot 'x'" says what was not found
+        label = "robot" if name == "type" and tuple(where[-1:]) == ("robot",) else name
+        return here, f"unknown {label} {shown(tag)} {allowed}"
     message = first["msg"]
     if kind == "value_error":  # a model's own check: its message says what is wrong
         message = message.removeprefix("Value error, ")

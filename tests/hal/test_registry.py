@@ -69,3 +69,13 @@ def test_an_unknown_name_lists_the_registered_ones_and_suggests_one(
         match=r"unknown check 'placd'; valid checks: placed, upright; did you mean 'placed'\?",
     ):
         registry.get("placd")
+
+
+def test_the_framework_registers_each_simulated_robot_under_its_own_type() -> None:
+    from hal.robot import ROBOTS
+    from hal.sim import SimBaxter, SimPanda
+
+    assert ROBOTS.get("sim_baxter") is SimBaxter and ROBOTS.get("sim_panda") is SimPanda
+    assert SimBaxter.description.name == "baxter" and SimPanda.description.name == "panda"
+    with pytest.raises(RegistryError, match=r"robot 'sim_panda' is registered twice"):
+        ROBOTS.register("sim_panda")(SimBaxter)

@@ -146,8 +146,9 @@ def test_without_the_package_its_plugins_are_unknown(tmp_path: Path) -> None:
         cwd=REPO,
     )
     assert proc.returncode == 2 and "Traceback" not in proc.stderr
-    assert "lab.yaml:3: field robot.type: unknown robot 'lab_baxter' (allowed: sim_baxter)" in (
-        proc.stderr
+    assert (
+        "lab.yaml:3: field robot.type: unknown robot 'lab_baxter' (allowed: sim_baxter, sim_panda)"
+        in proc.stderr
     )
     assert "unknown check 'dry' (allowed: holding, placed, poured, released, spilled, " in (
         proc.stderr
