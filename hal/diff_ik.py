@@ -107,7 +107,8 @@ class DifferentialIK:
             sigma_min = math.sqrt(max(float(np.linalg.eigvalsh(A)[0]), 0.0))
             if sigma_min < thr:
                 lam2 = (1.0 - (sigma_min / thr) ** 2) * self.max_damping**2
-        A.flat[::7] += lam2 + 1e-10
+        diagonal = A.reshape(36)[::7]  # a view (A is contiguous): no flat iterator's copy
+        diagonal += lam2 + 1e-10
         qdot = JW.T @ _solve(A, twist)
         # hard limits: speed, then position within one period
         speed = np.abs(qdot)

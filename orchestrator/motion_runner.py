@@ -153,7 +153,8 @@ class MotionRunner:
 
     def observe(self) -> None:
         """After the robot stepped: the gripper's speed and distance to the goal."""
-        x, y, z = self.resolver.gripper_pose7(self.arm_name)[:3]
+        T = self.resolver.snapshot.arms[self.arm_name].gripper_pose
+        x, y, z = float(T[0, 3]), float(T[1, 3]), float(T[2, 3])  # no quaternion needed
         lx, ly, lz = self._last_pos
         self.speed = math.sqrt((x - lx) ** 2 + (y - ly) ** 2 + (z - lz) ** 2) / self._dt
         self._last_pos = (x, y, z)

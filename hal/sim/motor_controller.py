@@ -84,7 +84,7 @@ class MotorController:
         events: EventBus,
         velocity_timeout: float,
         collisions: CollisionChecker | None,
-        collision_every: int = 1,
+        collision_every: int = 10,
     ) -> None:
         if collision_every < 1:
             raise HalError(f"collision_every must be at least 1, got {collision_every}")
@@ -105,6 +105,7 @@ class MotorController:
         self._zeros7 = np.zeros(7)
         self._zeros7.flags.writeable = False
         self._dq = np.zeros(nq)
+        self._still: set[str] = set()  # arms whose rows of _dq are zero
         self._lower = np.full(nq, -np.inf)
         self._upper = np.full(nq, np.inf)
         for arm in arms:
@@ -123,9 +124,16 @@ class MotorController:
     # -- one step ------------------------------------------------------------------------
     def next_configuration(self, q: FloatArray, dt: float, now: float) -> FloatArray:
         """The configuration after ``dt`` s from ``q`` (nq,), all safety rules applied."""
-        dq = self._dq
+        dq, zeros, still = self._dq, self._zeros7, self._still
         for arm in self.arms:
-            dq[arm.sl] = self._arm_velocity(arm, q, dt, now)
+            velocity = self._arm_velocity(arm, q, dt, now)
+            if velocity is zeros:  # holding still (or timed out): the rows may be 0 already
+                if arm.name in still:
+                    continue
+                still.add(arm.name)
+            else:
+                still.discard(arm.name)
+            dq[arm.sl] = velocity
         q_next = q + dq * dt
         q_new = np.minimum(np.maximum(q_next, self._lower), self._upper)
         if self._limit_active or q_new.tolist() != q_next.tolist():

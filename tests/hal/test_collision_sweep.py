@@ -19,6 +19,7 @@ from hal.sim import SimBaxter, SimBaxterConfig
 from hal.sim.collision_checker import (
     CLEARANCE,
     RESOLUTION,
+    WIDE_CLEARANCE,
     CollisionChecker,
     CollisionObject,
     shape_radius,
@@ -254,6 +255,81 @@ def test_a_configuration_within_the_clearance_of_a_clear_one_is_free(
     assert not checker.colliding_pairs(near)
 
 
+def _step_of_bound(
+    checker: CollisionChecker, q: np.ndarray, direction: np.ndarray, bound: float
+) -> np.ndarray:
+    """``q`` moved along ``direction`` by a step of displacement bound ``bound`` (m)."""
+    return q + direction * (bound / checker.displacement_bound(q, q + direction))
+
+
+@settings(max_examples=60, deadline=None)
+@given(seed=st.integers(0, 2**32 - 1), fraction=st.floats(0.0, 0.999))
+def test_a_step_between_the_clearances_is_free_all_along_when_found_free(
+    seed: int, fraction: float
+) -> None:
+    """Steps whose bound lies between CLEARANCE and WIDE_CLEARANCE (the wide check's
+    range), from free configurations near the start of the pour world, in a random
+    direction or (even seeds) toward a colliding configuration from just before it: found
+    free, every configuration along them is free; one that collides on the way is found."""
+    robot = _robot(pour=True)
+    checker = robot.collisions
+    assert checker is not None
+    rng = np.random.default_rng(seed)
+    arms = [robot.sim_arm(side) for side in ("left", "right")]
+
+    def draw(spread: float, colliding: bool) -> np.ndarray:
+        while True:
+            q = robot.q.copy()
+            for arm in arms:
+                q[arm.sl] = np.clip(q[arm.sl] + rng.normal(0.0, spread, 7), arm.lower, arm.upper)
+            if bool(checker.colliding_pairs(q)) == colliding:
+                return q
+
+    q = draw(0.3, colliding=False)
+    if seed % 2:
+        direction = np.zeros_like(q)
+        for arm in arms:
+            direction[arm.sl] = rng.normal(size=7)
+    else:  # bisect to the last free configuration on the way to a colliding one
+        into = draw(1.0, colliding=True)
+        for _ in range(30):
+            mid = (q + into) / 2
+            if checker.colliding_pairs(mid):
+                into = mid
+            else:
+                q = mid
+        direction = into - q
+    bound = CLEARANCE + fraction * (WIDE_CLEARANCE - CLEARANCE)
+    end = _step_of_bound(checker, q, direction, bound)
+    along = [q + (end - q) * t for t in np.linspace(0.0, 1.0, 41)[1:]]
+    collides = any(checker.colliding_pairs(p) for p in along)
+    hit = checker.first_collision(q, end, checker.displacement_bound(q, end))
+    if hit is None:
+        assert not collides
+    else:
+        assert checker.colliding_pairs(hit)
+
+
+def test_a_free_step_between_the_clearances_costs_one_check_unless_the_fingers_move() -> None:
+    robot = SimBaxter()  # no objects: far from everything
+    checker = robot.collisions
+    assert checker is not None
+    counter = _Counting(checker)
+    q = robot.q.copy()
+    direction = np.zeros_like(q)
+    direction[robot.sim_arm("right").sl.start + 3] = 1.0  # the right elbow
+    end = _step_of_bound(checker, q, direction, 0.5 * (CLEARANCE + WIDE_CLEARANCE))
+    assert checker.first_collision(q, end, checker.displacement_bound(q, end)) is None
+    assert counter.checks == 1
+    counter.checks = 0
+    end[8] += 0.001  # a finger too: the fingers' pairs are no longer fixed along the step
+    bound = checker.displacement_bound(q, end)
+    assert bound < WIDE_CLEARANCE
+    assert checker.first_collision(q, end, bound) is None
+    # the wide check declines (counted once), then the subdivision's checks
+    assert counter.checks == 1 + int(np.ceil(bound / RESOLUTION))
+
+
 def test_a_held_object_counts_in_the_reach_of_its_arm() -> None:
     robot = SimBaxter(scene=pour_world().draw(None))  # the glass in the left gripper
     checker = robot.collisions
@@ -302,12 +378,12 @@ class _Counting:
 
     def __init__(self, checker: CollisionChecker) -> None:
         self.checks = 0
-        for name in ("in_collision", "is_clear"):
+        for name in ("in_collision", "is_clear", "_is_wide_clear"):
             method = getattr(checker, name)
 
-            def counted(q, method=method):
+            def counted(*q, method=method):
                 self.checks += 1
-                return method(q)
+                return method(*q)
 
             setattr(checker, name, counted)
 
@@ -330,7 +406,9 @@ def test_collision_every_skips_checks_far_from_everything_and_none_near_an_obsta
 
 
 def test_a_step_of_the_normal_case_costs_one_check() -> None:
-    robot = SimBaxter(scene=pour_world().draw(None))
+    """With every step checked (``collision_every=1``; the default 10 skips some of them
+    where a clearance proves them free)."""
+    robot = SimBaxter(SimBaxterConfig(collision_every=1), scene=pour_world().draw(None))
     assert robot.collisions is not None
     counter = _Counting(robot.collisions)
     left, right = robot.arm("left"), robot.arm("right")

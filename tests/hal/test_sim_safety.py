@@ -53,6 +53,35 @@ def test_no_command_sequence_drives_a_joint_past_its_limits(commands) -> None:
                 assert np.all(np.abs(state.dq) <= a.velocity_limit * (1 + 1e-9))
 
 
+@pytest.mark.parametrize("how", ["stop", "timeout"])
+def test_an_arm_that_stops_holds_still_while_the_other_keeps_moving(how: str) -> None:
+    robot = SimBaxter(SimBaxterConfig(check_collisions=False))
+    left, right = robot.arm("left"), robot.arm("right")
+    for _ in range(5):  # both move
+        left.set_joint_velocities(np.full(7, 0.1))
+        right.set_joint_velocities(np.full(7, -0.1))
+        robot.step()
+    if how == "stop":
+        left.stop()
+    held = left.positions()
+    for _ in range(40):  # the left arm's command stops (or times out): it holds
+        right.set_joint_velocities(np.full(7, -0.1))
+        robot.step()
+    after = left.positions()
+    if how == "timeout":  # moving until its command was older than the timeout
+        assert not np.array_equal(after, held)
+        held = after
+        for _ in range(5):
+            right.set_joint_velocities(np.full(7, -0.1))
+            robot.step()
+        after = left.positions()
+    assert np.array_equal(after, held)
+    assert np.array_equal(robot.snapshot().arms["left"].dq, np.zeros(7))
+    left.set_joint_velocities(np.full(7, 0.1))  # and moves again when told
+    robot.step()
+    assert np.allclose(left.positions() - held, 0.1 / robot.rate_hz)
+
+
 def test_joint_limit_reached_under_velocity_is_reported_once_per_second() -> None:
     robot = SimBaxter(SimBaxterConfig(check_collisions=False))
     events = collect(robot)
