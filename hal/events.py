@@ -28,6 +28,7 @@ class EventKind(str, Enum):
     GRIPPER = "gripper"
     GRASP = "grasp"
     RELEASE = "release"
+    DISTURBANCE = "disturbance"
 
 
 @dataclass(frozen=True)

@@ -41,11 +41,17 @@ class MotionView(Protocol):
     Attributes:
         tracked: the 7 numbers of the pose7 of the skill's reference the gripper must
             follow now (None: no skill, or the motion is not moving);
-        goal: (4, 4) the motion's goal pose.
+        goal: (4, 4) the motion's goal pose;
+        tube_m: the spread (m) of the skill's demonstrations about their mean shape at
+            the reference's phase now (:attr:`skills.contract.SkillContract.tube`; None:
+            no skill, not moving, or not known).
     """
 
     @property
     def tracked(self) -> Sequence[float] | None: ...
+
+    @property
+    def tube_m(self) -> float | None: ...
 
     @property
     def goal(self) -> FloatArray: ...

@@ -77,6 +77,15 @@ class MotionRunner:
         self.goal7 = to_pose7(pose)  # for the skill and the log
         self._goal_p = tuple(self.goal7[:3].tolist())
 
+    @property
+    def tube_m(self) -> float | None:
+        """The demonstrated tube's spread (m) at the reference's phase now (None: no
+        skill, not moving, or a skill without a tube)."""
+        runner, ref = self.runner, self.reference
+        if runner is None or ref is None or self.tracked is None or runner.contract is None:
+            return None
+        return runner.contract.tube_at(ref.phase)
+
     def start(self) -> None:
         """Start the skill at the gripper's pose now."""
         if self.runner is not None:

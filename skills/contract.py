@@ -28,6 +28,11 @@ from skills.exceptions import SkillError
 
 FloatArray = NDArray[np.float64]
 
+#: phases at which the demonstrated tube is tabulated (0, 0.01, ..., 1)
+TUBE_PHASES = 101
+#: rows of each demonstration the tube's mixture is fitted on (evenly spaced in time)
+TUBE_ROWS = 100
+
 #: the smallest spread counted along any axis (m): 3 cm, the size of a grasp's offsets (a
 #: task grasping 3 cm above where the demonstrations did asks nothing new of the skill);
 #: demonstrations that all start on one table do not vary in height at all
@@ -70,11 +75,23 @@ class SkillContract:
         starts: (n, 3) the demonstrations' start positions, m.
         goals: (n, 3) their goal (last) positions, m.
         durations: (n,) their durations, s.
+        tube: (:data:`TUBE_PHASES`,) the demonstrated tube: at phase ``i / 100``, the
+            spread (m, one standard deviation along the widest direction) of the
+            demonstrations about their mean shape, from a GMR's conditional covariance
+            (:func:`demonstrated_tube`); None: not known (an older model).
     """
 
     starts: FloatArray
     goals: FloatArray
     durations: FloatArray
+    tube: FloatArray | None = None
+
+    def tube_at(self, phase: float) -> float | None:
+        """The tube's spread at ``phase`` in [0, 1] (m; None: no tube)."""
+        if self.tube is None:
+            return None
+        i = min(max(round(phase * (TUBE_PHASES - 1)), 0), TUBE_PHASES - 1)
+        return float(self.tube[i])
 
     @classmethod
     def from_demonstrations(
@@ -103,15 +120,19 @@ class SkillContract:
             starts.append(y[0, :3])
             goals.append(y[-1, :3])
             durations.append(float(t[-1] - t[0]))
-        return cls(np.array(starts), np.array(goals), np.array(durations))
+        tube = demonstrated_tube(times, positions)
+        return cls(np.array(starts), np.array(goals), np.array(durations), tube)
 
     def to_dict(self) -> dict[str, Any]:
         """JSON-able (for a model's metadata and the log)."""
-        return {
+        out = {
             "starts": np.round(self.starts, 9).tolist(),
             "goals": np.round(self.goals, 9).tolist(),
             "durations": np.round(self.durations, 9).tolist(),
         }
+        if self.tube is not None:
+            out["tube"] = np.round(self.tube, 9).tolist()
+        return out
 
     @classmethod
     def from_dict(cls, data: Mapping[str, Any]) -> SkillContract:
@@ -124,6 +145,11 @@ class SkillContract:
             starts = np.asarray(data["starts"], dtype=float).reshape(-1, 3)
             goals = np.asarray(data["goals"], dtype=float).reshape(-1, 3)
             durations = np.asarray(data["durations"], dtype=float).reshape(-1)
+            tube = None
+            if data.get("tube") is not None:
+                tube = np.asarray(data["tube"], dtype=float).reshape(-1)
+                if tube.shape != (TUBE_PHASES,) or not np.isfinite(tube).all():
+                    raise ValueError(f"tube of {TUBE_PHASES} finite spreads, got {tube.shape}")
         except (KeyError, TypeError, ValueError) as err:
             raise SkillError(f"expected a contract with starts, goals, durations: {err}") from err
         if not len(starts) == len(goals) == len(durations) or len(starts) == 0:
@@ -131,7 +157,7 @@ class SkillContract:
                 f"expected as many starts, goals and durations (at least one), got "
                 f"{len(starts)}, {len(goals)}, {len(durations)}"
             )
-        return cls(starts, goals, durations)
+        return cls(starts, goals, durations, tube)
 
     def distance(
         self, start: FloatArray, goal: FloatArray, duration: float | None = None
@@ -148,6 +174,42 @@ class SkillContract:
             _spreads(self.goals, np.asarray(goal, dtype=float)[:3]),
             d,
         )
+
+
+def demonstrated_tube(
+    times: Sequence[FloatArray], positions: Sequence[FloatArray], random_state: int = 0
+) -> FloatArray:
+    """The demonstrated tube: (:data:`TUBE_PHASES`,) spreads in m, one per phase.
+
+    Each demonstration's shape is its position minus the straight line from its start to
+    its goal, over its phase ``(t - t0) / T`` (so demonstrations that go from different
+    starts to different goals are compared by their shape, as the skill reproduces it
+    between a new start and goal). A GMM by EM on rows ``[phase, shape]`` and its GMR give
+    the conditional covariance of the shape at each phase; the spread is the square root
+    of its largest eigenvalue.
+    """
+    from skills.gmm import fit_gmm
+    from skills.gmr import GMR
+
+    rows = []
+    for t, y in zip(times, positions):
+        t = np.asarray(t, dtype=float)
+        y = np.asarray(y, dtype=float)[:, :3]
+        span = float(t[-1] - t[0])
+        if len(t) < 2 or span <= 0:
+            continue
+        pick = np.unique(np.linspace(0, len(t) - 1, min(TUBE_ROWS, len(t))).round().astype(int))
+        s = (t[pick] - t[0]) / span
+        line = y[0] + s[:, None] * (y[-1] - y[0])
+        rows.append(np.column_stack([s, y[pick] - line]))
+    phases = np.linspace(0.0, 1.0, TUBE_PHASES)
+    if len(rows) < 2:  # one demonstration: no spread to learn
+        return np.zeros(TUBE_PHASES)
+    X = np.vstack(rows)
+    k = int(min(5, max(1, len(X) // 40)))
+    _, cov = GMR(fit_gmm(X, k, random_state=random_state)).predict_with_covariance(phases)
+    widest = np.linalg.eigvalsh(cov)[:, -1]
+    return np.sqrt(np.maximum(widest, 0.0))
 
 
 def _spreads(points: FloatArray, x: FloatArray) -> float:

@@ -120,13 +120,22 @@ class MotorController:
         self._limit_active = False
         self._collision_active = False
         self._neg_vmax = {arm.name: -arm.velocity_limit for arm in arms}
+        #: external pushes: arm -> (joint velocity (7,) rad/s, until robot time s)
+        self.pushes: dict[str, tuple[FloatArray, float]] = {}
 
     # -- one step ------------------------------------------------------------------------
     def next_configuration(self, q: FloatArray, dt: float, now: float) -> FloatArray:
         """The configuration after ``dt`` s from ``q`` (nq,), all safety rules applied."""
         dq, zeros, still = self._dq, self._zeros7, self._still
+        pushes = self.pushes
         for arm in self.arms:
             velocity = self._arm_velocity(arm, q, dt, now)
+            if pushes and arm.name in pushes:  # an outside hand moves the arm as well
+                push, until = pushes[arm.name]
+                if now < until - 1e-9:
+                    velocity = velocity + push
+                else:
+                    del pushes[arm.name]
             if velocity is zeros:  # holding still (or timed out): the rows may be 0 already
                 if arm.name in still:
                     continue

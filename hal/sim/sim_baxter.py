@@ -15,7 +15,7 @@ from hal.robot import ROBOTS
 from hal.scene import ResolvedScene
 from hal.sim.robot_description import SimRobotDescription, builtin_description
 from hal.sim.sim_robot import SimRobot
-from hal.sim.sim_robot_config import SimRobotConfig, params_model
+from hal.sim.sim_robot_config import Disturbance, SimRobotConfig, params_model
 
 #: Baxter's description (hal/sim/robots/baxter.yaml)
 BAXTER: SimRobotDescription = builtin_description("baxter")
@@ -43,6 +43,8 @@ class SimBaxterConfig:
             while a clearance certificate proves them free (far from everything; see
             :mod:`hal.sim.motor_controller`); a step never ends in collision either way.
         q_left, q_right: initial joint positions in rad.
+        disturbances: pushes of the arms at given times
+            (:class:`~hal.sim.sim_robot_config.Disturbance`).
     """
 
     rate_hz: float = 100.0
@@ -51,6 +53,7 @@ class SimBaxterConfig:
     collision_every: int = 10
     q_left: Sequence[float] = LEFT_START
     q_right: Sequence[float] = RIGHT_START
+    disturbances: Sequence[Disturbance] = ()
 
     def robot_config(self) -> SimRobotConfig:
         """The same settings as a :class:`~hal.sim.sim_robot.SimRobotConfig`."""
@@ -60,6 +63,7 @@ class SimBaxterConfig:
             check_collisions=self.check_collisions,
             collision_every=self.collision_every,
             initial={"left": self.q_left, "right": self.q_right},
+            disturbances=tuple(self.disturbances),
         )
 
 

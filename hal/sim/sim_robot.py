@@ -21,7 +21,7 @@ from numpy.typing import ArrayLike
 
 from hal.arm import Arm, FloatArray
 from hal.diff_ik import solve_ik
-from hal.events import Event, EventBus
+from hal.events import Event, EventBus, EventKind
 from hal.exceptions import CommandError, HalError, UnknownNameError
 from hal.gripper import Gripper
 from hal.robot import LinkTree, Robot, RobotDescription, RobotModelFiles, RobotParams
@@ -82,16 +82,23 @@ class SimRobot(Robot):
         check = desc.collision.check if c.check_collisions is None else c.check_collisions
         #: the settings, the description's defaults filled in
         self.config = c = SimRobotConfig(
-            c.rate_hz, timeout, check, c.collision_every, MappingProxyType(dict(c.initial))
+            c.rate_hz,
+            timeout,
+            check,
+            c.collision_every,
+            MappingProxyType(dict(c.initial)),
+            tuple(c.disturbances),
         )
         if not c.rate_hz > 0:
             raise HalError(f"rate_hz must be positive, got {c.rate_hz}")
         every = c.collision_every
         if isinstance(every, bool) or not isinstance(every, (int, np.integer)) or every < 1:
             raise HalError(f"collision_every must be an integer of at least 1, got {every!r}")
-        unknown = set(c.initial) - set(desc.arms)
+        unknown = (set(c.initial) | {d.arm for d in c.disturbances}) - set(desc.arms)
         if unknown:
             raise UnknownNameError("arm", sorted(unknown)[0], desc.arms)
+        #: the pushes still to come, in time order
+        self._scheduled = sorted(c.disturbances, key=lambda d: d.at_s)
         self.model = robot_model.load_model(desc)
         self.data = self.model.createData()
         self.scratch_data = self.model.createData()
@@ -210,6 +217,7 @@ class SimRobot(Robot):
             check_collisions=p.check_collisions,
             collision_every=p.collision_every,
             initial=dict(p.initial),
+            disturbances=tuple(p.disturbances),
         )
         robot = cls(config, scene)
         for name, (gripper, shift) in scene.held.items():
@@ -403,6 +411,41 @@ class SimRobot(Robot):
         return self._snapshot
 
     # -- simulation-only helpers -------------------------------------------------------
+    def push(self, side: str, displacement: ArrayLike, duration_s: float) -> None:
+        """An outside hand moves arm ``side``'s gripper by ``displacement`` (3,) m (base
+        frame) over ``duration_s`` s, on top of its commands (simulation only: a
+        disturbance for tests and monitors). The push is the joint velocity that moves the
+        gripper so at the configuration now (least squares, no faster than the arm's
+        joints can go); joint limits and collisions apply as to any motion. Logged as a
+        ``disturbance`` event.
+
+        Raises:
+            UnknownNameError: no arm ``side``. CommandError: not a (3,) finite displacement
+                or a duration that is not positive.
+        """
+        arm = self.sim_arm(side)
+        d = np.asarray(displacement, dtype=float)
+        if d.shape != (3,) or not np.isfinite(d).all() or not duration_s > 0:
+            raise CommandError(
+                f"push: expected a displacement of 3 finite numbers (m) and a positive "
+                f"duration, got {d.tolist()} over {duration_s!r} s"
+            )
+        J = arm.jacobian()[:3]
+        dq = np.linalg.pinv(J) @ (d / float(duration_s))
+        fastest = float(np.max(np.abs(dq) / arm.velocity_limit))
+        if fastest > 1.0:
+            dq = dq / fastest
+        self.controller.pushes[side] = (dq, self._time + float(duration_s))
+        self.events.emit(
+            Event(
+                self._time,
+                EventKind.DISTURBANCE,
+                side,
+                f"{side} arm pushed by {np.round(d, 3).tolist()} m over {duration_s:g} s",
+                {"displacement_m": d.tolist(), "duration_s": float(duration_s)},
+            )
+        )
+
     def teleport(self, side: str, q: ArrayLike | Mapping[str, float]) -> None:
         """Put arm ``side`` at ``q`` at once, without a command (tests, set-up).
 
@@ -446,6 +489,9 @@ class SimRobot(Robot):
         world = self._world
         if world.version != self._world_version:  # moved, grasped or let go since
             self._sync_collision_objects()
+        while self._scheduled and self._scheduled[0].at_s <= self._time + 1e-9:
+            d = self._scheduled.pop(0)
+            self.push(d.arm, d.displacement_m, d.duration_s)
         q_old = self.q
         self._step_count += 1
         q_new = self.controller.next_configuration(q_old, dt, self._time)

@@ -7,10 +7,26 @@ from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
 from typing import Any, Literal
 
-from pydantic import Field, create_model
+from pydantic import BaseModel, ConfigDict, Field, create_model
 
 from hal.robot import RobotParams
 from hal.sim.robot_description import Joints7, SimRobotDescription
+
+
+class Disturbance(BaseModel):
+    """An outside hand pushing an arm (simulation only: tests, task overrides): from robot
+    time ``at_s`` the gripper of ``arm`` is moved by ``displacement_m`` over ``duration_s``,
+    on top of what the arm is commanded (joint limits and collisions apply as to any
+    motion; :meth:`SimRobot.push`)."""
+
+    model_config = ConfigDict(frozen=True, extra="forbid")
+
+    arm: str = Field(description="the arm pushed")
+    at_s: float = Field(ge=0.0, description="robot time of the push, s")
+    displacement_m: tuple[float, float, float] = Field(
+        description="how far the gripper is pushed, base frame, m"
+    )
+    duration_s: float = Field(0.5, gt=0.0, le=10.0, description="how long the push lasts, s")
 
 
 @dataclass(frozen=True)
@@ -26,6 +42,7 @@ class SimRobotConfig:
             while a clearance certificate proves them free (far from everything; see
             :mod:`hal.sim.motor_controller`); a step never ends in collision either way.
         initial: start joint positions in rad per arm (an arm left out: its home).
+        disturbances: pushes of the arms at given times (:class:`Disturbance`).
     """
 
     rate_hz: float = 100.0
@@ -33,6 +50,7 @@ class SimRobotConfig:
     check_collisions: bool | None = None
     collision_every: int = 10
     initial: Mapping[str, Sequence[float]] = field(default_factory=dict)
+    disturbances: Sequence[Disturbance] = ()
 
 
 class SimRobotParams(RobotParams):
@@ -50,6 +68,9 @@ class SimRobotParams(RobotParams):
     )
     initial: dict[str, Joints7] = Field(
         {}, description="start joint positions per arm, rad (default: the framework's)"
+    )
+    disturbances: list[Disturbance] = Field(
+        [], max_length=100, description="pushes of the arms at given times (simulation only)"
     )
 
 

@@ -1,5 +1,5 @@
-"""The framework's monitors: collision, holding, tracking_error."""
+"""The framework's monitors: collision, deviated, holding, tracking_error."""
 
-from orchestrator.monitors import collision, holding, tracking_error
+from orchestrator.monitors import collision, deviated, holding, tracking_error
 
-__all__ = ["collision", "holding", "tracking_error"]
+__all__ = ["collision", "deviated", "holding", "tracking_error"]
