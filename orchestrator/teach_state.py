@@ -38,8 +38,8 @@ def run_teaching(
     ``check_failed`` with the pipeline's message (e.g. an unusable calibration), or
     ``interrupted`` when ``on_step`` raised :class:`TeachingInterrupted` (no file written)."""
     from hal.mocap.mapping import read_mapping
-    from hal.mocap.replay import ReplaySource
     from hal.mocap.session import read_session
+    from hal.sim.operator.gripper_buttons import session_source
     from hal.teleop.teach import teach, tracked_objects
 
     out = base_dir / teach_spec.record
@@ -58,7 +58,7 @@ def run_teaching(
         result = teach(
             robot,
             calibration,
-            ReplaySource(session),
+            session_source(session, robot),
             arm=arm,
             mode=teach_spec.mode,
             out_path=out,

@@ -2,15 +2,16 @@
 
 The operator has two 7-DoF arms (:class:`~hal.sim.operator.arm_model.HumanArm`) and a
 thorax marker; they perform the calibration poses (METHOD §2) as minimum-jerk joint
-motions and the three tasks (METHOD §9) as minimum-jerk wrist motions planned so that,
-through Cartesian teleoperation, the robot's right gripper does the job in the simulated
-world. The left hand holds still where the robot's left gripper holds the glass. The
-tracker then adds noise, dropouts and misdetection jumps.
+motions and a task's operator motion (a motion file, ``tasks/operator/<task>.yaml``:
+:mod:`hal.sim.operator.motion`) as minimum-jerk wrist motions planned so that, through
+Cartesian teleoperation, the robot's steered gripper does the job in the simulated world.
+The other hand holds still where the robot's other gripper is (holding the glass in the
+pour world). The tracker then adds noise, dropouts and misdetection jumps.
 
 Everything random is drawn from ``numpy.random.default_rng(seed)``: the same seed gives
-the same sessions, bit for bit. Per demonstration the bottle moves within ``±5 cm``, the
-start pose within ``±5 cm`` (grasp) and the durations within ``±15 %``; for reach and pour
-the glass (left hand) moves within ``±2 cm`` and the pour position within ``±1 cm``.
+the same sessions, bit for bit. Per demonstration the person's arms and stance are drawn,
+then the motion file's ``vary`` block (positions in the file's order, then the time
+scale), then the tracker's faults.
 """
 
 from __future__ import annotations
@@ -25,9 +26,10 @@ from hal.mocap.session import MocapSession
 from hal.mocap_source import MocapFrame
 from hal.sim.operator.arm_model import HumanArm
 from hal.sim.operator.faults import TrackerFaults, apply_faults
+from hal.sim.operator.gripper_path import DemoScene, GripperPath, gripper_path
 from hal.sim.operator.min_jerk import segments
-from hal.sim.operator.task_motions import TASKS, GripperPath, Scene, grasp_pose, gripper_path
-from hal.sim.operator.task_motions import reach_goal as _reach_goal
+from hal.sim.operator.motion import START, OperatorMotion
+from hal.sim.operator.motion_file import operator_motion
 from hal.teleop.body_frame import (
     BODY_TO_BASE,
     HAND_TO_GRIPPER_QUAT,
@@ -53,9 +55,10 @@ class OperatorConfig:
         length_spread: each session's segment lengths vary by up to this, m.
         misalignment_deg: largest wrist-marker mounting error per axis, degrees.
         swivel: elbow swivel of the right arm, rad (mirrored for the left).
-        bottle_range, start_range, glass_range, pour_range: ± variations, m.
-        duration_range: ± relative variation of the durations.
         faults: the tracker's faults.
+
+    What varies between demonstrations of a task (positions, durations) is the motion
+    file's ``vary`` block.
     """
 
     name: str = "sim-operator"
@@ -65,22 +68,27 @@ class OperatorConfig:
     length_spread: float = 0.02
     misalignment_deg: float = 5.0
     swivel: float = -0.4
-    bottle_range: float = 0.05
-    start_range: float = 0.05
-    glass_range: float = 0.02
-    pour_range: float = 0.01
-    duration_range: float = 0.15
     faults: TrackerFaults = field(default_factory=TrackerFaults)
 
 
 @dataclass(frozen=True)
 class RobotReference:
-    """What the operator knows of the robot: shoulders, the nominal scene and poses."""
+    """What the operator knows of the robot: shoulders, the nominal scene and poses.
+
+    Attributes:
+        shoulders: per side, the robot's shoulder.
+        grippers: (4, 4) start pose of every gripper (``right_gripper``, ...), base frame.
+        objects: (3,) nominal centre of every scene object (a held one: its gripper's
+            position plus its offset), m.
+        holders: held object -> the gripper holding it at the start.
+        graspable: the graspable objects.
+    """
 
     shoulders: Mapping[str, RobotShoulder]
-    bottle: FloatArray
-    right_start: FloatArray
-    left_pose: FloatArray
+    grippers: Mapping[str, FloatArray]
+    objects: Mapping[str, FloatArray]
+    holders: Mapping[str, str]
+    graspable: frozenset[str]
 
     @classmethod
     def of(cls, robot: object) -> RobotReference:
@@ -88,12 +96,19 @@ class RobotReference:
         from hal.sim.sim_baxter import SimBaxter
 
         assert isinstance(robot, SimBaxter)
-        return cls(
-            {s: RobotShoulder.of(robot.arm(s)) for s in SIDES},
-            robot.world.pose("bottle")[:3, 3].copy(),
-            robot.gripper_pose("right").copy(),
-            robot.gripper_pose("left").copy(),
-        )
+        grippers = {f"{s}_gripper": robot.gripper_pose(s).copy() for s in SIDES}
+        objects: dict[str, FloatArray] = {}
+        holders: dict[str, str] = {}
+        for name in robot.world.object_names:
+            spec = robot.world.spec(name)
+            if spec.held_in is not None:
+                holders[name] = spec.held_in
+                objects[name] = grippers[spec.held_in][:3, 3] + np.asarray(spec.offset)
+            else:
+                objects[name] = robot.world.pose(name)[:3, 3].copy()
+        graspable = frozenset(n for n in objects if robot.world.spec(n).graspable)
+        shoulders = {s: RobotShoulder.of(robot.arm(s)) for s in SIDES}
+        return cls(shoulders, grippers, objects, holders, graspable)
 
 
 class HumanOperator:
@@ -207,19 +222,29 @@ class HumanOperator:
         return self._session(f"operator{self.seed}-calibration", t, markers, meta)
 
     # -- tasks -----------------------------------------------------------------------------
-    def scene(self, task: str) -> Scene:
-        """The demonstration's scene (draws the bottle, start and glass variation)."""
-        c, rng, ref = self.config, self.rng, self.robot
-        bottle = ref.bottle + np.r_[rng.uniform(-c.bottle_range, c.bottle_range, 2), 0.0]
-        start = ref.right_start[:3, 3] + rng.uniform(-c.start_range, c.start_range, 3)
-        glass = ref.left_pose[:3, 3].copy()
-        if task in ("reach_glass", "pour"):
-            glass = glass + rng.uniform(-c.glass_range, c.glass_range, 3)
-        if task == "pour":
-            start = _reach_goal(Scene(bottle, glass, start)) + rng.uniform(
-                -c.pour_range, c.pour_range, 3
-            )
-        return Scene(bottle, glass, start)
+    def scene(self, motion: OperatorMotion) -> DemoScene:
+        """The demonstration's scene: the motion's ``vary.positions`` drawn in order."""
+        ref = self.robot
+        objects = {k: np.array(v, dtype=float) for k, v in ref.objects.items()}
+        grippers = {k: np.array(v[:3, 3], dtype=float) for k, v in ref.grippers.items()}
+        shift = np.zeros(3)
+        for name, bounds in motion.vary.positions.items():
+            r = np.asarray(bounds, dtype=float)
+            d = np.r_[self.rng.uniform(-r, r), np.zeros(3 - len(r))]
+            if name == START:
+                shift = d
+            elif name in grippers:  # a gripper moves what it holds
+                grippers[name] = grippers[name] + d
+                for held in (o for o, g in ref.holders.items() if g == name):
+                    objects[held] = objects[held] + d
+            elif name in ref.holders:  # an object held in a gripper moves the gripper
+                grippers[ref.holders[name]] = grippers[ref.holders[name]] + d
+                objects[name] = objects[name] + d
+            else:
+                objects[name] = objects[name] + d
+        positions = {**objects, **grippers}
+        start = DemoScene(positions, np.zeros(3)).at(motion.start.at) + shift
+        return DemoScene(positions, start)
 
     def wrist_targets(
         self, side: str, gripper: FloatArray, rot: Rotation
@@ -235,37 +260,78 @@ class HumanOperator:
         )
         return p, hand
 
-    def task_session(self, task: str) -> tuple[MocapSession, Scene, GripperPath]:
-        """The session of ``task``, its scene and the intended gripper path."""
-        if task not in TASKS:
-            raise ValueError(f"unknown task {task!r}; valid tasks: {', '.join(TASKS)}")
-        c = self.config
-        scene = self.scene(task)
-        scale = 1.0 + self.rng.uniform(-c.duration_range, c.duration_range)
-        path = gripper_path(task, scene, scale, RATE_HZ)
+    def task_session(
+        self, task: str | OperatorMotion
+    ) -> tuple[MocapSession, DemoScene, GripperPath]:
+        """The session of ``task`` (a task with a motion file, or a motion), its scene and
+        the intended gripper path.
+
+        Raises:
+            MotionError: no motion file for ``task``, or a bad one.
+        """
+        motion = operator_motion(task)
+        return self.session_in(motion, self.scene(motion))
+
+    def scene_as_is(self, motion: OperatorMotion) -> DemoScene:
+        """The scene as the robot has it now, nothing drawn: every object and gripper
+        where it is, the steered gripper starting where the motion's start says (a
+        correction taught in the world of a failed run)."""
+        ref = self.robot
+        positions = {k: np.array(v, dtype=float) for k, v in ref.objects.items()}
+        positions.update({k: np.array(v[:3, 3], dtype=float) for k, v in ref.grippers.items()})
+        return DemoScene(positions, DemoScene(positions, np.zeros(3)).at(motion.start.at))
+
+    def session_in(
+        self, motion: OperatorMotion, scene: DemoScene
+    ) -> tuple[MocapSession, DemoScene, GripperPath]:
+        """The session of ``motion`` performed in ``scene`` (its duration drawn)."""
+        r = motion.vary.durations
+        scale = 1.0 + self.rng.uniform(-r, r)
+        path = gripper_path(motion, scene, scale, RATE_HZ)
         n = len(path.t)
-        left = np.repeat(self.robot.left_pose[None], n, axis=0)
-        left[:, :3, 3] = scene.glass
-        markers = {}
-        for side, pos, rot in (
-            ("right", path.position, path.rotation),
-            ("left", left[:, :3, 3], Rotation.from_matrix(left[:, :3, :3])),
-        ):
+        markers = {}  # the steered arm first (the tracker's faults are drawn in this order)
+        for side in sorted(SIDES, key=lambda s: f"{s}_gripper" != motion.gripper):
+            if f"{side}_gripper" == motion.gripper:
+                pos, rot = path.position, path.rotation
+            else:  # the other hand holds still where the robot's gripper is
+                pose = self.robot.grippers[f"{side}_gripper"]
+                pos = np.repeat(scene.positions[f"{side}_gripper"][None], n, axis=0)
+                rot = Rotation.from_matrix(np.repeat(pose[None, :3, :3], n, axis=0))
             p, hand = self.wrist_targets(side, pos, rot)
             swivel = np.full(n, self.swivel[side])
             elbow, wrist = self.arms[side].inverse(p, hand, swivel)
             markers[elbow_object(side)] = elbow
             markers[wrist_object(side)] = wrist
-        meta: dict[str, object] = {
-            "kind": "task",
-            "task": task,
-            "bottle": scene.bottle.tolist(),
-            "glass": scene.glass.tolist(),
-            "start": path.position[0].tolist(),
-            "goal": path.goal.tolist(),
-            "time_scale": scale,
-        }
-        return self._session(f"operator{self.seed}-{task}", path.t, markers, meta), scene, path
+        meta: dict[str, object] = {"kind": "task", "task": motion.task}
+        meta.update(scene_metadata(motion, scene, self.robot))
+        meta.update(
+            {
+                "start": path.position[0].tolist(),
+                "goal": path.goal.tolist(),
+                "time_scale": scale,
+            }
+        )
+        if path.events:
+            meta["gripper_events"] = [[e.t, e.gripper, e.action] for e in path.events]
+        name = f"operator{self.seed}-{motion.task}"
+        return self._session(name, path.t, markers, meta), scene, path
 
 
-__all__ = ["HumanOperator", "OperatorConfig", "RobotReference", "grasp_pose"]
+def recorded_frames(motion: OperatorMotion, robot: RobotReference) -> tuple[str, ...]:
+    """The frames whose positions a task session records: the scene objects the robot's
+    set-up places (graspable, drawn or named by the motion; in the scene's order), then
+    the other grippers the steps or the draws name."""
+    named = {*motion.frames_used(), *motion.vary.positions, motion.start.holding}
+    objects = [n for n in robot.objects if n in robot.graspable or n in named]
+    grippers = [n for n in robot.grippers if n in named and n != motion.gripper]
+    return (*objects, *grippers)
+
+
+def scene_metadata(
+    motion: OperatorMotion, scene: DemoScene, robot: RobotReference
+) -> dict[str, list[float]]:
+    """The positions a task session stores ((3,) m each, :func:`recorded_frames`)."""
+    return {n: scene.positions[n].tolist() for n in recorded_frames(motion, robot)}
+
+
+__all__ = ["HumanOperator", "OperatorConfig", "RobotReference", "scene_metadata"]

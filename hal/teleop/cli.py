@@ -40,13 +40,14 @@ from hal.cli_output import STDOUT, at_least, output_problem, reader_may_leave
 from hal.exceptions import FrameworkError
 from hal.mocap.mapping import read_mapping
 from hal.mocap.mcap_io import write_session_mcap
-from hal.mocap.replay import ReplaySource
 from hal.mocap.session import MocapSession, read_session
 from hal.mocap.vicon_csv import write_vicon_csv
 from hal.sim.human_operator import HumanOperator
+from hal.sim.operator.gripper_buttons import session_source
+from hal.sim.operator.motion_file import task_names
 from hal.sim.operator.scene import build_robot
-from hal.sim.operator.task_motions import TASKS
 from hal.teleop.calibration import Calibration, calibrate
+from hal.teleop.session_report import SessionReport
 from hal.teleop.simulated import (
     demo_seed,
     outcome,
@@ -92,7 +93,7 @@ def _check_output(option: str, path: str | Path | None, folder: bool = False) ->
 
 
 def _tasks(name: str) -> tuple[str, ...]:
-    return TASKS if name == "all" else (name,)
+    return task_names() if name == "all" else (name,)
 
 
 def _record(args: argparse.Namespace) -> int:
@@ -115,6 +116,7 @@ def _record(args: argparse.Namespace) -> int:
             )
             summary.append(str(path))
             logger.info("%s: %d samples", path, len(res.demonstration))
+            _print_report(res.report, path.name)
     elapsed = time.perf_counter() - started
     print(json.dumps({"demonstrations": len(summary), "seconds": round(elapsed, 2)}))
     return 0
@@ -126,7 +128,7 @@ def _sessions(args: argparse.Namespace) -> int:
     written: list[str] = []
     for task in _tasks(args.task):
         for i in range(args.start, args.start + args.n):
-            op = HumanOperator(robot_reference(), demo_seed(args.seed, task, i))
+            op = HumanOperator(robot_reference(task), demo_seed(args.seed, task, i))
             for kind, session in (
                 ("calibration", op.calibration_session()),
                 ("task", op.task_session(task)[0]),
@@ -163,14 +165,23 @@ def _teach(args: argparse.Namespace) -> int:
     res = teach(
         robot,
         calibration,
-        ReplaySource(session),
+        session_source(session, robot),
         mode=args.mode,
         out_path=args.out,
         metadata={"task": task, "session": Path(args.session).stem},
         on_finish=outcome(task, scene, path),  # type: ignore[arg-type]
     )
+    _print_report(res.report)
     print(json.dumps({"file": str(res.path), "samples": len(res.demonstration)}))
     return 0
+
+
+def _print_report(report: SessionReport | None, name: str = "") -> None:
+    """The session report, one line an arm (stderr: stdout keeps its one JSON line)."""
+    if report is None:
+        return
+    for line in report.lines():
+        print(f"{PROG}: {name + ': ' if name else ''}{line}", file=sys.stderr)
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -181,7 +192,7 @@ def build_parser() -> argparse.ArgumentParser:
     parser.add_argument("--verbose", action="store_true", help="log each file written")
     sub = parser.add_subparsers(dest="command", required=True)
     rec = sub.add_parser("record", help="record demonstrations from the simulated operator")
-    rec.add_argument("--task", choices=(*TASKS, "all"), required=True)
+    rec.add_argument("--task", choices=(*task_names(), "all"), required=True)
     rec.add_argument("--out", required=True, help="output folder")
     rec.add_argument("--n", type=at_least(1), default=14, help="demonstrations per task")
     rec.add_argument("--seed", type=at_least(0), default=0)
@@ -189,7 +200,7 @@ def build_parser() -> argparse.ArgumentParser:
     rec.add_argument("--sessions-dir", default=None, help="also write the mocap sessions here")
     rec.set_defaults(func=_record)
     ses = sub.add_parser("sessions", help="write the simulated operator's mocap sessions")
-    ses.add_argument("--task", choices=(*TASKS, "all"), required=True)
+    ses.add_argument("--task", choices=(*task_names(), "all"), required=True)
     ses.add_argument("--out", required=True)
     ses.add_argument("--n", type=at_least(1), default=1)
     ses.add_argument("--seed", type=at_least(0), default=0)
@@ -228,7 +239,12 @@ def build_parser() -> argparse.ArgumentParser:
 
 def main(argv: Sequence[str] | None = None) -> int:
     with reader_may_leave():
-        args = build_parser().parse_args(argv)
+        try:  # the --task choices read every motion file: a bad one is one line
+            parser = build_parser()
+        except FrameworkError as err:
+            print(f"{PROG}: {err}", file=sys.stderr)
+            return EXIT_INVALID
+        args = parser.parse_args(argv)
         logging.basicConfig(
             level=logging.INFO if args.verbose else logging.WARNING,
             format="%(levelname)s %(name)s: %(message)s",

@@ -14,70 +14,54 @@ from pathlib import Path
 
 import numpy as np
 
-from hal.exceptions import MocapError
 from hal.mocap.mcap_io import read_session_mcap, write_session_mcap
-from hal.mocap.replay import ReplaySource
 from hal.mocap.session import MocapSession
 from hal.robot import Robot
-from hal.sim.human_operator import HumanOperator, OperatorConfig, RobotReference
-from hal.sim.operator.scene import build_robot, pour_world
-from hal.sim.operator.task_motions import TASKS, GripperPath, Scene, gripper_path
+from hal.sim.human_operator import (
+    HumanOperator,
+    OperatorConfig,
+    RobotReference,
+    scene_metadata,
+)
+from hal.sim.operator.gripper_buttons import session_source
+from hal.sim.operator.gripper_path import DemoScene, GripperPath
+from hal.sim.operator.motion_file import operator_motion
+from hal.sim.operator.scene import build_robot, motion_world, pour_world
+from hal.sim.operator.session_scene import scene_from_session
 from hal.sim.sim_baxter import SimBaxter
 from hal.teleop.body_frame import FloatArray
 from hal.teleop.calibration import Calibration
 from hal.teleop.teach import TeachResult, teach
 
 
-@lru_cache(maxsize=1)
-def robot_reference() -> RobotReference:
-    """What the simulated operator knows of the default simulated Baxter in the pour
-    world."""
-    return RobotReference.of(SimBaxter(scene=pour_world().draw(None)))
+@lru_cache(maxsize=8)
+def robot_reference(task: str | None = None) -> RobotReference:
+    """What the simulated operator knows of the default simulated Baxter in the world of
+    ``task``'s motion (tasks/operator/<task>.yaml; default: the pour world)."""
+    world = pour_world() if task is None else motion_world(operator_motion(task))
+    return RobotReference.of(SimBaxter(scene=world.draw(None)))
 
 
 def demo_seed(seed: int, task: str, index: int) -> int:
     """The seed of demonstration ``index`` of ``task`` in a set seeded by ``seed``."""
-    state = np.random.SeedSequence([int(seed), TASKS.index(task), int(index)]).generate_state(1)
+    stream = operator_motion(task).seed_stream
+    state = np.random.SeedSequence([int(seed), stream, int(index)]).generate_state(1)
     return int(state[0])
 
 
-def scene_from_metadata(session: MocapSession) -> tuple[str, Scene, GripperPath]:
-    """Rebuild the task, scene and intended path from a task session's metadata.
+def scene_from_metadata(session: MocapSession) -> tuple[str, DemoScene, GripperPath]:
+    """Rebuild the task, scene and intended path from a task session's metadata
+    (:func:`hal.sim.operator.session_scene.scene_from_session`).
 
     Raises:
-        MocapError: a missing or malformed ``task``, ``bottle``, ``glass`` or ``start``
-            ((3,) m each) or ``time_scale`` (names the session and the key).
+        MocapError: a missing or malformed ``task``, frame position, ``start`` ((3,) m
+            each) or ``time_scale`` (names the session and the key).
     """
-    m = session.metadata
-    task = m.get("task")
-    if task not in TASKS:
-        raise MocapError(
-            f"{session.source}: metadata 'task': expected one of {', '.join(TASKS)}, "
-            f"got {task!r}"
-        )
-    points = {}
-    for key in ("bottle", "glass", "start"):
-        try:
-            value = np.asarray(m[key], dtype=float)
-        except (KeyError, TypeError, ValueError):
-            value = np.empty(0)
-        if value.shape != (3,) or not np.isfinite(value).all():
-            raise MocapError(
-                f"{session.source}: metadata {key!r}: expected a position [x, y, z] in m, "
-                f"got {m.get(key)!r}"
-            )
-        points[key] = value
-    scale = m.get("time_scale")
-    if isinstance(scale, bool) or not isinstance(scale, (int, float)) or not 0.1 <= scale <= 10:
-        raise MocapError(
-            f"{session.source}: metadata 'time_scale': expected a number in [0.1, 10], "
-            f"got {scale!r}"
-        )
-    scene = Scene(points["bottle"], points["glass"], points["start"])
-    return str(task), scene, gripper_path(str(task), scene, float(scale), session.rate_hz)
+    motion, scene, path = scene_from_session(session)
+    return motion.task, scene, path
 
 
-def outcome(task: str, scene: Scene, path: GripperPath) -> object:
+def outcome(task: str, scene: DemoScene, path: GripperPath) -> object:
     """``on_finish`` callback: what happened in the world, for the metadata."""
 
     def check(robot: Robot) -> dict[str, object]:
@@ -122,7 +106,7 @@ def record_simulated(
     Raises:
         CalibrationError: the calibration recording is unusable (nothing is written).
     """
-    op = HumanOperator(robot_reference(), seed, operator)
+    op = HumanOperator(robot_reference(task), seed, operator)
     cal_session = op.calibration_session()
     session, scene, path = op.task_session(task)
     if sessions_dir is not None:
@@ -138,8 +122,7 @@ def record_simulated(
         "session": Path(session.source).stem,
         "calibration_session": Path(cal_session.source).stem,
         "seed": int(seed),
-        "bottle": scene.bottle.tolist(),
-        "glass": scene.glass.tolist(),
+        **scene_metadata(operator_motion(task), scene, robot_reference(task)),
         "intended_start": path.position[0].tolist(),
         "goal": path.goal.tolist(),
         "time_scale": session.metadata["time_scale"],
@@ -148,7 +131,7 @@ def record_simulated(
     return teach(
         robot,
         calibration if calibration is not None else cal_session,
-        ReplaySource(session),
+        session_source(session, robot),
         arm="right",
         mode=mode,
         out_path=out_path,

@@ -1,7 +1,10 @@
 """Setting up the simulated world for a demonstration (simulation only: teleports).
 
-The simulated operator performs the pour job's three tasks in the pour world, read from
-its scene file (``tasks/scenes/pour.yaml``: the one the task files use).
+The world is the scene file the task's motion names (the pour world,
+``tasks/scenes/pour.yaml``, for the pour job's three tasks). The set-up puts the scene's
+objects where the demonstration drew them, the other grippers where they hold still, and
+the steered gripper at the motion's start (first grasping the object the motion starts
+holding).
 """
 
 from __future__ import annotations
@@ -14,8 +17,10 @@ import numpy as np
 from hal.diff_ik import solve_ik
 from hal.exceptions import HalError
 from hal.scene import SceneSpec, read_scene
-from hal.sim.operator.task_motions import GripperPath, Scene, grasp_pose
-from hal.sim.sim_baxter import LEFT_START, RIGHT_START, SimBaxter
+from hal.sim.operator.gripper_path import DemoScene, GripperPath
+from hal.sim.operator.motion import OperatorMotion
+from hal.sim.operator.motion_file import operator_motion
+from hal.sim.sim_baxter import SimBaxter
 
 #: the pour world, relative to the project's folder (or the working directory)
 POUR_SCENE = Path("tasks/scenes/pour.yaml")
@@ -43,32 +48,73 @@ def _teleport_to(robot: SimBaxter, side: str, pose: np.ndarray, q0: tuple[float,
     robot.teleport(side, q.tolist())
 
 
+def motion_world(motion: OperatorMotion) -> SceneSpec:
+    """The scene file ``motion`` names (read once)."""
+    return pour_world(motion.scene_path())
+
+
+def _placed(world: SceneSpec, scene: DemoScene) -> SceneSpec:
+    """``world`` with its free objects where ``scene`` has them (held ones move with
+    their grippers)."""
+    objects = dict(world.objects)
+    for name, obj in world.objects.items():
+        if name not in scene.positions or obj.held_in is not None:
+            continue
+        p = scene.positions[name]
+        if obj.on is not None:
+            objects[name] = obj.model_copy(update={"xy": (float(p[0]), float(p[1]))})
+        elif obj.position is not None:
+            objects[name] = obj.model_copy(update={"position": tuple(float(v) for v in p)})
+    return world.model_copy(update={"objects": objects})
+
+
+def _hold(robot: SimBaxter, side: str, name: str) -> None:
+    gripper = robot.gripper(side)
+    gripper.close()
+    for _ in range(200):
+        robot.step()
+        if gripper.holding is not None:
+            break
+    if gripper.holding != name:
+        raise HalError(f"scene set-up: the {side} gripper did not grasp the {name}")
+
+
 def build_robot(
-    task: str, scene: Scene, path: GripperPath, world: SceneSpec | None = None
+    task: str | OperatorMotion,
+    scene: DemoScene,
+    path: GripperPath,
+    world: SceneSpec | None = None,
 ) -> SimBaxter:
-    """A fresh simulated Baxter in the pour world (``world``, default :func:`pour_world`)
-    with the bottle at ``scene.bottle`` and, for the tasks after the grasp, the bottle
-    already in the right gripper at the path's start."""
-    world = world or pour_world()
-    bottle = world.objects["bottle"].model_copy(
-        update={"xy": (float(scene.bottle[0]), float(scene.bottle[1]))}
-    )
-    spec = world.model_copy(update={"objects": {**world.objects, "bottle": bottle}})
-    robot = SimBaxter(scene=spec.draw(None))
-    left = robot.gripper_pose("left").copy()
-    left[:3, 3] = scene.glass
-    _teleport_to(robot, "left", left, LEFT_START)
-    if task in ("reach_glass", "pour"):
-        _teleport_to(robot, "right", grasp_pose(scene), RIGHT_START)
-        robot.gripper("right").close()
-        for _ in range(200):
-            robot.step()
-            if robot.gripper("right").holding is not None:
-                break
-        if robot.gripper("right").holding != "bottle":
-            raise HalError("scene set-up: the right gripper did not grasp the bottle")
-        if task == "pour":
-            _teleport_to(robot, "right", path.start_pose, tuple(robot.arm("right").state().q))
-    else:
-        _teleport_to(robot, "right", path.start_pose, RIGHT_START)
+    """A fresh simulated Baxter in the task's world (``world``, default the scene file its
+    motion names) set up for the demonstration ``scene``: objects placed, the other
+    grippers where they hold still, the steered gripper at the path's start (holding the
+    object the motion starts with, grasped at its centre in the start orientation).
+
+    Raises:
+        MotionError: no motion for ``task``.
+        HalError: a pose without an inverse-kinematics solution, a failed grasp.
+    """
+    motion = operator_motion(task)
+    world = world or motion_world(motion)
+    robot = SimBaxter(scene=_placed(world, scene).draw(None))
+    side = motion.side
+    for other in robot.arms:
+        frame = f"{other}_gripper"
+        if other == side or frame not in scene.positions:
+            continue
+        pose = robot.gripper_pose(other).copy()
+        pose[:3, 3] = scene.positions[frame]
+        _teleport_to(robot, other, pose, tuple(robot.arm(other).state().q))
+    held = motion.start.holding
+    q0 = tuple(robot.arm(side).state().q)
+    if held is None:
+        _teleport_to(robot, side, path.start_pose, q0)
+        return robot
+    grasp = np.eye(4)
+    grasp[:3, :3] = motion.start.orientation.matrix()
+    grasp[:3, 3] = scene.positions[held]
+    _teleport_to(robot, side, grasp, q0)
+    _hold(robot, side, held)
+    if not np.array_equal(path.position[0], scene.positions[held]):
+        _teleport_to(robot, side, path.start_pose, tuple(robot.arm(side).state().q))
     return robot

@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 from hal.demonstration import read_demonstration
-from hal.sim.operator.task_motions import TASKS
+from hal.sim.operator.motion_file import task_names
 from hal.teleop.cli import main
 from hal.teleop.simulated import demo_seed, record_simulated
 
@@ -16,7 +16,7 @@ DEMOS = Path(__file__).resolve().parents[3] / "tasks" / "demos"
 FIELDS = ("t", "position", "orientation", "linear_velocity", "angular_velocity", "q", "dq")
 
 
-@pytest.mark.parametrize("task", TASKS)
+@pytest.mark.parametrize("task", task_names())
 def test_fourteen_demonstrations_are_shipped_per_task(task: str) -> None:
     files = sorted((DEMOS / task).glob("*.mcap"))
     assert len(files) == 14
@@ -27,7 +27,7 @@ def test_fourteen_demonstrations_are_shipped_per_task(task: str) -> None:
     assert np.allclose(demo.t[1] - demo.t[0], 0.02)
 
 
-@pytest.mark.parametrize("task", TASKS)
+@pytest.mark.parametrize("task", task_names())
 def test_regenerating_a_shipped_demonstration_gives_identical_arrays(
     task: str, tmp_path: Path
 ) -> None:
@@ -42,7 +42,8 @@ def test_regenerating_a_shipped_demonstration_gives_identical_arrays(
     old = read_demonstration(DEMOS / task / f"{task}_{index:02d}.mcap")
     for name in FIELDS:
         np.testing.assert_array_equal(getattr(new, name), getattr(old, name))
-    assert new.metadata == old.metadata
+    # the session report (issue 13) is new: the shipped files predate it
+    assert {k: v for k, v in new.metadata.items() if k != "teleop_report"} == old.metadata
 
 
 def test_replaying_from_mcap_files_gives_the_same_demonstration(tmp_path: Path) -> None:
@@ -58,7 +59,7 @@ def test_replaying_from_mcap_files_gives_the_same_demonstration(tmp_path: Path) 
 
 
 def test_demonstrations_do_the_job_in_the_simulated_world() -> None:
-    for task in TASKS:
+    for task in task_names():
         for path in sorted((DEMOS / task).glob("*.mcap")):
             m = read_demonstration(path).metadata
             assert m["final_position_error_m"] < 0.015, path  # type: ignore[operator]
