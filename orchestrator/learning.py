@@ -118,12 +118,15 @@ def learn_skill(
     except SkillError as err:
         raise loaded.error(("skills", name), f"cannot train the skill: {err}") from err
     skill = cached.skill
+    default_time = getattr(skill, "execution_time_", None)
     figure = figure_path(cached.stem)
     if _has_gmr_figure(skill) and (cached.trained or not figure.is_file()):
         if not cached.trained:  # loaded: the figure needs the training rows, retrained here
             skill = train_skill(spec.type, dict(spec.params), files)
         _write_figure(skill, figure if cached.saved else None)
     fits = tuple(_fit(skill, p.name, d.t, d.pose) for p, d in zip(files, demos))
+    if default_time is not None:  # the skill as the cache gave it, for a caller using it
+        skill.configure(execution_time=default_time)
     wanted = spec.params.get("n_components")
     return LearnReport(
         skill=name,
@@ -174,8 +177,11 @@ def _fit(skill: Any, file: str, t: FloatArray, pose: FloatArray) -> Fit:
     """
     from scipy.spatial.transform import Rotation, Slerp
 
-    skill.configure(start=pose[0], goal=pose[-1])
     duration = float(t[-1] - t[0])
+    try:  # over the demonstration's own duration, where the skill can be told it
+        skill.configure(start=pose[0], goal=pose[-1], execution_time=duration)
+    except TypeError:
+        skill.configure(start=pose[0], goal=pose[-1])
     dt = float(np.median(np.diff(t)))
     T, Y = skill.open_loop(dt=dt, run_t=duration)
     rel = t - t[0]

@@ -20,14 +20,18 @@ from __future__ import annotations
 import json
 import struct
 import tempfile
+from collections.abc import Iterator
+from contextlib import ExitStack, contextmanager
 from dataclasses import dataclass
 from pathlib import Path, PurePosixPath
 from typing import Any, Literal
 
 import numpy as np
+from mcap.exceptions import McapError
 
 from orchestrator.control_loop import RunResult
 from orchestrator.exceptions import TaskRuntimeError
+from orchestrator.schema.loader import LoadedTask
 from orchestrator.skill_runner import SkillRunner
 
 Models = Literal["logged", "current"]
@@ -43,7 +47,8 @@ class LoggedRun:
     """What a run's log says it ran with.
 
     Attributes:
-        path: the log; task_file: the task file's path as the run gave it.
+        path: the log; task: the task's name; task_file: the task file's path as the run
+            gave it.
         seed: the world's seed (None: nominal); overrides: the ``--set`` overrides.
         world: the draw record of its start poses; files: ``task/...`` attachments' texts
             by their path relative to the task file's folder (the task file first).
@@ -52,6 +57,7 @@ class LoggedRun:
     """
 
     path: Path
+    task: str
     task_file: str
     seed: int | None
     overrides: Any
@@ -67,14 +73,8 @@ def read_logged_run(log: Path) -> LoggedRun:
     Raises:
         ReplayError: not an MCAP log of a run, or one without its task file.
     """
-    from mcap.exceptions import McapError
-    from mcap.reader import make_reader
-
     try:
-        with open(log, "rb") as stream:
-            reader = make_reader(stream)
-            meta = {m.name: dict(m.metadata) for m in reader.iter_metadata()}
-            attachments = {a.name: bytes(a.data) for a in reader.iter_attachments()}
+        meta, attachments = _records(log)
     except (OSError, McapError, ValueError, EOFError, struct.error) as err:
         raise ReplayError(f"{log}: not a readable MCAP log ({err or type(err).__name__})") from err
     run = meta.get("run")
@@ -99,6 +99,7 @@ def read_logged_run(log: Path) -> LoggedRun:
     seed = run.get("seed", "None")
     return LoggedRun(
         path=log,
+        task=run.get("task", ""),
         task_file=task_file,
         seed=None if seed in ("None", "null", "") else int(seed),
         overrides=json.loads(run["overrides"]) if "overrides" in run else [],
@@ -107,6 +108,35 @@ def read_logged_run(log: Path) -> LoggedRun:
         models=models,
         result=meta.get("result", {}),
     )
+
+
+def _records(log: Path) -> tuple[dict[str, dict[str, str]], dict[str, bytes]]:
+    """The metadata and attachments of a log: through its index, or, for a log cut short
+    (no footer), read in order up to where it stops."""
+    from mcap.reader import make_reader
+    from mcap.records import Attachment, Metadata
+    from mcap.stream_reader import StreamReader
+
+    try:
+        with open(log, "rb") as stream:
+            reader = make_reader(stream)
+            meta = {m.name: dict(m.metadata) for m in reader.iter_metadata()}
+            return meta, {a.name: bytes(a.data) for a in reader.iter_attachments()}
+    except (McapError, ValueError, EOFError, struct.error):
+        pass
+    meta, attachments = {}, {}
+    with open(log, "rb") as stream:
+        try:
+            for record in StreamReader(stream).records:
+                if isinstance(record, Metadata):
+                    meta[record.name] = dict(record.metadata)
+                elif isinstance(record, Attachment):
+                    attachments[record.name] = bytes(record.data)
+        except (McapError, ValueError, EOFError, struct.error):
+            pass  # where the log stops
+    if not meta and not attachments:
+        raise McapError("no metadata or attachment before it stops")
+    return meta, attachments
 
 
 def write_task_files(run: LoggedRun, folder: Path) -> Path:
@@ -124,6 +154,17 @@ def write_task_files(run: LoggedRun, folder: Path) -> Path:
         target.parent.mkdir(parents=True, exist_ok=True)
         target.write_text(text)
     return folder / next(iter(run.files))
+
+
+@contextmanager
+def replayed_task(run: LoggedRun) -> Iterator[LoadedTask]:
+    """The logged task file (and its included files, written to a temporary folder for
+    the time of the block) loaded with the logged overrides, demonstrations not needed."""
+    from orchestrator.schema.loader import load_task_file
+
+    with tempfile.TemporaryDirectory(prefix="replay-") as tmp:
+        path = write_task_files(run, Path(tmp))
+        yield load_task_file(path, run.overrides, check_world=False, check_demos=False)
 
 
 def logged_runners(run: LoggedRun) -> dict[str, SkillRunner]:
@@ -183,19 +224,20 @@ def replay(
     from orchestrator.session import run_task
 
     run = read_logged_run(log)
-    with tempfile.TemporaryDirectory(prefix="replay-") as tmp:
-        if task is None and models == "current":
-            original = Path(run.task_file)
-            if not original.is_file():
-                raise ReplayError(
-                    f"--models current: the logged task file {run.task_file} is not here to "
-                    "train from; give it with --task"
-                )
-            task = original
-        path = task if task is not None else write_task_files(run, Path(tmp))
-        loaded = load_task_file(
-            path, run.overrides, check_world=False, check_demos=models == "current"
-        )
+    given = task is not None  # another task file: the logged world is imposed on its scene
+    if task is None and models == "current":
+        if not Path(run.task_file).is_file():
+            raise ReplayError(
+                f"--models current: the logged task file {run.task_file} is not here to "
+                "train from; give it with --task"
+            )
+        task = Path(run.task_file)
+    with ExitStack() as stack:
+        if task is None:
+            loaded = stack.enter_context(replayed_task(run))
+        else:
+            check = models == "current"
+            loaded = load_task_file(task, run.overrides, check_world=False, check_demos=check)
         runners = logged_runners(run) if models == "logged" else None
         if runners is not None:  # the task file's limits on them
             for name, runner in runners.items():
@@ -204,7 +246,7 @@ def replay(
             missing = sorted(set(loaded.task.skills) - set(runners))
             if missing:
                 raise ReplayError(
-                    f"{log}: no logged model for skill {missing[0]!r} of {path} "
+                    f"{log}: no logged model for skill {missing[0]!r} of {loaded.path} "
                     "(replay with --models current)"
                 )
         result, out = run_task(
@@ -212,7 +254,7 @@ def replay(
             seed=run.seed,
             log_path=log_path,
             argv=argv,
-            world=run.world if task is not None else None,
+            world=run.world if given else None,
             runners=runners,
             replay_of=str(log),
         )

@@ -75,7 +75,7 @@ def next_index(folder: Path, skill: str) -> int:
     return max(numbers, default=-1) + 1
 
 
-def _place(temp: Path, folder: Path, skill: str, index: int) -> Path:
+def place_numbered(temp: Path, folder: Path, skill: str, index: int) -> Path:
     """Link ``temp`` into ``folder`` under the first free number from ``index``."""
     while True:
         final = folder / NUMBERED.format(skill=skill, index=index)
@@ -116,17 +116,21 @@ def teach_skill(
         TaskFileError: the skill has no arm or folder; the simulated operator has no motion
             for it; a demonstration failed (naming the cause; nothing written for it).
     """
-    from hal.sim.operator.task_motions import TASKS
-
     from hal.exceptions import FrameworkError
+    from hal.sim.operator.motion_file import task_names
 
     arm = skill_arm(loaded, skill)
     folder = demo_folder(loaded, skill) if out is None else out
-    if recording is None and skill not in TASKS:
+    try:
+        tasks = task_names()
+    except FrameworkError as err:
+        raise loaded.error(("skills", skill), f"the operator's motions: {err}") from err
+    if recording is None and skill not in tasks:
         raise loaded.error(
             ("skills", skill),
             f"the simulated operator has no motion for {skill!r} (it performs "
-            f"{', '.join(TASKS)}): teach from a recording (--session, --calibration)",
+            f"{', '.join(tasks)}; a motion is a file tasks/operator/<skill>.yaml: "
+            "docs/operator.md): teach from a recording (--session, --calibration)",
         )
     folder.mkdir(parents=True, exist_ok=True)
     written: list[Path] = []
@@ -135,7 +139,7 @@ def teach_skill(
         temp = folder / f".{skill}.{os.getpid()}.{index}.tmp.mcap"
         try:
             _record(loaded, skill, arm, index, seed, mode, recording, temp)
-            path = _place(temp, folder, skill, index)
+            path = place_numbered(temp, folder, skill, index)
         except FrameworkError as err:
             raise loaded.error(("skills", skill), f"teaching failed: {err}") from err
         finally:
@@ -163,8 +167,8 @@ def _record(
 
         record_simulated(skill, demo_seed(seed, skill, index), mode, path, metadata=meta)
         return
-    from hal.mocap.replay import ReplaySource
     from hal.mocap.session import read_session
+    from hal.sim.operator.gripper_buttons import session_source
     from hal.sim.operator.scene import build_robot
     from hal.teleop.simulated import scene_from_metadata
     from hal.teleop.teach import teach
@@ -172,10 +176,11 @@ def _record(
     session = read_session(recording.session)
     calibration = read_session(recording.calibration)
     task, scene, intended = scene_from_metadata(session)
+    robot = build_robot(task, scene, intended)
     teach(
-        build_robot(task, scene, intended),
+        robot,
         calibration,
-        ReplaySource(session),
+        session_source(session, robot),
         arm=arm,
         mode=mode,
         out_path=path,

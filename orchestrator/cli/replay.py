@@ -32,10 +32,18 @@ def build_parser() -> OneLineParser:
     p = OneLineParser(prog=PROG, description=__doc__.splitlines()[0].split(": ", 1)[1])
     add_version(p)
     p.add_argument("log", type=Path, help="the MCAP log of a run")
-    p.add_argument("--task", type=Path, metavar="OTHER.yaml",
-                   help="run this task file instead of the logged one (the logged world kept)")
-    p.add_argument("--models", choices=("logged", "current"), default="logged",
-                   help="the log's models (default) or the task file's current ones")
+    p.add_argument(
+        "--task",
+        type=Path,
+        metavar="OTHER.yaml",
+        help="run this task file instead of the logged one (the logged world kept)",
+    )
+    p.add_argument(
+        "--models",
+        choices=("logged", "current"),
+        default="logged",
+        help="the log's models (default) or the task file's current ones",
+    )
     p.add_argument("--log", dest="out", metavar="PATH", help="the new log (default: beside LOG)")
     p.add_argument("--no-log", action="store_true", help="do not write a log")
     p.add_argument("--json", action="store_true", help="print both results as JSON")
@@ -85,17 +93,31 @@ def main(argv: list[str]) -> int:
 
 def side_by_side(logged: dict[str, str], new: dict[str, Any]) -> str:
     """The two results as a table: a row per key, the logged value and the replayed one."""
-    skip = {"checks", "wall_s", "signal"}
+    skip = {"checks", "wall_s", "signal", "contracts"}
     keys = [*ROWS, *(k for k in new if k not in ROWS and k not in skip)]
     keys += [k for k in logged if k not in keys and k not in skip]
     rows = [("", "logged", "replay")]
     for key in keys:
         rows.append((key, _text(logged.get(key)), _text(new.get(key))))
+    rows.append(
+        ("spreads asked", _farthest(logged.get("contracts")), _farthest(new.get("contracts")))
+    )
     width = [max(len(r[i]) for r in rows) for i in range(2)]
     lines = [f"{r[0]:<{width[0]}}  {r[1]:<{width[1]}}  {r[2]}".rstrip() for r in rows]
     differ = [r[0] for r in rows[1:] if r[1] != r[2]]
     lines.append("same outcome" if not differ else f"differ: {', '.join(differ)}")
     return "\n".join(lines)
+
+
+def _farthest(contracts: Any) -> str:
+    """The farthest request outside a skill's demonstrations, ``state skill: N``."""
+    if isinstance(contracts, str):
+        contracts = json.loads(contracts)
+    if not contracts:
+        return "-"
+    worst = max(contracts, key=lambda c: max(c["start_spreads"], c["goal_spreads"]))
+    value = max(worst["start_spreads"], worst["goal_spreads"])
+    return f"{value:.1f} ({worst['state']})"
 
 
 def _text(value: Any) -> str:

@@ -33,7 +33,10 @@ def build_parser() -> OneLineParser:
     p = OneLineParser(prog=PROG, description=__doc__.splitlines()[0].split(": ", 1)[1])
     add_version(p)
     p.add_argument("task", help="the task file (YAML)")
-    p.add_argument("--skill", required=True, metavar="NAME", help="the skill to teach")
+    p.add_argument("--skill", metavar="NAME",
+                   help="the skill to teach (with --from-log: the failed state's)")
+    p.add_argument("--from-log", type=Path, metavar="LOG",
+                   help="teach a correction in the world where this logged run failed")
     p.add_argument("--n", type=at_least(1), default=1, metavar="N",
                    help="demonstrations to record (simulated operator; default 1)")
     p.add_argument("--out", type=Path, metavar="DIR",
@@ -54,6 +57,13 @@ def build_parser() -> OneLineParser:
 
 def _problem(args: argparse.Namespace) -> str | None:
     session, calibration, out = (getattr(args, k) for k in ("session", "calibration", "out"))
+    if args.from_log is not None:
+        if session is not None or args.n != 1:
+            return "--from-log teaches one correction, with the simulated operator"
+        if not args.from_log.is_file():
+            return f"--from-log {args.from_log}: no such log file"
+    elif args.skill is None:
+        return "the following arguments are required: --skill (or --from-log LOG)"
     if (session is None) != (calibration is None):
         return "--session and --calibration go together (a recording and its calibration)"
     if session is not None and args.n != 1:
@@ -76,11 +86,14 @@ def main(argv: list[str]) -> int:
         return EXIT_INVALID
     logging.basicConfig(level=logging.WARNING, format="%(levelname)s %(name)s: %(message)s")
     show_training(args.quiet)
+    from orchestrator.exceptions import TaskRuntimeError
     from orchestrator.schema.loader import load_task_file
     from orchestrator.teaching import Recording, teach_skill
 
     try:
         loaded = load_task_file(args.task, args.overrides, check_world=False)
+        if args.from_log is not None:
+            return _correct(args, loaded)
         if args.skill not in loaded.task.skills:
             names = ", ".join(loaded.task.skills) or "none"
             print(
@@ -98,8 +111,32 @@ def main(argv: list[str]) -> int:
         for line in str(err).splitlines():
             print(f"{PROG}: {line}", file=sys.stderr)
         return EXIT_INVALID
+    except TaskRuntimeError as err:
+        print(f"{PROG}: {err}", file=sys.stderr)
+        return EXIT_INVALID
     if args.json:
         print(json.dumps({"skill": args.skill, "files": [str(p) for p in files]}))
+    return EXIT_OK
+
+
+def _correct(args: argparse.Namespace, loaded: object) -> int:
+    """``--from-log``: one correction in the failed world (errors raised to the caller)."""
+    from orchestrator.correction import failure_of, teach_correction
+    from orchestrator.replay import ReplayError, read_logged_run
+
+    run = read_logged_run(args.from_log)
+    failed = failure_of(run, loaded)  # type: ignore[arg-type]
+    if args.skill is not None and args.skill != failed.skill:
+        raise ReplayError(
+            f"--skill {args.skill}: the run failed in state {failed.state}, whose skill is "
+            f"{failed.skill}"
+        )
+    say = None if args.quiet or args.json else _say
+    path = teach_correction(
+        loaded, args.from_log, args.out, args.seed, args.mode, say  # type: ignore[arg-type]
+    )
+    if args.json:
+        print(json.dumps({"skill": failed.skill, "state": failed.state, "files": [str(path)]}))
     return EXIT_OK
 
 
