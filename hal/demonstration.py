@@ -12,6 +12,12 @@ File layout (JSON-encoded MCAP, readable by any MCAP reader and by Foxglove):
   ``angular`` [rad/s], world frame;
 * ``/demo/joint_states`` (schema ``demo.JointState``): ``t``, ``name``, ``position`` [rad]
   and ``velocity`` [rad/s];
+* ``/demo/teleop_target`` (schema ``demo.TeleopTarget``, teleoperated demonstrations;
+  optional: older files have none): ``t``, ``target`` and ``desired``, each
+  ``{position [x, y, z] m, orientation [x, y, z, w]}``: the teleoperation's target of the
+  tick after scaling and saturation (what the robot tracked) and before saturation, and
+  ``saturation``, one of :data:`SATURATION_KINDS`. The gripper pose the robot achieved at
+  the end of that tick is the ``/demo/ee_pose`` sample of the same time;
 * a metadata record named ``demonstration`` holding :attr:`Demonstration.metadata`.
 
 :func:`read_demonstration` refuses a file that is not a usable recording of one arm, naming
@@ -45,6 +51,9 @@ MAX_POSITION_M = 10.0
 #: accepted median sample period, in seconds: 1 Hz .. 10 kHz (outside: times in the wrong
 #: unit, e.g. microseconds read as seconds)
 SAMPLE_PERIOD_RANGE_S = (1e-4, 1.0)
+#: what saturated a teleoperation target: nothing, the arm's reach (joint limits, length)
+#: or a collision (the table, the other arm)
+SATURATION_KINDS = ("none", "reach", "collision")
 
 _POSE_SCHEMA = {
     "type": "object",
@@ -56,6 +65,15 @@ _POSE_SCHEMA = {
 }
 _TWIST_SCHEMA = {"type": "object", "properties": {"t": {"type": "number"}}}
 _JOINT_SCHEMA = {"type": "object", "properties": {"name": {"type": "array"}}}
+_TARGET_SCHEMA = {
+    "type": "object",
+    "properties": {
+        "t": {"type": "number"},
+        "target": {"type": "object"},
+        "desired": {"type": "object"},
+        "saturation": {"type": "string", "enum": list(SATURATION_KINDS)},
+    },
+}
 
 
 @dataclass
@@ -70,6 +88,11 @@ class Demonstration:
         joint_names: names of the arm's joints, in the order of ``q``.
         q, dq: (n, 7) joint positions [rad] and velocities [rad/s].
         metadata: task, arm, mode, operator, session, seed and anything else, JSON-able.
+        frame_id: the frame of the poses.
+        target: (n, 7) teleoperation target per sample ``[x, y, z, qx, qy, qz, qw]`` (m),
+            after scaling and saturation, or None (not teleoperated, or an older file).
+        desired: (n, 7) the same before saturation, or None (given with ``target``).
+        saturation: (n,) what saturated each target (:data:`SATURATION_KINDS`), or None.
     """
 
     t: FloatArray
@@ -82,6 +105,14 @@ class Demonstration:
     dq: FloatArray
     metadata: dict[str, object] = field(default_factory=dict)
     frame_id: str = "base"
+    target: FloatArray | None = None
+    desired: FloatArray | None = None
+    saturation: list[str] | None = None
+
+    @property
+    def has_targets(self) -> bool:
+        """Whether the per-tick teleoperation targets are recorded."""
+        return self.target is not None
 
     def __post_init__(self) -> None:
         n = len(self.t)
@@ -93,6 +124,19 @@ class Demonstration:
             "q": (self.q, len(self.joint_names)),
             "dq": (self.dq, len(self.joint_names)),
         }
+        extra = (self.target, self.desired, self.saturation)
+        if any(v is not None for v in extra) and any(v is None for v in extra):
+            raise DemonstrationError(
+                "demonstration fields 'target', 'desired', 'saturation': give all three or none"
+            )
+        if self.target is not None:
+            shapes["target"] = (self.target, 7)
+            shapes["desired"] = (self.desired, 7)  # type: ignore[assignment]
+            if len(self.saturation or ()) != n:
+                raise DemonstrationError(
+                    f"demonstration field 'saturation': expected {n} entries, "
+                    f"got {len(self.saturation or ())}"
+                )
         for name, (arr, width) in shapes.items():
             if np.shape(arr) != (n, width):
                 raise DemonstrationError(
@@ -130,6 +174,12 @@ def write_demonstration(path: str | Path, demo: Demonstration) -> Path:
         ch_pose = writer.register_channel("/demo/ee_pose", "json", sid_pose)
         ch_twist = writer.register_channel("/demo/ee_velocity", "json", sid_twist)
         ch_joint = writer.register_channel("/demo/joint_states", "json", sid_joint)
+        ch_target = None
+        if demo.target is not None:
+            sid_target = writer.register_schema(
+                "demo.TeleopTarget", "jsonschema", json.dumps(_TARGET_SCHEMA).encode()
+            )
+            ch_target = writer.register_channel("/demo/teleop_target", "json", sid_target)
         for k in range(len(demo)):
             t = float(demo.t[k])
             ns = round(t * 1e9)
@@ -157,9 +207,60 @@ def write_demonstration(path: str | Path, demo: Demonstration) -> Path:
             }
             for ch, msg in ((ch_pose, pose), (ch_twist, twist), (ch_joint, joints)):
                 writer.add_message(ch, ns, json.dumps(msg, default=float).encode(), ns)
+            if ch_target is not None:
+                assert demo.target is not None and demo.desired is not None
+                assert demo.saturation is not None
+                target = {
+                    "t": t,
+                    "target": _pose_message(demo.target[k]),
+                    "desired": _pose_message(demo.desired[k]),
+                    "saturation": demo.saturation[k],
+                }
+                writer.add_message(ch_target, ns, json.dumps(target).encode(), ns)
         writer.add_metadata("demonstration", {k: json.dumps(v) for k, v in demo.metadata.items()})
         writer.finish()
     return path
+
+
+def _pose_message(pose: FloatArray) -> dict[str, list[float]]:
+    values = [float(v) for v in pose]
+    return {"position": values[:3], "orientation": values[3:]}
+
+
+def _teleop_targets(
+    path: Path, messages: list[dict[str, object]], n: int
+) -> tuple[FloatArray, FloatArray, list[str]]:
+    """The ``/demo/teleop_target`` messages as (n, 7), (n, 7) and (n,) (refusing bad ones)."""
+    if len(messages) != n:
+        raise DemonstrationError(
+            f"{path}: /demo/teleop_target: {len(messages)} messages, expected one per "
+            f"/demo/ee_pose sample ({n})"
+        )
+    rows: dict[str, list[list[float]]] = {"target": [], "desired": []}
+    kinds: list[str] = []
+    for k, msg in enumerate(messages):
+        try:
+            for key, out in rows.items():
+                pose = msg[key]
+                assert isinstance(pose, dict)
+                row = [float(v) for v in (*pose["position"], *pose["orientation"])]
+                if len(row) != 7:
+                    raise ValueError(f"{key}: expected 3 + 4 numbers, got {len(row)}")
+                out.append(row)
+            kind = msg["saturation"]
+        except (KeyError, TypeError, ValueError, AssertionError) as err:
+            raise DemonstrationError(
+                f"{path}: /demo/teleop_target: sample {k}: expected 'target' and 'desired' "
+                f"poses {{position: [x, y, z], orientation: [x, y, z, w]}} and "
+                f"'saturation' ({err!r})"
+            ) from err
+        if kind not in SATURATION_KINDS:
+            raise DemonstrationError(
+                f"{path}: /demo/teleop_target: sample {k}: saturation {kind!r}; allowed: "
+                f"{', '.join(SATURATION_KINDS)}"
+            )
+        kinds.append(str(kind))
+    return np.asarray(rows["target"]), np.asarray(rows["desired"]), kinds
 
 
 def read_demonstration(path: str | Path) -> Demonstration:
@@ -189,6 +290,7 @@ def read_demonstration(path: str | Path) -> Demonstration:
         "/demo/ee_pose": [],
         "/demo/ee_velocity": [],
         "/demo/joint_states": [],
+        "/demo/teleop_target": [],
     }
     try:
         with path.open("rb") as stream:
@@ -202,7 +304,7 @@ def read_demonstration(path: str | Path) -> Demonstration:
                     if channel.topic == "/demo/ee_pose":
                         t.append(message.log_time * 1e-9)
             # one JSON document a topic: a third of the time of one per message
-            poses, twists, joints = (
+            poses, twists, joints, targets = (
                 json.loads(b"[" + b",".join(datas) + b"]") for datas in topics.values()
             )
             for msg in poses:
@@ -254,10 +356,19 @@ def read_demonstration(path: str | Path) -> Demonstration:
                 f"{path}: field {field_name!r}: NaN or inf at sample {k} (t = {t[k] - t[0]:.3f} s)"
             )
         arrays[field_name] = arr
+    teleop: dict[str, object] = {}
+    if targets:
+        target, desired, kinds = _teleop_targets(path, targets, len(t))
+        teleop = {"target": target, "desired": desired, "saturation": kinds}
     t0 = t[0]
     try:
         demo = Demonstration(
-            t=np.asarray(t) - t0, joint_names=names, metadata=metadata, frame_id=frame_id, **arrays
+            t=np.asarray(t) - t0,
+            joint_names=names,
+            metadata=metadata,
+            frame_id=frame_id,
+            **arrays,  # type: ignore[arg-type]
+            **teleop,  # type: ignore[arg-type]
         )
     except DemonstrationError as err:
         raise DemonstrationError(f"{path}: {err}") from err
@@ -302,23 +413,40 @@ def check_demonstration(demo: Demonstration, source: str = "demonstration") -> N
                 f"{source}: time: median sample period {period:.3g} s, expected {lo:g} to "
                 f"{hi:g} s (1 Hz to 10 kHz; times in the wrong unit?)"
             )
-    for name in ("position", "orientation", "linear_velocity", "angular_velocity", "q", "dq"):
+    names = ["position", "orientation", "linear_velocity", "angular_velocity", "q", "dq"]
+    if demo.target is not None:
+        names += ["target", "desired"]
+    for name in names:
         arr = np.asarray(getattr(demo, name), dtype=float)
         bad = ~np.isfinite(arr).all(axis=1) if arr.size else np.zeros(len(t), dtype=bool)
         if bad.any():
             raise DemonstrationError(f"{source}: {name}: NaN or inf at {at(int(np.argmax(bad)))}")
-    distance = np.linalg.norm(np.asarray(demo.position, dtype=float), axis=1)
-    if len(distance) and distance.max() > MAX_POSITION_M:
-        k = int(np.argmax(distance > MAX_POSITION_M))
-        raise DemonstrationError(
-            f"{source}: position: {at(k)} is {distance[k]:.4g} m from the base, expected "
-            f"within {MAX_POSITION_M:g} m (a glitch, or not metres?)"
-        )
-    norm = np.linalg.norm(np.asarray(demo.orientation, dtype=float), axis=1)
-    off = np.abs(norm - 1.0) > QUATERNION_TOLERANCE
-    if off.any():
-        k = int(np.argmax(off))
-        raise DemonstrationError(
-            f"{source}: orientation: {at(k)} has a quaternion of norm {norm[k]:.4g}, expected "
-            f"a unit quaternion (| |q| - 1 | <= {QUATERNION_TOLERANCE:g})"
-        )
+    poses = [("position", "orientation", demo.position, demo.orientation)]
+    if demo.target is not None and demo.desired is not None:
+        for name, pose in (("target", demo.target), ("desired", demo.desired)):
+            p = np.asarray(pose, dtype=float)
+            poses.append((f"{name} position", f"{name} orientation", p[:, :3], p[:, 3:]))
+    for position_name, orientation_name, position, orientation in poses:
+        distance = np.linalg.norm(np.asarray(position, dtype=float), axis=1)
+        if len(distance) and distance.max() > MAX_POSITION_M:
+            k = int(np.argmax(distance > MAX_POSITION_M))
+            raise DemonstrationError(
+                f"{source}: {position_name}: {at(k)} is {distance[k]:.4g} m from the base, "
+                f"expected within {MAX_POSITION_M:g} m (a glitch, or not metres?)"
+            )
+        norm = np.linalg.norm(np.asarray(orientation, dtype=float), axis=1)
+        off = np.abs(norm - 1.0) > QUATERNION_TOLERANCE
+        if off.any():
+            k = int(np.argmax(off))
+            raise DemonstrationError(
+                f"{source}: {orientation_name}: {at(k)} has a quaternion of norm "
+                f"{norm[k]:.4g}, expected a unit quaternion (| |q| - 1 | <= "
+                f"{QUATERNION_TOLERANCE:g})"
+            )
+    if demo.saturation is not None:
+        bad = [k for k, kind in enumerate(demo.saturation) if kind not in SATURATION_KINDS]
+        if bad:
+            raise DemonstrationError(
+                f"{source}: saturation: {at(bad[0])} is {demo.saturation[bad[0]]!r}; "
+                f"allowed: {', '.join(SATURATION_KINDS)}"
+            )

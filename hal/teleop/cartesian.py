@@ -8,12 +8,18 @@ Per arm, every tick of period ``T`` (50 Hz):
    body-to-base rotation, ``s_H`` the calibrated shoulder, ``s_R`` the robot's shoulder
    (the ``<side>_s1`` joint, at the zero configuration) and ``R_arm`` the robot's
    shoulder-to-gripper length at full stretch;
-3. saturation of ``p_R`` to the workspace box (``X_sat``, ``Y_sat``, ``Z_sat``);
+3. saturation of ``p_R`` to the workspace box (``X_sat``, ``Y_sat``, ``Z_sat``), then to
+   the nearest safe pose along the way (:mod:`hal.teleop.saturation`: out of reach, across
+   the other arm, into the table), which is the target tracked below;
 4. inverse differential kinematics (:class:`hal.diff_ik.DifferentialIK`: weighted,
    damped pseudo-inverse, never past a joint limit) on the twist
    ``v_e = feedforward + K * pose error``, the feed-forward being the target's own motion
-   over the last period;
-5. Euler integration ``q_k = q_{k-1} + qdot T``, sent as a raw joint-position command
+   over the last period; while the target is saturated, the arm goes straight (in joint
+   space, within the velocity limits) to the saturation's reference configuration, which
+   reaches the saturated target;
+5. the step ``qdot T`` made safe by the collision distance (projected along a close
+   obstacle, cut at the last free configuration: the robot never has to refuse it);
+6. Euler integration ``q_k = q_{k-1} + qdot T``, sent as a raw joint-position command
    (or ``qdot`` as a velocity command).
 
 The owner of the loop feeds every tracker frame (:meth:`CartesianTeleop.feed`, 100 Hz)
@@ -29,6 +35,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from hal.arm import Arm
+from hal.collision_distance import collision_distance
 from hal.diff_ik import DifferentialIK
 from hal.mocap_source import MocapFrame
 from hal.pose import (
@@ -39,6 +46,7 @@ from hal.pose import (
     quat_to_matrix,
     relative_pose_s,
     rotation_error,
+    to_pose7_s,
 )
 from hal.robot import Robot
 from hal.teleop.body_frame import (
@@ -52,6 +60,7 @@ from hal.teleop.body_frame import (
 )
 from hal.teleop.calibration import Calibration
 from hal.teleop.filters import FilterBank
+from hal.teleop.saturation import ArmSaturation, SaturationConfig, TickTarget
 
 Box = tuple[tuple[float, float], tuple[float, float], tuple[float, float]]
 
@@ -82,6 +91,9 @@ class CartesianConfig:
             safety limit, not in the thesis: a catch-up after a tracker dropout or a
             misdetection that outlasts the jump filter would otherwise reach the robot as
             a step; 0.8 m/s is above the fastest shipped demonstration (0.72 m/s, a reach).
+        saturation: the collision-aware saturation's settings.
+        collision_aware: saturate at obstacles and make each step safe with the robot's
+            collision distance (if it has one; off: out-of-reach saturation only).
     """
 
     rate_hz: float = 50.0
@@ -94,6 +106,8 @@ class CartesianConfig:
     correct_misalignment: bool = True
     robot_arm_length: float | None = None
     max_speed: float | None = 0.8
+    saturation: SaturationConfig = field(default_factory=SaturationConfig)
+    collision_aware: bool = True
 
     @property
     def period(self) -> float:
@@ -117,6 +131,8 @@ class RobotShoulder:
 
 
 _A: list[list[float]] = BODY_TO_BASE.tolist()
+#: a saturated target is followed at up to this times ``max_speed`` (catching up the lag)
+_CATCH_UP = 1.15
 
 
 class CartesianTeleop:
@@ -144,20 +160,27 @@ class CartesianTeleop:
         self.sides = tuple(sides)
         self.arms = {s: robot.arm(s) for s in self.sides}
         self.ik = {s: DifferentialIK(a) for s, a in self.arms.items()}
+        self.distance = collision_distance(robot) if self.config.collision_aware else None
+        self.saturation = {
+            s: ArmSaturation(a, self.distance, self.config.saturation) for s, a in self.arms.items()
+        }
+        #: robot steps per tick (the robot checks each; so are the safe steps)
+        self.substeps = max(1, round(robot.rate_hz / self.config.rate_hz))
+        #: per arm, the target of the last tick (desired, saturated, kind)
+        self.last_ticks: dict[str, TickTarget] = {}
         self.shoulders = {
             s: RobotShoulder.of(a, self.config.robot_arm_length) for s, a in self.arms.items()
         }
         names = ["body"] + [n for s in self.sides for n in (elbow_object(s), wrist_object(s))]
         self.filters = FilterBank(names)  # at the thesis's 100 Hz until told the tracker's
-        self._mis_inv = {
-            s: conjugate_s(calibration[s].misalignment.tolist()) for s in self.sides
-        }
+        self._mis_inv = {s: conjugate_s(calibration[s].misalignment.tolist()) for s in self.sides}
         self._scale = {
             s: self.shoulders[s].arm_length / calibration[s].arm_length for s in self.sides
         }
         self._lo = {s: np.array([b[0] for b in self.config.workspace[s]]) for s in self.sides}
         self._hi = {s: np.array([b[1] for b in self.config.workspace[s]]) for s in self.sides}
         self._previous_pq: dict[str, list[float] | None] = {s: None for s in self.sides}
+        self._previous_tracked: dict[str, list[float] | None] = {s: None for s in self.sides}
         self._ff = {s: [0.0] * 6 for s in self.sides}
         # p_R = s_R + A (p_H - s_H) k  ==  M p_H + o, with M = k A, o = s_R - M s_H
         self._affine = {}
@@ -246,6 +269,8 @@ class CartesianTeleop:
         T = c.period
         kp, kr, a = c.gain_position, c.gain_rotation, c.feedforward_smoothing
         out = {}
+        others: dict[str, FloatArray] = {}  # the arms commanded already this tick
+        starts: dict[str, FloatArray] = {}
         for side in self.sides:
             pq = self._target(side)
             if pq is None:
@@ -253,9 +278,17 @@ class CartesianTeleop:
             prev = self._previous_pq[side]
             if c.max_speed is not None and prev is not None:
                 pq = _rate_limited(pq, prev, c.max_speed * T)
-            target_r = quat_to_matrix(pq[3:])
+            self._previous_pq[side] = pq
             arm = self.arms[side]
             q = arm.state().q
+            sat = self.saturation[side].pose(pq, q, others, arm.velocity_limit * T)
+            if sat.saturated and c.max_speed is not None:
+                sat = self._capped(arm, q, sat, _CATCH_UP * c.max_speed * T)
+            self.last_ticks[side] = sat
+            if sat.saturated:
+                pq = list(sat.target)
+            prev = self._previous_tracked[side]
+            target_r = quat_to_matrix(pq[3:])
             current = arm.forward_kinematics()
             cp = current[:3, 3].tolist()
             rot = rotation_error(current[:3, :3], target_r).tolist()
@@ -268,21 +301,62 @@ class CartesianTeleop:
                 ff = [a * old[i] + (1.0 - a) * raw[i] for i in range(6)]
                 self._ff[side] = ff
                 twist = [twist[i] + ff[i] for i in range(6)]
-            self._previous_pq[side] = pq
+            self._previous_tracked[side] = pq
             self._last_pq[side] = pq
-            qdot = self.ik[side].joint_velocities(np.array(twist), T, q=q, jacobian=arm.jacobian())
-            if c.command == "velocity":
-                arm.set_joint_velocities(qdot)
+            if sat.saturated:  # the reference reaches the saturated target: go there
+                qdot = _within(sat.q_ref - q, arm.velocity_limit * T) * (1.0 / T)
             else:
-                arm.set_joint_positions(q + qdot * T, raw=True)
+                qdot = self.ik[side].joint_velocities(
+                    np.array(twist), T, q=q, jacobian=arm.jacobian()
+                )
+            if self.distance is not None and not sat.saturated:  # (the saturation's is safe)
+                step, changed = self.saturation[side].safe_step(
+                    q, qdot * T, T, self.substeps, others
+                )
+                if changed:
+                    qdot = step * (1.0 / T)
+                others[side] = q + qdot * T
+            starts[side] = q
             out[side] = qdot
+        if self.distance is not None and len(out) > 1:
+            # the arms move together: their joint motion checked as the robot checks it
+            ends = {s: starts[s] + out[s] * T for s in out}
+            fraction = self.distance.motion_fraction(starts, ends, self.substeps)
+            if fraction < 1.0:
+                out = {s: v * fraction for s, v in out.items()}
+        for side, qdot in out.items():
+            if c.command == "velocity":
+                self.arms[side].set_joint_velocities(qdot)
+            else:
+                self.arms[side].set_joint_positions(starts[side] + qdot * T, raw=True)
         return out
+
+    @staticmethod
+    def _capped(arm: Arm, q: FloatArray, sat: TickTarget, cap: float) -> TickTarget:
+        """``sat`` with its reference moved back toward ``q`` so that the gripper moves at
+        most ``cap`` m (first order) going there: no faster than the target may move."""
+        step = sat.q_ref - q
+        moved = float(np.linalg.norm(arm.jacobian()[:3] @ step))
+        if moved <= cap:
+            return sat
+        q_ref = q + step * (cap / moved)
+        target = to_pose7_s(arm.forward_kinematics(None, q_ref))
+        return TickTarget(sat.desired, target, sat.kind, q_ref)
 
     def reset(self) -> None:
         """Forget the filter state and the previous targets."""
         self.filters.reset()
         self._previous_pq = {s: None for s in self.sides}
+        self._previous_tracked = {s: None for s in self.sides}
         self._ff = {s: [0.0] * 6 for s in self.sides}
+        for saturation in self.saturation.values():
+            saturation.reset()
+
+
+def _within(step: FloatArray, limit: FloatArray) -> FloatArray:
+    """``step`` (7,) scaled down uniformly to at most ``limit`` (7,) per joint."""
+    ratio = float(np.max(np.abs(step) / limit))
+    return step / ratio if ratio > 1.0 else step
 
 
 def _rate_limited(pq: list[float], prev: list[float], step: float) -> list[float]:

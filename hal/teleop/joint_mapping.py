@@ -16,8 +16,12 @@ Per arm, every tick:
   ("opposed"), from 0, only while the wrist moves faster than ``w1_deadband`` (this also
   guards ``v_x = 0``); W2 is held at ``w2``.
 
-The joint targets are sent as raw joint positions, rate-limited to ``max_speed`` times the
-velocity limits so that a tracking fault cannot make the arm jump.
+The joint targets are saturated to the nearest safe configuration along the way
+(:mod:`hal.teleop.saturation`: a target across the other arm or in the table stops the
+arm at the obstacle, sliding along it, and it resumes once the target is free again), then
+sent as raw joint positions, rate-limited to ``max_speed`` times the velocity limits so
+that a tracking fault cannot make the arm jump, each step made safe by the collision
+distance.
 """
 
 from __future__ import annotations
@@ -28,12 +32,14 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from hal.collision_distance import collision_distance
 from hal.mocap_source import MocapFrame
 from hal.pose import conjugate_s, multiply_s, quat_to_matrix, relative_pose_s
 from hal.robot import Robot
 from hal.teleop.body_frame import SIDES, FloatArray, elbow_object, wrist_object
 from hal.teleop.calibration import Calibration
 from hal.teleop.filters import FilterBank
+from hal.teleop.saturation import ArmSaturation, SaturationConfig, TickTarget
 
 W1_RULES = ("coherent", "opposed")
 Interval = tuple[float, float]
@@ -90,6 +96,9 @@ class JointMappingConfig:
         w1_rule: "coherent" or "opposed"; w1_gain: ``K_f``; w1_deadband: m/s.
         w2: W2 position, rad.
         max_speed: rate limit as a fraction of the joint velocity limits.
+        saturation: the collision-aware saturation's settings.
+        collision_aware: saturate at obstacles and make each step safe with the robot's
+            collision distance (if it has one).
     """
 
     rate_hz: float = 50.0
@@ -104,6 +113,8 @@ class JointMappingConfig:
     w1_deadband: float = 0.02
     w2: float = 0.0
     max_speed: float = 1.0
+    saturation: SaturationConfig = field(default_factory=SaturationConfig)
+    collision_aware: bool = True
 
     @property
     def period(self) -> float:
@@ -131,12 +142,18 @@ class JointMappingTeleop:
         self.arms = {s: robot.arm(s) for s in self.sides}
         names = ["body"] + [n for s in self.sides for n in (elbow_object(s), wrist_object(s))]
         self.filters = FilterBank(names)  # at the thesis's 100 Hz until told the tracker's
-        self._mis_inv = {
-            s: conjugate_s(calibration[s].misalignment.tolist()) for s in self.sides
-        }
+        self._mis_inv = {s: conjugate_s(calibration[s].misalignment.tolist()) for s in self.sides}
         self._w1 = dict.fromkeys(self.sides, 0.0)
         self._prev_wrist: dict[str, tuple[float, ...] | None] = dict.fromkeys(self.sides)
         self.last_angles: dict[str, tuple[float, ...]] = {}
+        self.distance = collision_distance(robot) if self.config.collision_aware else None
+        self.saturation = {
+            s: ArmSaturation(a, self.distance, self.config.saturation) for s, a in self.arms.items()
+        }
+        #: robot steps per tick (the robot checks each; so are the safe steps)
+        self.substeps = max(1, round(robot.rate_hz / self.config.rate_hz))
+        #: per arm, the target of the last tick (desired, saturated, kind)
+        self.last_ticks: dict[str, TickTarget] = {}
 
     def use_tracker_rate(self, rate_hz: float) -> None:
         """Filter at the tracker's rate ``rate_hz`` (Hz): the filters' thresholds are
@@ -201,19 +218,41 @@ class JointMappingTeleop:
     def tick(self) -> dict[str, FloatArray]:
         """One teleoperation period: sends raw joint targets; returns them per arm."""
         out = {}
+        others: dict[str, FloatArray] = {}  # the arms commanded already this tick
+        starts: dict[str, FloatArray] = {}
+        period = self.config.period
         for side in self.sides:
             target = self.joint_targets(side)
             if target is None:
                 continue
             arm = self.arms[side]
             q = arm.state().q
-            step = arm.velocity_limit * self.config.max_speed * self.config.period
-            command = np.minimum(np.maximum(target, q - step), q + step)
-            arm.set_joint_positions(command, raw=True)
+            step = arm.velocity_limit * self.config.max_speed * period
+            sat = self.saturation[side].joints(target, q, others, step)
+            self.last_ticks[side] = sat
+            goal = sat.q_ref if sat.saturated else target
+            command = np.minimum(np.maximum(goal, q - step), q + step)
+            safe, changed = self.saturation[side].safe_step(
+                q, command - q, period, self.substeps, others, raw=True
+            )
+            if changed:
+                command = q + safe
+            others[side] = command
+            starts[side] = q
             out[side] = command
+        if self.distance is not None and len(out) > 1:
+            # the arms move together: their joint motion checked as the robot checks it
+            limits = {s: self.arms[s].velocity_limit * (period / self.substeps) for s in out}
+            fraction = self.distance.motion_fraction(starts, out, self.substeps, limits)
+            if fraction < 1.0:
+                out = {s: starts[s] + (c - starts[s]) * fraction for s, c in out.items()}
+        for side, command in out.items():
+            self.arms[side].set_joint_positions(command, raw=True)
         return out
 
     def reset(self) -> None:
         self.filters.reset()
         self._w1 = dict.fromkeys(self.sides, 0.0)
         self._prev_wrist = dict.fromkeys(self.sides)
+        for saturation in self.saturation.values():
+            saturation.reset()

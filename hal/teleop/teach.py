@@ -4,7 +4,9 @@
 ``python -m hal.teleop record`` wraps it for the simulated operator. The pipeline owns the
 control loop: per 50 Hz tick it feeds the tracker frames of that period (two at 100 Hz)
 to the teleoperation, ticks it, steps the robot twice (100 Hz) and samples the recorded
-arm.
+arm with the tick's target (after scaling and saturation); a
+:class:`~hal.teleop.session_report.SessionMonitor` makes the session's report, stored in
+the demonstration's metadata (``teleop_report``).
 """
 
 from __future__ import annotations
@@ -20,12 +22,15 @@ from hal.demonstration import Demonstration, write_demonstration
 from hal.diff_ik import solve_ik
 from hal.mocap.session import MocapSession
 from hal.mocap_source import MocapFrame, MocapSource
+from hal.pose import to_pose7_s
 from hal.robot import Robot
 from hal.teleop.body_frame import SIDES, elbow_object, wrist_object
 from hal.teleop.calibration import Calibration, calibrate
 from hal.teleop.cartesian import CartesianConfig, CartesianTeleop
 from hal.teleop.joint_mapping import JointMappingConfig, JointMappingTeleop
 from hal.teleop.recorder import DemoRecorder
+from hal.teleop.saturation import ArmSaturation
+from hal.teleop.session_report import SessionMonitor, SessionReport
 
 logger = logging.getLogger(__name__)
 
@@ -34,11 +39,13 @@ MODES = ("cartesian", "joint_mapping")
 
 @dataclass(frozen=True)
 class TeachResult:
-    """What :func:`teach` produced: the demonstration, the calibration, the file (or None)."""
+    """What :func:`teach` produced: the demonstration, the calibration, the file (or None),
+    the session's report."""
 
     demonstration: Demonstration
     calibration: Calibration
     path: Path | None
+    report: SessionReport | None = None
 
 
 def tracked_objects(sides: Sequence[str] = SIDES) -> tuple[str, ...]:
@@ -72,13 +79,22 @@ def align(
     timeout_s: float = 10.0,
     tolerance: float = 1e-3,
     on_step: Callable[[], None] | None = None,
-) -> None:
+) -> dict[str, str]:
     """Bring the arms to where the operator's first pose puts them, before recording.
 
     Feeds the first ``frames`` tracker frames (the operator holds still at the start),
     then moves each arm in joint-position mode to the mapped pose and waits until it is
     within ``tolerance`` rad (``on_step`` is called after every robot step). The source
     is rewound afterwards.
+
+    If an arm's mapped pose, or the way to it, collides (the operator's first pose maps
+    into the table or across the other arm), the arms go one after the other along a
+    safe path instead (:func:`safe_path`): straight toward the mapped configuration,
+    sliding along what is in the way, to the nearest collision-free configuration along
+    it.
+
+    Returns:
+        per arm, "direct" or "saturated" (it stopped short of a colliding pose).
     """
     for _ in range(frames):
         frame = source.next_frame()
@@ -92,13 +108,26 @@ def align(
             target = teleop.target(side)
             if target is None:
                 continue
-            q, _ = solve_ik(arm, target, arm.state().q)
+            q, residual = solve_ik(arm, target, arm.state().q)
+            if residual > 1e-3:  # out of reach: the saturation's nearest pose instead
+                q = _saturated_start(teleop, side, target, q)
         else:
             jt = teleop.joint_targets(side)
             if jt is None:
                 continue
             q = jt
         goals[side] = q
+    distance = teleop.distance
+    blocked = distance is not None and any(
+        not distance.segment_free(side, robot.arm(side).state().q, q) for side, q in goals.items()
+    )
+    if blocked:
+        outcome = _align_safely(robot, teleop, goals, timeout_s, tolerance, on_step)
+        source.reset()
+        teleop.reset()
+        return outcome
+    for side, q in goals.items():
+        arm = robot.arm(side)
         arm.set_position_speed(1.0)
         arm.set_joint_positions(q)
     for _ in range(int(timeout_s * robot.rate_hz)):
@@ -109,6 +138,84 @@ def align(
             on_step()
     source.reset()
     teleop.reset()
+    return dict.fromkeys(goals, "direct")
+
+
+def _saturated_start(
+    teleop: CartesianTeleop, side: str, target: np.ndarray, q: np.ndarray, ticks: int = 50
+) -> np.ndarray:
+    """The reference configuration (7,) of the saturation for the unreachable ``target``
+    (4, 4), from ``q`` (``ticks`` ticks of it; collisions are the alignment's concern)."""
+    saturation = ArmSaturation(teleop.arms[side], None, teleop.config.saturation)
+    desired = list(to_pose7_s(target))
+    for _ in range(ticks):
+        q = saturation.pose(desired, q).q_ref
+    return q
+
+
+def safe_path(
+    teleop: CartesianTeleop | JointMappingTeleop,
+    side: str,
+    start: np.ndarray,
+    goal: np.ndarray,
+    period: float,
+    others: dict[str, np.ndarray] | None = None,
+    max_steps: int = 1000,
+    tolerance: float = 1e-4,
+) -> list[np.ndarray]:
+    """Configurations (7,) rad from ``start`` toward ``goal``, one robot period ``period``
+    s apart (at most 0.9 of the velocity limits), each step made safe
+    (:meth:`~hal.teleop.saturation.ArmSaturation.safe_step`); it ends at ``goal`` or where
+    no safe step gets closer (the nearest safe configuration along the way)."""
+    saturation = teleop.saturation[side]
+    limit = saturation.arm.velocity_limit * period * 0.9
+    q = np.array(start, dtype=float)
+    path = []
+    for _ in range(max_steps):
+        delta = goal - q
+        if float(np.max(np.abs(delta))) < tolerance:
+            break
+        step, _ = saturation.safe_step(q, np.clip(delta, -limit, limit), period, 1, others)
+        if float(np.max(np.abs(step))) < 1e-6:
+            break
+        q = q + step
+        path.append(q)
+    return path
+
+
+def _align_safely(
+    robot: Robot,
+    teleop: CartesianTeleop | JointMappingTeleop,
+    goals: dict[str, np.ndarray],
+    timeout_s: float,
+    tolerance: float,
+    on_step: Callable[[], None] | None,
+) -> dict[str, str]:
+    """:func:`align` along safe paths, one arm after the other (raw joint positions)."""
+    outcome = {}
+    others: dict[str, np.ndarray] = {}
+    for side, goal in goals.items():
+        arm = robot.arm(side)
+        path = safe_path(
+            teleop, side, arm.state().q, goal, robot.dt, others, int(timeout_s * robot.rate_hz)
+        )
+        for q in path:
+            arm.set_joint_positions(q, raw=True)
+            robot.step()
+            if on_step is not None:
+                on_step()
+        final = arm.state().q
+        others[side] = final
+        reached = float(np.max(np.abs(final - goal))) < max(tolerance, 1e-3)
+        outcome[side] = "direct" if reached else "saturated"
+        if not reached:
+            logger.info(
+                "%s arm: the operator's first pose collides; aligned to the nearest safe "
+                "configuration along the way (%.3f rad from it)",
+                side,
+                float(np.max(np.abs(final - goal))),
+            )
+    return outcome
 
 
 def teach(
@@ -155,6 +262,7 @@ def teach(
     steps_per_tick = round(robot.rate_hz / teleop.config.rate_hz)
     period = teleop.config.period
     recorder = DemoRecorder(robot.arm(arm), period)
+    monitor = SessionMonitor(robot, teleop.sides, mode, teleop.config.rate_hz)
     # each tick feeds the frames recorded before it ends, by their time stamps: two per
     # tick at 100 Hz, 2.4 on average at 120 Hz, one every other tick at 25 Hz (a count
     # of frames per tick replayed 120 Hz sessions 20 % slow and never ended below 25 Hz)
@@ -188,7 +296,12 @@ def teach(
             robot.step()
             if on_step is not None:
                 on_step()
-        recorder.sample()
+        recorder.sample(teleop.last_ticks.get(arm))
+        monitor.tick(teleop.last_ticks)
+    rejected = {n: f.total_rejected for n, f in teleop.filters.filters.items()}
+    report = monitor.report(rejected)
+    for line in report.lines():
+        logger.info("teleoperation: %s", line)
     meta: dict[str, object] = dict(metadata or {})
     meta.update(
         {
@@ -197,7 +310,8 @@ def teach(
             "rate_hz": teleop.config.rate_hz,
             "mocap_source": Path(source.name).name,
             "calibration": cal.to_dict(),
-            "rejected_samples": {n: f.total_rejected for n, f in teleop.filters.filters.items()},
+            "rejected_samples": rejected,
+            "teleop_report": report.to_dict(),
         }
     )
     if on_finish is not None:
@@ -206,4 +320,4 @@ def teach(
     path = write_demonstration(out_path, demo) if out_path is not None else None
     if path is not None:
         logger.info("wrote %s (%d samples)", path, len(demo))
-    return TeachResult(demo, cal, path)
+    return TeachResult(demo, cal, path, report)

@@ -1,0 +1,436 @@
+"""Collision distance of one arm: how far it is from the scene and the other arm, and how
+far along a joint step it can safely go.
+
+One module for every user of the collision distance: the teleoperation's collision-aware
+saturation (:mod:`hal.teleop.saturation`) and the skills' obstacle-aware execution. The
+interface, :class:`CollisionDistance`, is robot-agnostic (arms by name, (7,) joint vectors);
+:class:`CheckerDistance` implements it on a robot's
+:class:`~hal.sim.collision_checker.CollisionChecker` (its coal geometry and its collision
+pairs, nothing re-modelled), :func:`collision_distance` finds it for a robot.
+
+Two queries, and a step built on them:
+
+* :meth:`CollisionDistance.proximities`: every geometry pair of arm ``A`` (its links, its
+  fingers, what it holds) closer than an influence distance to the scene, the other arm or
+  itself, with the distance (m) and its gradient (1/7 of a metre per rad) in ``A``'s joints;
+* :meth:`CollisionDistance.safe_fraction`: the largest fraction of a joint step whose
+  straight segment is free (checked as the robot checks its own steps);
+* :meth:`CollisionDistance.constrained_step`: the step projected so that no pair comes
+  closer than :data:`SAFETY_DISTANCE` (first-order: ``d + grad . step >= d_safe``, the
+  velocity-damper constraint of Faverjon and Tournassoud), then shortened to its safe
+  fraction. Along an obstacle the projection keeps the tangential part: the arm slides
+  along the table instead of stopping at it.
+"""
+
+from __future__ import annotations
+
+from abc import ABC, abstractmethod
+from collections.abc import Callable, Mapping, Sequence
+from dataclasses import dataclass
+from typing import TYPE_CHECKING, Protocol, runtime_checkable
+
+import numpy as np
+import pinocchio as pin
+from numpy.typing import NDArray
+
+from hal.robot import Robot
+
+if TYPE_CHECKING:
+    from hal.sim.collision_checker import CollisionChecker
+
+FloatArray = NDArray[np.float64]
+
+#: pairs closer than this (m) constrain a step (the checker's clearance: beyond it the
+#: checker proves a configuration free in one test)
+INFLUENCE_DISTANCE = 0.02
+#: no pair is brought closer than this (m) by a constrained step
+SAFETY_DISTANCE = 0.002
+#: bisection iterations of :meth:`CollisionDistance.safe_fraction` (2^-10 of the step)
+BISECTIONS = 10
+#: a step may not end closer than this (m) to anything it was farther from (a free
+#: configuration at a hair's breadth from contact is one that coal's GJK may call either
+#: way the next time, from another warm start)
+CONTACT_EPSILON = 5e-4
+
+
+@dataclass(frozen=True)
+class Proximity:
+    """One close geometry pair of an arm.
+
+    Attributes:
+        pair: the two geometry names (the arm's first when only one is on it).
+        distance: m, beyond the contact the checker allows the pair (<= 0: in collision).
+        gradient: (7,) d distance / d q of the arm's joints, m/rad (the other parts fixed).
+    """
+
+    pair: tuple[str, str]
+    distance: float
+    gradient: FloatArray
+
+
+@dataclass(frozen=True)
+class SafeStep:
+    """What :meth:`CollisionDistance.constrained_step` made of a step.
+
+    Attributes:
+        step: (7,) the step to take, rad.
+        fraction: the share of the projected step kept by the line search (1: all of it).
+        constrained: a pair's distance changed the step (projection or line search).
+        distance: the smallest distance (m) of a close pair at the start, or inf.
+    """
+
+    step: FloatArray
+    fraction: float
+    constrained: bool
+    distance: float
+
+
+class CollisionDistance(ABC):
+    """Collision distance queries of a robot's arms (the rest of the robot where it is)."""
+
+    @abstractmethod
+    def proximities(
+        self, arm: str, q: FloatArray, others: Mapping[str, FloatArray] | None = None
+    ) -> list[Proximity]:
+        """The pairs of ``arm`` at configuration ``q`` (7,) rad closer than
+        :data:`INFLUENCE_DISTANCE`; ``others``: other arms' configurations to assume
+        instead of where they are (an arm already commanded this tick)."""
+
+    @abstractmethod
+    def in_collision(
+        self, arm: str, q: FloatArray, others: Mapping[str, FloatArray] | None = None
+    ) -> bool:
+        """Whether ``arm`` at ``q`` (7,) collides with anything."""
+
+    @abstractmethod
+    def motion_free(
+        self,
+        starts: Mapping[str, FloatArray],
+        ends: Mapping[str, FloatArray],
+        substeps: int = 1,
+        substep_limits: Mapping[str, FloatArray] | None = None,
+    ) -> bool:
+        """Whether the arms moving together from ``starts`` (free) to ``ends`` (per arm,
+        (7,) rad; the other arms where they are) is free, checked as the robot checks it
+        in ``substeps`` steps: equal steps along the straight segment, or, for an arm in
+        ``substep_limits`` ((7,) rad), each joint moving at most that far a step (a raw
+        position command executed at the velocity limits)."""
+
+    def segment_free(
+        self,
+        arm: str,
+        q0: FloatArray,
+        q1: FloatArray,
+        others: Mapping[str, FloatArray] | None = None,
+        substeps: int = 1,
+        substep_limit: FloatArray | None = None,
+    ) -> bool:
+        """Whether ``arm`` moving from ``q0`` (free) to ``q1`` (7,) is free (``others``
+        still at the configurations given, the rest where it is): :meth:`motion_free`."""
+        held = dict(others or {})
+        starts = {**held, arm: q0}
+        ends = {**held, arm: q1}
+        limits = None if substep_limit is None else {arm: substep_limit}
+        return self.motion_free(starts, ends, substeps, limits)
+
+    def motion_fraction(
+        self,
+        starts: Mapping[str, FloatArray],
+        ends: Mapping[str, FloatArray],
+        substeps: int = 1,
+        substep_limits: Mapping[str, FloatArray] | None = None,
+    ) -> float:
+        """The largest common fraction ``t`` in [0, 1] of every arm's step such that the
+        motion is free (:meth:`motion_free`, bisection as :meth:`safe_fraction`)."""
+        if self.motion_free(starts, ends, substeps, substep_limits):
+            return 1.0
+        lo, hi = 0.0, 1.0
+        for _ in range(BISECTIONS):
+            mid = 0.5 * (lo + hi)
+            part = {a: starts[a] + mid * (np.asarray(ends[a]) - starts[a]) for a in ends}
+            if self.motion_free(starts, part, substeps, substep_limits):
+                lo = mid
+            else:
+                hi = mid
+        return lo
+
+    def distance(
+        self, arm: str, q: FloatArray, others: Mapping[str, FloatArray] | None = None
+    ) -> float:
+        """The smallest distance (m) of ``arm`` at ``q`` to the scene, the other arm and
+        itself, or inf beyond :data:`INFLUENCE_DISTANCE`."""
+        close = self.proximities(arm, q, others)
+        return min((p.distance for p in close), default=float("inf"))
+
+    def safe_fraction(
+        self,
+        arm: str,
+        q0: FloatArray,
+        q1: FloatArray,
+        others: Mapping[str, FloatArray] | None = None,
+        substeps: int = 1,
+        substep_limit: FloatArray | None = None,
+    ) -> float:
+        """The largest ``t`` in [0, 1] (to 2^-:data:`BISECTIONS`) such that the motion from
+        ``q0`` to ``q0 + t (q1 - q0)`` is free (:meth:`segment_free`) and ends no closer
+        than :data:`CONTACT_EPSILON` to anything it was farther from; 0 if none is."""
+        near = self.distance(arm, q0, others)
+        floor = min(CONTACT_EPSILON, near)
+
+        def free(end: FloatArray) -> bool:
+            if not self.segment_free(arm, q0, end, others, substeps, substep_limit):
+                return False
+            return near == float("inf") or self.distance(arm, end, others) >= floor
+
+        if free(np.asarray(q1, dtype=float)):
+            return 1.0
+        lo, hi = 0.0, 1.0
+        delta = np.subtract(q1, q0)
+        for _ in range(BISECTIONS):
+            mid = 0.5 * (lo + hi)
+            if free(q0 + mid * delta):
+                lo = mid
+            else:
+                hi = mid
+        return lo
+
+    def constrained_step(
+        self,
+        arm: str,
+        q: FloatArray,
+        step: FloatArray,
+        others: Mapping[str, FloatArray] | None = None,
+        substeps: int = 1,
+        substep_limit: FloatArray | None = None,
+        iterations: int = 20,
+    ) -> SafeStep:
+        """``step`` (7,) rad from ``q`` (7,) made safe: projected onto the close pairs'
+        constraints (:func:`project_step`: none comes closer than :data:`SAFETY_DISTANCE`,
+        or closer at all inside it), then shortened to its :meth:`safe_fraction`."""
+        close = self.proximities(arm, q, others)
+        nearest = min((p.distance for p in close), default=float("inf"))
+        s, constrained = project_step(step, close, iterations)
+        fraction = self.safe_fraction(arm, q, q + s, others, substeps, substep_limit)
+        if fraction < 1.0:
+            constrained = True
+            s = s * fraction
+        return SafeStep(s, fraction, constrained, nearest)
+
+
+def project_step(
+    step: FloatArray, close: Sequence[Proximity], iterations: int = 20
+) -> tuple[FloatArray, bool]:
+    """``step`` (7,) rad projected onto ``grad_i . s >= b_i`` for the ``close`` pairs
+    (alternating projections, at most ``iterations`` passes; first order: the pairs as
+    measured where the step starts), and whether it changed. ``b_i = min(d_safe - d_i, 0)``
+    (:data:`SAFETY_DISTANCE`): a pair farther than ``d_safe`` may come to it, one inside
+    it may not come closer, one within ``2 CONTACT_EPSILON`` moves out to it (an object
+    resting on its support stays: its distance counts from its allowed contact)."""
+    s = np.array(step, dtype=float)
+    rows = [(p.gradient, _bound(p.distance), float(p.gradient @ p.gradient)) for p in close]
+    rows = [r for r in rows if r[2] > 1e-12]
+    changed = False
+    for _ in range(iterations if rows else 0):
+        worst = 0.0
+        for g, bound, gg in rows:
+            gap = bound - float(g @ s)
+            if gap > 1e-9:
+                s += (gap / gg) * g
+                worst = max(worst, gap)
+        if worst == 0.0:
+            break
+        changed = True
+    return s, changed
+
+
+def _bound(distance: float) -> float:
+    # within twice CONTACT_EPSILON: move out (a rim sliding on a surface comes closer at
+    # second order; without this a step could only stall there)
+    return max(min(SAFETY_DISTANCE - distance, 0.0), 2.0 * CONTACT_EPSILON - distance)
+
+
+@runtime_checkable
+class CheckedRobot(Protocol):
+    """A robot that checks its motion with a :class:`CollisionChecker` (the simulated
+    Baxter): its checker (None: collisions not checked) and full configuration."""
+
+    collisions: CollisionChecker | None
+    q: FloatArray
+
+
+class CheckerDistance(CollisionDistance):
+    """:class:`CollisionDistance` on a :class:`CollisionChecker`'s geometry and pairs.
+
+    The close pairs are found by coal's collision test with every pair's margin grown by
+    :data:`INFLUENCE_DISTANCE` (one pass over the active pairs), then measured by coal's
+    distance, less the checker's margin of the pair (an object may rest on its support);
+    the gradient is ``n . (J_2(p_2) - J_1(p_1))`` with ``p_1, p_2`` the nearest
+    points, ``n`` the unit normal from 1 to 2 and ``J_k`` the linear Jacobian of the point
+    on its body in the arm's joints. The segment test is the checker's swept test
+    (:meth:`CollisionChecker.first_collision`), the robot's own.
+
+    Args:
+        checker: the robot's collision checker (objects kept current by the robot).
+        configuration: returns the robot's full configuration now (nq,).
+        arm_joints: per arm, the names of its 7 joints in the model (in joint order).
+    """
+
+    def __init__(
+        self,
+        checker: CollisionChecker,
+        configuration: Callable[[], FloatArray],
+        arm_joints: Mapping[str, Sequence[str]],
+    ) -> None:
+        self.checker = checker
+        self.configuration = configuration
+        model = checker.model
+        self._model = model
+        self._data = model.createData()
+        self._idx_q = {}
+        self._idx_v = {}
+        self._moved: dict[str, set[int]] = {}
+        for arm, names in arm_joints.items():
+            ids = [model.getJointId(n) for n in names]
+            self._idx_q[arm] = np.array([model.joints[j].idx_q for j in ids])
+            self._idx_v[arm] = np.array([model.joints[j].idx_v for j in ids])
+            first = set(ids)
+            self._moved[arm] = {
+                j for j in range(model.njoints) if first & set(model.supports[j].tolist())
+            }
+        self._version = -1
+        self._geom: pin.GeometryModel | None = None
+        self._gd: pin.GeometryData | None = None
+        self._pairs: dict[str, list[tuple[int, int, int]]] = {}
+        self._margins: list[float] = []
+
+    def _sync(self) -> pin.GeometryData:
+        """Own geometry data with the checker's active pairs, margins grown."""
+        c = self.checker
+        if c.version == self._version and c.geom is self._geom and self._gd is not None:
+            return self._gd
+        geom = c.geom
+        gd = pin.GeometryData(geom)
+        # a pair's margin in the checker: 0, or minus the contact it allows (an object on
+        # its support, CONTACT_SLACK between objects); distances are measured from it
+        self._margins = [float(r.security_margin) for r in c.geom_data.collisionRequests]
+        for request, margin in zip(gd.collisionRequests, self._margins):
+            request.security_margin = INFLUENCE_DISTANCE + margin
+        active = c.geom_data.activeCollisionPairs
+        for k in range(len(geom.collisionPairs)):
+            if not active[k]:
+                gd.deactivateCollisionPair(k)
+        joints = [g.parentJoint for g in geom.geometryObjects]
+        self._pairs = {
+            arm: [
+                (k, p.first, p.second)
+                for k, p in enumerate(geom.collisionPairs)
+                if active[k] and (joints[p.first] in moved or joints[p.second] in moved)
+            ]
+            for arm, moved in self._moved.items()
+        }
+        self._geom, self._gd, self._version = geom, gd, c.version
+        return gd
+
+    def full(self, arm: str, q: FloatArray, others: Mapping[str, FloatArray] | None) -> FloatArray:
+        """(nq,) the robot's configuration with ``arm`` at ``q`` and ``others`` where given."""
+        full = np.array(self.configuration(), dtype=float)
+        for name, value in (others or {}).items():
+            full[self._idx_q[name]] = value
+        full[self._idx_q[arm]] = q
+        return full
+
+    def proximities(
+        self, arm: str, q: FloatArray, others: Mapping[str, FloatArray] | None = None
+    ) -> list[Proximity]:
+        full = self.full(arm, q, others)
+        if self.checker.is_clear(full):  # nothing within the clearance: no close pair
+            return []
+        gd = self._sync()
+        model, data, geom = self._model, self._data, self._geom
+        assert geom is not None
+        pin.computeCollisions(model, data, geom, gd, full, False)
+        moved = self._moved[arm]
+        objects = geom.geometryObjects
+        names = self.checker.names
+        out: list[Proximity] = []
+        jacobians: dict[int, FloatArray] = {}
+        for k, i, j in self._pairs[arm]:
+            if not gd.collisionResults[k].isCollision():
+                continue
+            result = pin.computeDistance(geom, gd, k)
+            d = float(result.min_distance) - self._margins[k]
+            p1 = np.array(result.getNearestPoint1())
+            p2 = np.array(result.getNearestPoint2())
+            n = np.array(result.normal)
+            norm = float(np.linalg.norm(n))
+            if not norm > 0.0:
+                continue
+            n = n / norm
+            if not jacobians:
+                pin.computeJointJacobians(model, data, full)
+            grad = np.zeros(7)
+            for g, point, sign in ((i, p1, -1.0), (j, p2, 1.0)):
+                joint = objects[g].parentJoint
+                if joint in moved:
+                    grad += sign * (n @ self._point_jacobian(arm, joint, point, jacobians))
+            first, second = (i, j) if objects[i].parentJoint in moved else (j, i)
+            out.append(Proximity((names[first], names[second]), d, grad))
+        return out
+
+    def _point_jacobian(
+        self, arm: str, joint: int, point: FloatArray, cache: dict[int, FloatArray]
+    ) -> FloatArray:
+        """(3, 7) linear Jacobian in the arm's joints of ``point`` (3,) m fixed to ``joint``."""
+        J = cache.get(joint)
+        if J is None:
+            J = pin.getJointJacobian(
+                self._model, self._data, joint, pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
+            )[:, self._idx_v[arm]]
+            cache[joint] = J
+        r = point - self._data.oMi[joint].translation
+        return np.asarray(J[:3] - np.cross(r, J[3:].T).T)
+
+    def in_collision(
+        self, arm: str, q: FloatArray, others: Mapping[str, FloatArray] | None = None
+    ) -> bool:
+        return self.checker.in_collision(self.full(arm, q, others))
+
+    def motion_free(
+        self,
+        starts: Mapping[str, FloatArray],
+        ends: Mapping[str, FloatArray],
+        substeps: int = 1,
+        substep_limits: Mapping[str, FloatArray] | None = None,
+    ) -> bool:
+        c = self.checker
+        n = max(int(substeps), 1)
+        limits = substep_limits or {}
+        s0 = np.array(self.configuration(), dtype=float)
+        for arm, q in starts.items():
+            s0[self._idx_q[arm]] = q
+        deltas = {arm: np.subtract(q1, starts[arm]) for arm, q1 in ends.items()}
+        for k in range(1, n + 1):
+            s1 = s0.copy()
+            for arm, delta in deltas.items():
+                limit = limits.get(arm)
+                if k == n:
+                    point = np.asarray(ends[arm], dtype=float)
+                elif limit is None:
+                    point = starts[arm] + delta * (k / n)
+                else:
+                    point = starts[arm] + np.clip(delta, -k * limit, k * limit)
+                s1[self._idx_q[arm]] = point
+            if c.first_collision(s0, s1, c.displacement_bound(s0, s1)) is not None:
+                return False
+            s0 = s1
+        return True
+
+
+def collision_distance(robot: Robot) -> CollisionDistance | None:
+    """The collision distance of ``robot``'s arms, or None if it checks no collisions
+    (a robot without a checker, or one built with ``check_collisions`` off)."""
+    if not isinstance(robot, CheckedRobot) or robot.collisions is None:
+        return None
+    checked: CheckedRobot = robot
+    joints = {name: tuple(arm.joint_names) for name, arm in robot.arms.items()}
+    return CheckerDistance(robot.collisions, lambda: checked.q, joints)
