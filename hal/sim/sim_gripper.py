@@ -73,9 +73,19 @@ class SimGripper(Gripper):
         self._target = self._max_width
         if self._holding is not None:
             name = self._holding
-            self._robot.world.release(name, self.name)
+            world = self._robot.world
+            world.release(name, self.name)
             self._holding = None
-            self._emit(EventKind.RELEASE, f"{self.name} gripper released {name}", object=name)
+            held = world.held_by(name)  # another gripper may still hold it: no settling
+            settled = None if held else world.settling_of(name)
+            where = f": {settled.describe()}" if settled is not None else ""
+            extra = settled.data() if settled is not None else {}
+            self._emit(
+                EventKind.RELEASE,
+                f"{self.name} gripper released {name}{where}",
+                object=name,
+                **extra,
+            )
         self._emit(EventKind.GRIPPER, f"{self.name} gripper opening", action="open")
 
     def close(self) -> None:

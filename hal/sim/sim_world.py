@@ -1,4 +1,11 @@
-"""The simulated world: the objects of a scene, moved by grippers, acted on by plug-ins."""
+"""The simulated world: the objects of a scene, moved by grippers, acted on by plug-ins.
+
+A released object that no other gripper holds settles at once
+(:func:`hal.sim.settling.settle`): it drops straight down onto the highest support under
+its centre of mass (the table, a coaster), upright with its yaw kept, or tips over when it
+was let go tilted past its tipping angle, or falls to the floor (the lowest bottom of the
+scene's objects) when nothing is under it. It never floats where it was let go.
+"""
 
 from __future__ import annotations
 
@@ -12,6 +19,7 @@ import numpy as np
 from hal.exceptions import HalError, UnknownNameError
 from hal.mesh import mesh_half_extents
 from hal.scene import ObjectSpec, ResolvedScene, SceneSpec
+from hal.sim.settling import Settling, Support, settle
 from hal.sim.world_plugin import WORLD_PLUGINS, WorldPlugin
 from hal.snapshot import ObjectSnapshot
 from hal.world import FloatArray, World
@@ -72,7 +80,42 @@ class SimWorld(World):
         self._figures: Mapping[str, float] = _EMPTY
         self._properties: dict[str, Mapping[str, float]] = {}
         self._snapshot: Mapping[str, ObjectSnapshot] | None = None
+        #: every release that left an object free, in order: where it came to rest
+        self.settlings: list[Settling] = []
+        self._check_overlaps()
         self._take_plugin_state()
+
+    def _check_overlaps(self, tolerance_m: float = 0.001) -> None:
+        """Refuse a scene whose free objects start inside one another (their volumes
+        overlapping by more than ``tolerance_m``; an object resting on another touches it).
+        A mesh counts as its bounding box here.
+
+        Raises:
+            HalError: naming the two objects and the overlap.
+        """
+        import coal
+
+        from hal.sim.collision_checker import object_shape
+
+        free = [o for o in self._objects.values() if o.spec.held_in is None]
+        shapes = {o.name: object_shape(self, o.name) for o in free}  # names a bad mesh
+        for o in free:
+            if o.spec.shape == "mesh":
+                shapes[o.name] = coal.Box(*(2.0 * np.asarray(self.half_extents(o.name))))
+        request = coal.CollisionRequest()
+        request.security_margin = -tolerance_m
+        request.enable_contact = True
+        for i, a in enumerate(free):
+            for b in free[i + 1 :]:
+                result = coal.CollisionResult()
+                ta = coal.Transform3s(a.pose[:3, :3], a.pose[:3, 3])
+                tb = coal.Transform3s(b.pose[:3, :3], b.pose[:3, 3])
+                if coal.collide(shapes[a.name], ta, shapes[b.name], tb, request, result):
+                    depth = abs(result.getContact(0).penetration_depth)
+                    raise HalError(
+                        f"scene: object {b.name!r} is placed inside {a.name!r} (their "
+                        f"volumes overlap by {depth * 1000:.1f} mm at the start); move one"
+                    )
 
     # -- queries -------------------------------------------------------------------------
     @property
@@ -178,15 +221,35 @@ class SimWorld(World):
         self.attach(name, gripper, gripper_pose)
 
     def release(self, name: str, gripper: str) -> None:
-        """``gripper`` lets go of ``name``; with no holder left it stays where it is
-        (a kinematic world)."""
+        """``gripper`` lets go of ``name``. Held by another gripper, it stays in that one;
+        with no holder left it settles at once onto the highest support below it, or tips
+        over, or falls (:func:`~hal.sim.settling.settle`): :meth:`settling_of` says which
+        (the world keeps every such record in :attr:`settlings`)."""
         obj = self._get(name)
         if gripper not in obj.holders:
             return
         obj.holders.remove(gripper)  # the next holder, if any, carries it from now on
         del obj.grips[gripper]
+        if not obj.holders:
+            supports = [
+                Support(o.name, o.spec.shape, o.pose, self.half_extents(o.name))
+                for o in self._objects.values()
+                if o.name != name and not o.holders
+            ]
+            slack = self.scene.spec.support_slack_m
+            settling = settle(name, obj.pose, self.half_extents(name), supports, slack)
+            pose = settling.pose
+            pose.flags.writeable = False
+            obj.pose = pose
+            obj.follows = None
+            self.settlings.append(settling)
         self._changed(obj)
         self.version += 1
+
+    def settling_of(self, name: str) -> Settling | None:
+        """Where ``name`` came to rest when it was last let go (None: never let go)."""
+        self._get(name)
+        return next((s for s in reversed(self.settlings) if s.name == name), None)
 
     def graspable_at(self, grasp_point: FloatArray, radial_tolerance: float = 0.025) -> str | None:
         """A graspable object that a gripper closing at ``grasp_point`` (3,) takes: a

@@ -91,7 +91,8 @@ def main(argv: list[str]) -> int:
     from orchestrator.teaching import Recording, teach_skill
 
     try:
-        loaded = load_task_file(args.task, args.overrides, check_world=False)
+        # a skill's first demonstrations: its glob may match nothing yet
+        loaded = load_task_file(args.task, args.overrides, check_world=False, check_demos=False)
         if args.from_log is not None:
             return _correct(args, loaded)
         if args.skill not in loaded.task.skills:

@@ -42,8 +42,13 @@ def test_regenerating_a_shipped_demonstration_gives_identical_arrays(
     old = read_demonstration(DEMOS / task / f"{task}_{index:02d}.mcap")
     for name in FIELDS:
         np.testing.assert_array_equal(getattr(new, name), getattr(old, name))
-    # the session report (issue 13) is new: the shipped files predate it
-    assert {k: v for k, v in new.metadata.items() if k != "teleop_report"} == old.metadata
+
+    # the session report (issue 13) is newer than some shipped files, and a demonstration
+    # taught through run-task teach names its task file: compared without them
+    def without_report(metadata: dict[str, object]) -> dict[str, object]:
+        return {k: v for k, v in metadata.items() if k not in ("teleop_report", "taught_for")}
+
+    assert without_report(new.metadata) == without_report(old.metadata)
 
 
 def test_replaying_from_mcap_files_gives_the_same_demonstration(tmp_path: Path) -> None:
@@ -65,6 +70,8 @@ def test_demonstrations_do_the_job_in_the_simulated_world() -> None:
             assert m["final_position_error_m"] < 0.015, path  # type: ignore[operator]
             if task == "grasp_bottle":
                 assert m["grasped"] == "bottle", path
+            elif task == "retreat":  # let go of the bottle first
+                assert m["holding"] is None, path
             else:
                 assert m["holding"] == "bottle", path
             if task == "pour":

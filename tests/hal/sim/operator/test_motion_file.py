@@ -39,9 +39,11 @@ def _write(tmp_path: Path, text: str, task: str = "m") -> Path:
     return path
 
 
-def test_the_shipped_motions_are_the_pour_jobs_three_tasks_in_seed_order() -> None:
-    assert task_names(MOTIONS) == ("grasp_bottle", "reach_glass", "pour")
-    assert [operator_motion(t, MOTIONS).seed_stream for t in task_names(MOTIONS)] == [0, 1, 2]
+def test_the_shipped_motions_are_in_seed_order_the_pour_jobs_three_first() -> None:
+    names = task_names(MOTIONS)
+    assert names[:3] == ("grasp_bottle", "reach_glass", "pour")
+    streams = [operator_motion(t, MOTIONS).seed_stream for t in names]
+    assert streams[:3] == [0, 1, 2] and streams == sorted(streams)
 
 
 def test_a_valid_file_is_read_into_frozen_models(tmp_path: Path) -> None:
@@ -126,8 +128,9 @@ def test_check_exits_2_with_the_line_of_an_unknown_object(
 
 
 def test_check_accepts_the_shipped_motions(capsys: pytest.CaptureFixture[str]) -> None:
-    assert main(["check", *(str(p) for p in sorted(MOTIONS.glob("*.yaml")))]) == 0
-    assert capsys.readouterr().out.count('"task"') == 3
+    files = sorted(MOTIONS.glob("*.yaml"))
+    assert main(["check", *(str(p) for p in files)]) == 0
+    assert capsys.readouterr().out.count('"task"') == len(files) >= 3
 
 
 def test_an_unknown_task_lists_the_motions(tmp_path: Path) -> None:
