@@ -116,6 +116,11 @@ class CollisionDistance(ABC):
         ``substep_limits`` ((7,) rad), each joint moving at most that far a step (a raw
         position command executed at the velocity limits)."""
 
+    def near(self) -> bool:
+        """Whether any arm may be within :data:`INFLUENCE_DISTANCE` of something now (False
+        only when the robot has proven it is not: then no step needs constraining)."""
+        return True
+
     def segment_free(
         self,
         arm: str,
@@ -273,6 +278,7 @@ class CheckerDistance(CollisionDistance):
         checker: the robot's collision checker (objects kept current by the robot).
         configuration: returns the robot's full configuration now (nq,).
         arm_joints: per arm, the names of its 7 joints in the model (in joint order).
+        near: returns whether the arms may be near something now (default: always).
     """
 
     def __init__(
@@ -280,9 +286,11 @@ class CheckerDistance(CollisionDistance):
         checker: CollisionChecker,
         configuration: Callable[[], FloatArray],
         arm_joints: Mapping[str, Sequence[str]],
+        near: Callable[[], bool] | None = None,
     ) -> None:
         self.checker = checker
         self.configuration = configuration
+        self._near = near
         model = checker.model
         self._model = model
         self._data = model.createData()
@@ -330,6 +338,9 @@ class CheckerDistance(CollisionDistance):
         }
         self._geom, self._gd, self._version = geom, gd, c.version
         return gd
+
+    def near(self) -> bool:
+        return True if self._near is None else self._near()
 
     def full(self, arm: str, q: FloatArray, others: Mapping[str, FloatArray] | None) -> FloatArray:
         """(nq,) the robot's configuration with ``arm`` at ``q`` and ``others`` where given."""
@@ -433,4 +444,6 @@ def collision_distance(robot: Robot) -> CollisionDistance | None:
         return None
     checked: CheckedRobot = robot
     joints = {name: tuple(arm.joint_names) for name, arm in robot.arms.items()}
-    return CheckerDistance(robot.collisions, lambda: checked.q, joints)
+    controller = getattr(robot, "controller", None)
+    near = None if controller is None else lambda: bool(controller.near_obstacle)
+    return CheckerDistance(robot.collisions, lambda: checked.q, joints, near)

@@ -14,7 +14,7 @@ from abc import ABC, abstractmethod
 from collections.abc import Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import ClassVar
+from typing import TYPE_CHECKING, ClassVar
 
 import numpy as np
 from numpy.typing import NDArray
@@ -30,6 +30,9 @@ from hal.snapshot import Snapshot
 from hal.world import World
 
 FloatArray = NDArray[np.float64]
+
+if TYPE_CHECKING:
+    from hal.collision_distance import CollisionDistance
 
 
 class RobotParams(BaseModel):
@@ -183,6 +186,11 @@ class Robot(ABC):
 
     def model_files(self) -> RobotModelFiles | None:
         """The robot's URDF and meshes for viewers (None: the backend has none)."""
+        return None
+
+    def collision_distance(self) -> CollisionDistance | None:
+        """Distances of the arms to the scene, each other and themselves, and safe steps
+        (:mod:`hal.collision_distance`); None: the backend offers none."""
         return None
 
     # -- helpers shared by every backend ---------------------------------------------

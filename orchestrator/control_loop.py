@@ -106,6 +106,8 @@ class ControlLoop:
         self.last_ending: Ending | None = None
         self.check_records: list[CheckRecord] = []
         self.contract_records: list[ContractRecord] = []
+        #: the robot's collision distance for the skills' motions (robot.avoid_obstacles)
+        self._avoid = robot.collision_distance() if self.task.robot.avoid_obstacles else None
         self.ticks: Signal[ControlLoop] = Signal()
         self._should_stop: Callable[[], str | None] | None = None
         self._end: Ending | None = None  # an observer's end_run, until the state ends
@@ -146,7 +148,15 @@ class ControlLoop:
             name, spec.arms(), self.task.scene, self.snapshot, self.loaded.scene_base_dir
         )
         self.active = StateRunner(
-            name, spec, self.robot, self.resolver, self.runners, self.iks, context, self._teach
+            name,
+            spec,
+            self.robot,
+            self.resolver,
+            self.runners,
+            self.iks,
+            context,
+            self._teach,
+            self._avoid,
         )
         log.info("entered %s (attempt %d)", name, self.machine.attempts[name])
 

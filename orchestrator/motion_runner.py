@@ -14,6 +14,7 @@ import math
 
 import numpy as np
 
+from hal.collision_distance import CollisionDistance
 from hal.diff_ik import DifferentialIK
 from hal.pose import error_rotvec_s, pose_error, rotation_angle, to_pose7
 from hal.robot import Robot
@@ -33,7 +34,11 @@ class MotionRunner:
 
     Args:
         arm: the arm's name; spec: the motion; robot: the robot; resolver: resolves the
-        goal; runner: the motion's skill, or None (servo to the goal); ik: the arm's IK.
+        goal; runner: the motion's skill, or None (servo to the goal); ik: the arm's IK;
+        avoid: the robot's collision distance: near the scene's geometry each step is
+        made safe (:meth:`~hal.collision_distance.CollisionDistance.constrained_step`:
+        projected so that nothing comes closer than 2 mm, sliding along an obstacle
+        instead of being refused); None: steps go as commanded.
     """
 
     def __init__(
@@ -44,8 +49,12 @@ class MotionRunner:
         resolver: GoalResolver,
         runner: SkillRunner | None,
         ik: DifferentialIK,
+        avoid: CollisionDistance | None = None,
     ) -> None:
         self.arm_name = arm
+        self.avoid = avoid
+        #: ticks whose step the collision distance changed (slid along an obstacle)
+        self.slid = 0
         self.spec = spec
         self.resolver = resolver
         self.runner = runner
@@ -143,7 +152,14 @@ class MotionRunner:
         arm = self.arm
         ik = self.ik
         J = arm.jacobian(ik.frame)  # at the current configuration, like the IK's own
-        self.command = ik.joint_velocities(twist, dt, q=arm.positions(), jacobian=J)
+        q = arm.positions()
+        self.command = ik.joint_velocities(twist, dt, q=q, jacobian=J)
+        avoid = self.avoid
+        if avoid is not None and avoid.near():  # near something: the step made safe
+            safe = avoid.constrained_step(side, q, self.command * dt)
+            if safe.constrained:
+                self.command = safe.step / dt
+                self.slid += 1
         arm.set_joint_velocities(self.command)
         if done_phase and self._at_goal(resolver.snapshot.arms[side].gripper_pose):
             arm.stop()

@@ -19,6 +19,7 @@ from collections.abc import Callable, Mapping
 from dataclasses import dataclass
 from typing import Any
 
+from hal.collision_distance import CollisionDistance
 from hal.diff_ik import DifferentialIK
 from hal.robot import Robot
 from hal.snapshot import Snapshot
@@ -67,6 +68,8 @@ class StateRunner:
         iks: the differential IK of every arm.
         context: what checks and monitors may know (the scene, the state's arms).
         teaching: runs a teaching state (``spec.teach``) in one go and returns its ending.
+        avoid: the robot's collision distance: the skills' motions slide along obstacles
+            (:class:`~orchestrator.motion_runner.MotionRunner`); None: they do not.
     """
 
     def __init__(
@@ -79,6 +82,7 @@ class StateRunner:
         iks: Mapping[str, DifferentialIK],
         context: PluginContext,
         teaching: Callable[[StateRunner], Ending] | None = None,
+        avoid: CollisionDistance | None = None,
     ) -> None:
         self.name = name
         self.spec = spec
@@ -88,6 +92,8 @@ class StateRunner:
         self.context = context
         self._runners = runners
         self._iks = iks
+        #: the robot's collision distance for the skills' motions (None: not avoiding)
+        self._avoid = avoid
         self._success_reason = "goal reached"
         self.arms = spec.arms()
         self.started = robot.time
@@ -134,8 +140,9 @@ class StateRunner:
         spec = self.spec
         for arm, motion in spec.motion_list():
             runner = self._runners.get(motion.skill) if motion.skill is not None else None
+            avoid = self._avoid if runner is not None else None
             self.motions[arm] = MotionRunner(
-                arm, motion, self.robot, self.resolver, runner, self._iks[arm]
+                arm, motion, self.robot, self.resolver, runner, self._iks[arm], avoid
             )
         for arm in self.arms:
             self.robot.arm(arm).stop()

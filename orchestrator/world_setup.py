@@ -18,7 +18,7 @@ if TYPE_CHECKING:
     from orchestrator.schema.loader import LoadedTask
 
 #: keys of the ``robot:`` block that are the framework's, not the robot type's
-FRAMEWORK_KEYS = {"type", "workspace", "mocap"}
+FRAMEWORK_KEYS = {"type", "workspace", "mocap", "avoid_obstacles"}
 
 
 def robot_params(spec: Any) -> tuple[type[Robot], RobotParams]:

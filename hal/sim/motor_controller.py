@@ -123,6 +123,14 @@ class MotorController:
         #: external pushes: arm -> (joint velocity (7,) rad/s, until robot time s)
         self.pushes: dict[str, tuple[FloatArray, float]] = {}
 
+    @property
+    def near_obstacle(self) -> bool:
+        """Whether the arms may be near something: no clearance certificate holds (the
+        last checked configuration was not found :data:`CLEARANCE` clear, or the world
+        changed since); always True when every step is checked (``collision_every`` 1)."""
+        checker = self.collisions
+        return checker is not None and self._clear_version != checker.version
+
     # -- one step ------------------------------------------------------------------------
     def next_configuration(self, q: FloatArray, dt: float, now: float) -> FloatArray:
         """The configuration after ``dt`` s from ``q`` (nq,), all safety rules applied."""

@@ -20,6 +20,7 @@ import pinocchio as pin
 from numpy.typing import ArrayLike
 
 from hal.arm import Arm, FloatArray
+from hal.collision_distance import CollisionDistance
 from hal.diff_ik import solve_ik
 from hal.events import Event, EventBus, EventKind
 from hal.exceptions import CommandError, HalError, UnknownNameError
@@ -97,6 +98,7 @@ class SimRobot(Robot):
         unknown = (set(c.initial) | {d.arm for d in c.disturbances}) - set(desc.arms)
         if unknown:
             raise UnknownNameError("arm", sorted(unknown)[0], desc.arms)
+        self._distance: CollisionDistance | None = None
         #: the pushes still to come, in time order
         self._scheduled = sorted(c.disturbances, key=lambda d: d.at_s)
         self.model = robot_model.load_model(desc)
@@ -411,6 +413,15 @@ class SimRobot(Robot):
         return self._snapshot
 
     # -- simulation-only helpers -------------------------------------------------------
+    def collision_distance(self) -> CollisionDistance | None:
+        """:class:`~hal.collision_distance.CheckerDistance` on this robot's collision
+        checker (None: built with ``check_collisions`` off); one per robot."""
+        if self._distance is None and self.collisions is not None:
+            from hal.collision_distance import collision_distance
+
+            self._distance = collision_distance(self)
+        return self._distance
+
     def push(self, side: str, displacement: ArrayLike, duration_s: float) -> None:
         """An outside hand moves arm ``side``'s gripper by ``displacement`` (3,) m (base
         frame) over ``duration_s`` s, on top of its commands (simulation only: a

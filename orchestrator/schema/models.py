@@ -126,6 +126,11 @@ class RobotCommon(Frozen):
 
     workspace: Workspace = Field(Workspace(), description="where goals may lie")
     mocap: MocapSpec | None = Field(None, description="mocap sessions of a teaching task")
+    avoid_obstacles: bool = Field(
+        True,
+        description="skills' motions slide along the scene's collision geometry near it "
+        "instead of being refused (the robot's collision distance; docs/orchestrator.md)",
+    )
 
 
 if TYPE_CHECKING:

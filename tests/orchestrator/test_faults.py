@@ -395,7 +395,8 @@ def test_a_motion_into_the_table_is_refused_with_outcome_collision(
         checker = loop.robot.collisions  # type: ignore[attr-defined]
         collided.append(bool(checker.in_collision(loop.robot.q)))  # type: ignore[attr-defined]
 
-    overrides = ["states.grasp_bottle.goal.offset=[0, 0, -0.2]"]
+    # (the skills' obstacle avoidance off: the HAL's own refusal is what is tested)
+    overrides = ["states.grasp_bottle.goal.offset=[0, 0, -0.2]", "robot.avoid_obstacles=false"]
     run = _run(pour_task, tmp_path, overrides, [check])
     assert run.triggers == ["grasp_bottle>failed:collision"]
     assert run.result.reason == "the right arm's motion was refused (collision)"
@@ -403,6 +404,25 @@ def test_a_motion_into_the_table_is_refused_with_outcome_collision(
     assert refused and "with table" in refused[0].data["message"]
     assert refused[0].t == pytest.approx(run.transitions[0].time, abs=0.011)
     assert collided and not any(collided)  # never in collision, not even for a step
+
+
+def test_with_obstacle_avoidance_a_motion_into_the_table_slides_on_it_never_into_it(
+    pour_task: Path, tmp_path: Path
+) -> None:
+    # the same goal under the table's top: the skill's steps are made safe near the table
+    # (slid along it), so nothing is refused; the gripper cannot follow its reference
+    # under the top and the tracking monitor ends the state
+    collided: list[bool] = []
+
+    def check(loop: ControlLoop) -> None:
+        checker = loop.robot.collisions  # type: ignore[attr-defined]
+        collided.append(bool(checker.in_collision(loop.robot.q)))  # type: ignore[attr-defined]
+
+    overrides = ["states.grasp_bottle.goal.offset=[0, 0, -0.2]"]
+    run = _run(pour_task, tmp_path, overrides, [check])
+    assert run.triggers == ["grasp_bottle>failed:tracking_error"]
+    assert not run.events(EventKind.COLLISION_REFUSED)
+    assert collided and not any(collided)
 
 
 # -- a velocity stream that stops ------------------------------------------------------------
