@@ -100,7 +100,16 @@ class Registry(Generic[T]):
             for module in self._builtins:
                 importlib.import_module(module)
             for entry in importlib.metadata.entry_points(group=self.group):
-                if entry.name in self._items:
+                if entry.name in self._items:  # the framework's own (or an earlier one)
+                    owner = _where(self._items[entry.name])
+                    if entry.value.split(":")[0] != owner.rsplit(".", 1)[0]:
+                        log.warning(
+                            "%s %r of entry point %s is not loaded: %s has that name",
+                            self.kind,
+                            entry.name,
+                            entry.value,
+                            owner,
+                        )
                     continue
                 try:
                     obj = entry.load()

@@ -100,6 +100,8 @@ def robot_at_failure(run: LoggedRun, loaded: LoadedTask, failure: Failure) -> An
 
     def attach(loop: ControlLoop) -> None:
         held["loop"] = loop
+        if failure.entry == 1 and failure.state == loaded.task.initial:
+            raise _Reached  # the first state: its entry is the world as the run began
         loop.machine.subscribe(watch)
 
     try:

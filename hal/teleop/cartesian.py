@@ -131,8 +131,11 @@ class RobotShoulder:
 
 
 _A: list[list[float]] = BODY_TO_BASE.tolist()
-#: a saturated target is followed at up to this times ``max_speed`` (catching up the lag)
-_CATCH_UP = 1.15
+#: a saturated target is followed at up to this times ``max_speed``: ``max_speed`` is the
+#: teleoperation's speed limit, and the gripper, which tracks the capped reference within
+#: a few percent between two robot steps, must stay under it (a demonstration never
+#: moves faster than the operator's target may)
+_CATCH_UP = 0.95
 
 
 class CartesianTeleop:

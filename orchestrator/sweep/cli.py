@@ -121,9 +121,11 @@ def report_lines(s: dict[str, Any]) -> list[str]:
             for n in names
         ))
     bins = s.get("by_contract_spreads") or {}
-    if len(bins) > 1 or any(b["success_rate"] < 1 for b in bins.values()):
+    names = [k.removesuffix(".worlds") for k in bins if k.endswith(".worlds")]
+    if len(names) > 1 or any(bins[f"{n}.success_rate"] < 1 for n in names):
         lines.append("success by demonstration spreads asked: " + ", ".join(
-            f"{name} {100 * b['success_rate']:.0f} % of {b['worlds']}" for name, b in bins.items()
+            f"{n} {100 * bins[n + '.success_rate']:.0f} % of {bins[n + '.worlds']}"
+            for n in names
         ))
     return lines
 

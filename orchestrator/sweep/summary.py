@@ -77,10 +77,11 @@ def _sorted_counts(counter: Counter[str]) -> dict[str, int]:
 CONTRACT_BINS = (0.0, 2.0, 4.0, 6.0, 8.0)
 
 
-def by_contract_spreads(records: Sequence[WorldRecord]) -> dict[str, dict[str, Any]]:
+def by_contract_spreads(records: Sequence[WorldRecord]) -> dict[str, Any]:
     """Worlds and their success by how far the run asked a skill outside its
-    demonstrations (the record's ``contract_spreads``), in bins ``"a-b"`` (and ``">=8"``)."""
-    out: dict[str, dict[str, Any]] = {}
+    demonstrations (the record's ``contract_spreads``), in bins ``a-b`` (and ``>=8``), flat:
+    ``"4-6.worlds"``, ``"4-6.success_rate"`` and ``"4-6.cause.<cause>"`` (failures)."""
+    bins: dict[str, list[WorldRecord]] = {}
     for r in records:
         if r.contract_spreads is None:
             continue
@@ -88,20 +89,16 @@ def by_contract_spreads(records: Sequence[WorldRecord]) -> dict[str, dict[str, A
         low = edges[-1] if edges else CONTRACT_BINS[0]
         i = CONTRACT_BINS.index(low)
         name = f">={low:g}" if i == len(CONTRACT_BINS) - 1 else f"{low:g}-{CONTRACT_BINS[i + 1]:g}"
-        entry = out.setdefault(name, {"worlds": 0, "success": 0, "causes": Counter()})
-        entry["worlds"] += 1
-        entry["success"] += int(r.success)
-        if not r.success:
-            entry["causes"][r.cause] += 1
-    ordered = sorted(out.items(), key=lambda kv: float(kv[0].lstrip(">=").split("-")[0]))
-    return {
-        name: {
-            "worlds": e["worlds"],
-            "success_rate": round(e["success"] / e["worlds"], 6),
-            "causes": _sorted_counts(e["causes"]),
-        }
-        for name, e in ordered
-    }
+        bins.setdefault(name, []).append(r)
+    out: dict[str, Any] = {}
+    for name in sorted(bins, key=lambda n: float(n.lstrip(">=").split("-")[0])):
+        worlds = bins[name]
+        out[f"{name}.worlds"] = len(worlds)
+        out[f"{name}.success_rate"] = round(sum(r.success for r in worlds) / len(worlds), 6)
+        causes = Counter(r.cause for r in worlds if not r.success)
+        for cause, n in _sorted_counts(causes).items():
+            out[f"{name}.cause.{cause}"] = n
+    return out
 
 
 def summarise(

@@ -117,10 +117,15 @@ def test_the_sweep_summary_relates_success_to_the_spreads_asked() -> None:
             rec(5, None, False),
         ]
     )
-    assert list(table) == ["0-2", "2-4", "4-6", ">=8"]
-    assert table["4-6"] == {
-        "worlds": 2,
-        "success_rate": 0.5,
-        "causes": {"reach_glass:collision": 1},
+    assert table == {
+        "0-2.worlds": 1,
+        "0-2.success_rate": 1.0,
+        "2-4.worlds": 1,
+        "2-4.success_rate": 1.0,
+        "4-6.worlds": 2,
+        "4-6.success_rate": 0.5,
+        "4-6.cause.reach_glass:collision": 1,
+        ">=8.worlds": 1,
+        ">=8.success_rate": 0.0,
+        ">=8.cause.reach_glass:collision": 1,
     }
-    assert table[">=8"]["success_rate"] == 0.0

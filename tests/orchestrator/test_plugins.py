@@ -25,7 +25,7 @@ ENTRY_POINTS = """\
 dry = lab_plugins:DryCheck
 
 [baxter_pbd.monitors]
-deviated = lab_plugins:DeviatedMonitor
+off_line = lab_plugins:OffLineMonitor
 
 [baxter_pbd.robots]
 lab_baxter = lab_plugins:LabBaxter
@@ -52,8 +52,8 @@ states:
     goal: {from: entry, offset: [0.0, 0.0, 0.05]}
     timeout: 5
     checks: [{check: dry, object: cup}]
-    monitors: {deviated: {max_m: 0.02}}
-    on: {succeeded: done, deviated: failed}
+    monitors: {off_line: {max_m: 0.02}}
+    on: {succeeded: done, off_line: failed}
 initial: lift
 final: {done: success, failed: failure}
 """
@@ -169,7 +169,7 @@ def test_a_monitor_from_an_entry_point_ends_a_state_with_its_own_outcome(
     assert proc.returncode == 1, proc.stderr
     result = json.loads(proc.stdout.strip().splitlines()[-1])
     assert result["outcome"] == "failed" and "off its line" in result["reason"]
-    task.write_text(TASK.replace("deviated: failed", "deviatd: failed"))
+    task.write_text(TASK.replace("off_line: failed", "of_line: failed"))
     proc = _run_task(site, task, "--validate")
     assert proc.returncode == 2
-    assert "unknown outcome 'deviatd'" in proc.stderr and "did you mean 'deviated'?" in proc.stderr
+    assert "unknown outcome 'of_line'" in proc.stderr and "did you mean 'off_line'?" in proc.stderr

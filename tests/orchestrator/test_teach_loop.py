@@ -12,12 +12,15 @@ import pytest
 
 from .conftest import REPO, cli, cli_env
 
-#: the wide-range sweep's ranges (bottle +-30 cm, glass +-10 cm)
+#: the wide-range sweep's ranges (bottle +-30 cm, glass +-10 cm), the skills as learned
+#: (without the obstacle avoidance that would slide the bottle along the glass)
 WIDE = [
     "--set",
     "scene.objects.bottle.range.position=[0.3, 0.3]",
     "--set",
     "scene.objects.glass.range.position=[0.1, 0.1, 0.0]",
+    "--set",
+    "robot.avoid_obstacles=false",
 ]
 #: worlds of the wide range whose reach ends in a collision with the shipped skills
 FAILING_SEEDS = (8, 12, 7, 19, 13, 15, 28)

@@ -1,6 +1,6 @@
 """A lab's own plug-ins, as an installed package would ship them (tests only).
 
-``dry`` is a check (a container stays empty), ``deviated`` a monitor with an outcome of
+``dry`` is a check (a container stays empty), ``off_line`` a monitor with an outcome of
 its own (a gripper strayed from the straight line to its goal) and ``lab_baxter`` a robot
 type (the simulated Baxter whose start pose the lab fixes); all are found through the
 entry points of this package's metadata, never imported by the framework by path.
@@ -69,25 +69,25 @@ class LabBaxter(SimBaxter):
         return robot
 
 
-class DeviatedParams(PluginParams):
+class OffLineParams(PluginParams):
     """Each moving gripper must stay within ``max_m`` of the straight line from where the
     state started it to its goal."""
 
     max_m: float = Field(0.05, gt=0.0, description="largest distance to the line, m")
 
 
-class DeviatedMonitor(Monitor):
-    """Ends the state with ``deviated`` when a gripper leaves its straight line."""
+class OffLineMonitor(Monitor):
+    """Ends the state with ``off_line`` when a gripper leaves its straight line."""
 
-    Params = DeviatedParams
-    outcomes = ("deviated",)
+    Params = OffLineParams
+    outcomes = ("off_line",)
 
     def initialise(self, snapshot: Snapshot) -> None:
         self._start = {a: snapshot.arms[a].gripper_pose[:3, 3].copy() for a in self.context.arms}
 
     def update(self, snapshot: Snapshot, motions: Mapping[str, MotionView]) -> Alarm | None:
         p = self.params
-        assert isinstance(p, DeviatedParams)
+        assert isinstance(p, OffLineParams)
         for arm, motion in motions.items():
             a, b = self._start[arm], motion.goal[:3, 3]
             x = snapshot.arms[arm].gripper_pose[:3, 3]
@@ -95,5 +95,5 @@ class DeviatedMonitor(Monitor):
             t = float(np.clip((x - a) @ line / max(float(line @ line), 1e-12), 0.0, 1.0))
             off = float(np.linalg.norm(x - (a + t * line)))
             if off > p.max_m:
-                return Alarm("deviated", f"the {arm} gripper is {off:.3f} m off its line")
+                return Alarm("off_line", f"the {arm} gripper is {off:.3f} m off its line")
         return None
