@@ -161,7 +161,8 @@ def _record(
     path: Path,
 ) -> None:
     """One demonstration to ``path``."""
-    meta: dict[str, object] = {"index": index, "set_seed": seed, "taught_for": loaded.task.name}
+    # as ``python -m hal.teleop record`` writes them: the same demonstration, the same bytes
+    meta: dict[str, object] = {"index": index, "set_seed": seed}
     if recording is None:
         from hal.teleop.simulated import demo_seed, record_simulated
 

@@ -43,12 +43,7 @@ def test_regenerating_a_shipped_demonstration_gives_identical_arrays(
     for name in FIELDS:
         np.testing.assert_array_equal(getattr(new, name), getattr(old, name))
 
-    # the session report (issue 13) is newer than some shipped files, and a demonstration
-    # taught through run-task teach names its task file: compared without them
-    def without_report(metadata: dict[str, object]) -> dict[str, object]:
-        return {k: v for k, v in metadata.items() if k not in ("teleop_report", "taught_for")}
-
-    assert without_report(new.metadata) == without_report(old.metadata)
+    assert new.metadata == old.metadata
 
 
 def test_replaying_from_mcap_files_gives_the_same_demonstration(tmp_path: Path) -> None:
