@@ -160,7 +160,7 @@ def fit_gmm(
 
     Args:
         X: (n_samples, D) training data, first column the input (phase).
-        n_components: K, or ``"bic"`` to choose K in ``bic_range`` by the Bayesian
+        n_components: K, or ``"bic"`` (or ``"auto"``) to choose K in ``bic_range`` by the Bayesian
             information criterion.
         reg_covar: added to the diagonal of every covariance, relative to each column's
             variance (the data are standardised first).
@@ -181,8 +181,10 @@ def fit_gmm(
     if isinstance(n_init, bool) or not isinstance(n_init, int) or n_init < 1:
         raise SkillError(f"expected n_init as a whole number >= 1, got {n_init!r}")
     if isinstance(n_components, str):
-        if n_components != "bic":
-            raise SkillError(f"expected n_components as an integer or 'bic', got {n_components!r}")
+        if n_components not in ("bic", "auto"):
+            raise SkillError(
+                f"expected n_components as an integer, 'bic' or 'auto', got {n_components!r}"
+            )
         candidates = [k for k in bic_range if 1 <= k <= len(X)]
     else:
         candidates = [int(n_components)]

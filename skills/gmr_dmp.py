@@ -86,7 +86,8 @@ class GMRDMP(RolloutMixin, Skill):
     """Movement primitive learned from several demonstrations by GMM/GMR.
 
     Args:
-        n_components: GMM components K, or ``"bic"`` to choose K in 2..15 by BIC.
+        n_components: GMM components K, or ``"bic"`` (``"auto"``) to choose K in 2..15 by
+            BIC.
         formulation: ``"modulated"`` (thesis) or ``"forcing"`` (DMP with a GMR forcing term).
         schedule: gamma schedule of the modulated formulation (:mod:`skills.schedule`).
         kp, kd: spring-damper gains of the modulated formulation [1/s^2, 1/s].
@@ -140,9 +141,10 @@ class GMRDMP(RolloutMixin, Skill):
             if value not in allowed:
                 raise SkillError(f"unknown {name} {value!r}; valid: {', '.join(allowed)}")
         if isinstance(n_components, bool) or not (
-            n_components == "bic" or (isinstance(n_components, int) and n_components >= 1)
+            n_components in ("bic", "auto")
+            or (isinstance(n_components, int) and n_components >= 1)
         ):
-            raise SkillError(f"expected n_components >= 1 or 'bic', got {n_components!r}")
+            raise SkillError(f"expected n_components >= 1, 'bic' or 'auto', got {n_components!r}")
         if pose not in (None, True, False):
             raise SkillError(f"expected pose as true, false or null, got {pose!r}")
         for name, value in (("kp", kp), ("kd", kd), ("alpha_z", alpha_z), ("tol_rot", tol_rot)):

@@ -59,8 +59,11 @@ def test_learn_as_text_names_the_demonstrations_the_model_and_the_figure(task: P
     assert lines[3].startswith("  figure: ") and lines[3].endswith(".gmr.png")
 
 
-def test_learn_with_bic_reports_the_chosen_number(task: Path) -> None:
-    done = _learn(task, "--skill", "pour", "--json", "--set", "skills.pour.params.n_components=bic")
+@pytest.mark.parametrize("choice", ["bic", "auto"])
+def test_learn_with_bic_reports_the_chosen_number(task: Path, choice: str) -> None:
+    done = _learn(
+        task, "--skill", "pour", "--json", "--set", f"skills.pour.params.n_components={choice}"
+    )
     assert done.returncode == 0, done.stderr
     report = json.loads(done.stdout)
     assert report["components_from"] == "BIC"

@@ -186,7 +186,7 @@ def test_too_few_demonstrations_is_refused(demos_1d) -> None:
         ({"schedule": "cubic"}, "unknown schedule 'cubic'; valid schedules: linear, parabolic"),
         ({"formulation": "spline"}, "unknown formulation 'spline'; valid: forcing, modulated"),
         ({"kp": -1.0}, "expected kp > 0, got -1.0"),
-        ({"n_components": "many"}, "expected n_components >= 1 or 'bic', got 'many'"),
+        ({"n_components": "many"}, "expected n_components >= 1, 'bic' or 'auto', got 'many'"),
     ],
 )
 def test_bad_parameters_are_refused(kwargs: dict, message: str) -> None:
