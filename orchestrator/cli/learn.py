@@ -18,7 +18,7 @@ import logging
 import sys
 from pathlib import Path
 
-from orchestrator.cli.run_task import OneLineParser, add_version, show_training
+from orchestrator.cli.run_task import OneLineParser, add_version, print_problem, show_training
 from orchestrator.exceptions import TaskFileError
 from orchestrator.learning import LearnReport, learn_skill
 
@@ -74,9 +74,7 @@ def main(argv: list[str]) -> int:
             elif not args.quiet:
                 print(describe(report, loaded.base_dir))
     except TaskFileError as err:
-        for line in str(err).splitlines():
-            print(f"{PROG}: {line}", file=sys.stderr)
-        return EXIT_INVALID
+        return print_problem(PROG, err)
     return EXIT_OK
 
 

@@ -19,7 +19,13 @@ from pathlib import Path
 from typing import Any
 
 from hal.cli_output import STDOUT
-from orchestrator.cli.run_task import OneLineParser, add_version, exit_status, show_training
+from orchestrator.cli.run_task import (
+    OneLineParser,
+    add_version,
+    exit_status,
+    print_problem,
+    show_training,
+)
 from orchestrator.exceptions import TaskFileError, TaskRuntimeError
 
 PROG = "run-task replay"
@@ -74,13 +80,8 @@ def main(argv: list[str]) -> int:
     out = "" if args.no_log else (args.out or free_replay_path(args.log))
     try:
         done = replay(args.log, args.task, args.models, out, argv=["run-task", "replay", *argv])
-    except TaskFileError as err:
-        for line in str(err).splitlines():
-            print(f"{PROG}: {line}", file=sys.stderr)
-        return EXIT_INVALID
-    except TaskRuntimeError as err:
-        print(f"{PROG}: {err}", file=sys.stderr)
-        return EXIT_INVALID
+    except (TaskFileError, TaskRuntimeError) as err:
+        return print_problem(PROG, err)
     new = done.result.to_dict()
     if args.json:
         print(json.dumps({"logged": done.logged.result, "replay": new, "log": str(done.log)}))

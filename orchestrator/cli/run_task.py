@@ -79,6 +79,14 @@ def add_version(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--version", action="version", version=version_text(parser.prog))
 
 
+def print_problem(prog: str, err: Exception) -> int:
+    """A task file's problems (one line each, naming file, line and field) or a run's
+    error, on stderr after ``prog``; returns the exit status of invalid input (2)."""
+    for line in str(err).splitlines() or [type(err).__name__]:
+        print(f"{prog}: {line}", file=sys.stderr)
+    return EXIT_INVALID
+
+
 def show_training(quiet: bool) -> None:
     """Print what is trained (a first run trains for seconds) and where the model went, one
     line each on stderr, unless ``quiet``."""

@@ -21,8 +21,9 @@ import sys
 from pathlib import Path
 
 from hal.cli_output import at_least, output_problem, seed_value
-from orchestrator.cli.run_task import OneLineParser, add_version, show_training
+from orchestrator.cli.run_task import OneLineParser, add_version, print_problem, show_training
 from orchestrator.exceptions import TaskFileError
+from orchestrator.schema.loader import LoadedTask
 
 PROG = "run-task teach"
 EXIT_OK, EXIT_INVALID = 0, 2
@@ -33,23 +34,49 @@ def build_parser() -> OneLineParser:
     p = OneLineParser(prog=PROG, description=__doc__.splitlines()[0].split(": ", 1)[1])
     add_version(p)
     p.add_argument("task", help="the task file (YAML)")
-    p.add_argument("--skill", metavar="NAME",
-                   help="the skill to teach (with --from-log: the failed state's)")
-    p.add_argument("--from-log", type=Path, metavar="LOG",
-                   help="teach a correction in the world where this logged run failed")
-    p.add_argument("--n", type=at_least(1), default=1, metavar="N",
-                   help="demonstrations to record (simulated operator; default 1)")
-    p.add_argument("--out", type=Path, metavar="DIR",
-                   help="write here instead of the skill's demo folder")
-    p.add_argument("--seed", type=seed_value, default=0,
-                   help="the simulated operator's set seed (default 0, the shipped set's)")
+    p.add_argument(
+        "--skill", metavar="NAME", help="the skill to teach (with --from-log: the failed state's)"
+    )
+    p.add_argument(
+        "--from-log",
+        type=Path,
+        metavar="LOG",
+        help="teach a correction in the world where this logged run failed",
+    )
+    p.add_argument(
+        "--n",
+        type=at_least(1),
+        default=1,
+        metavar="N",
+        help="demonstrations to record (simulated operator; default 1)",
+    )
+    p.add_argument(
+        "--out", type=Path, metavar="DIR", help="write here instead of the skill's demo folder"
+    )
+    p.add_argument(
+        "--seed",
+        type=seed_value,
+        default=0,
+        help="the simulated operator's set seed (default 0, the shipped set's)",
+    )
     p.add_argument("--mode", choices=MODES, default="cartesian", help="teleoperation mode")
-    p.add_argument("--session", type=Path, metavar="S.mcap",
-                   help="teach from this recorded task session (needs --calibration)")
-    p.add_argument("--calibration", type=Path, metavar="C.mcap",
-                   help="the calibration recording of --session")
-    p.add_argument("--set", dest="overrides", action="append", default=[], metavar="KEY=VALUE",
-                   help="override a field of the task file")
+    p.add_argument(
+        "--session",
+        type=Path,
+        metavar="S.mcap",
+        help="teach from this recorded task session (needs --calibration)",
+    )
+    p.add_argument(
+        "--calibration", type=Path, metavar="C.mcap", help="the calibration recording of --session"
+    )
+    p.add_argument(
+        "--set",
+        dest="overrides",
+        action="append",
+        default=[],
+        metavar="KEY=VALUE",
+        help="override a field of the task file",
+    )
     p.add_argument("--json", action="store_true", help="print the files written as JSON")
     p.add_argument("--quiet", action="store_true", help="print only errors")
     return p
@@ -108,34 +135,27 @@ def main(argv: list[str]) -> int:
         files = teach_skill(
             loaded, args.skill, args.n, args.out, args.seed, args.mode, recording, say
         )
-    except TaskFileError as err:
-        for line in str(err).splitlines():
-            print(f"{PROG}: {line}", file=sys.stderr)
-        return EXIT_INVALID
-    except TaskRuntimeError as err:
-        print(f"{PROG}: {err}", file=sys.stderr)
-        return EXIT_INVALID
+    except (TaskFileError, TaskRuntimeError) as err:
+        return print_problem(PROG, err)
     if args.json:
         print(json.dumps({"skill": args.skill, "files": [str(p) for p in files]}))
     return EXIT_OK
 
 
-def _correct(args: argparse.Namespace, loaded: object) -> int:
+def _correct(args: argparse.Namespace, loaded: LoadedTask) -> int:
     """``--from-log``: one correction in the failed world (errors raised to the caller)."""
     from orchestrator.correction import failure_of, teach_correction
     from orchestrator.replay import ReplayError, read_logged_run
 
     run = read_logged_run(args.from_log)
-    failed = failure_of(run, loaded)  # type: ignore[arg-type]
+    failed = failure_of(run, loaded)
     if args.skill is not None and args.skill != failed.skill:
         raise ReplayError(
             f"--skill {args.skill}: the run failed in state {failed.state}, whose skill is "
             f"{failed.skill}"
         )
     say = None if args.quiet or args.json else _say
-    path = teach_correction(
-        loaded, args.from_log, args.out, args.seed, args.mode, say  # type: ignore[arg-type]
-    )
+    path = teach_correction(loaded, args.from_log, args.out, args.seed, args.mode, say)
     if args.json:
         print(json.dumps({"skill": failed.skill, "state": failed.state, "files": [str(path)]}))
     return EXIT_OK
