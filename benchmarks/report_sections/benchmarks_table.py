@@ -81,6 +81,7 @@ QUICK_ARGS: dict[str, list[str] | None] = {
     "skill_step": [],
     "hal_step": ["--steps", "2000", "--checks", "300"],
     "teleop": None,
+    "corrections": None,  # four sweeps and a correction per failure: minutes, not seconds
     "control_tick": ["--runs", "1"],
     "mcap_write": ["--messages", "3000"],
 }
