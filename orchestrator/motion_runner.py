@@ -35,10 +35,11 @@ class MotionRunner:
     Args:
         arm: the arm's name; spec: the motion; robot: the robot; resolver: resolves the
         goal; runner: the motion's skill, or None (servo to the goal); ik: the arm's IK;
-        avoid: the robot's collision distance: near the scene's geometry each step is
-        made safe (:meth:`~hal.collision_distance.CollisionDistance.constrained_step`:
-        projected so that nothing comes closer than 2 mm, sliding along an obstacle
-        instead of being refused); None: steps go as commanded.
+        avoid: the robot's collision distance: near the scene's geometry a step that
+        would collide is made safe instead of being refused
+        (:meth:`~hal.collision_distance.CollisionDistance.constrained_step`: projected so
+        that no close pair comes closer than 2 mm, sliding along the obstacle, then cut
+        at its free fraction); None: steps go as commanded.
     """
 
     def __init__(
@@ -155,9 +156,10 @@ class MotionRunner:
         q = arm.positions()
         self.command = ik.joint_velocities(twist, dt, q=q, jacobian=J)
         avoid = self.avoid
-        if avoid is not None and avoid.near():  # near something: the step made safe
-            safe = avoid.constrained_step(side, q, self.command * dt)
-            if safe.constrained:
+        if avoid is not None and avoid.near():  # near something: a step that would collide
+            step = self.command * dt  # is made safe (slid along), a free one goes as it is
+            if not avoid.segment_free(side, q, q + step):
+                safe = avoid.constrained_step(side, q, step)
                 self.command = safe.step / dt
                 self.slid += 1
         arm.set_joint_velocities(self.command)
