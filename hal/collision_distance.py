@@ -147,17 +147,16 @@ class CollisionDistance(ABC):
     ) -> float:
         """The largest common fraction ``t`` in [0, 1] of every arm's step such that the
         motion is free (:meth:`motion_free`, bisection as :meth:`safe_fraction`)."""
-        if self.motion_free(starts, ends, substeps, substep_limits):
-            return 1.0
-        lo, hi = 0.0, 1.0
-        for _ in range(BISECTIONS):
-            mid = 0.5 * (lo + hi)
-            part = {a: starts[a] + mid * (np.asarray(ends[a]) - starts[a]) for a in ends}
-            if self.motion_free(starts, part, substeps, substep_limits):
-                lo = mid
-            else:
-                hi = mid
-        return lo
+
+        def free(t: float) -> bool:
+            part = (  # the whole step exactly as given
+                ends
+                if t == 1.0
+                else {a: starts[a] + t * (np.asarray(ends[a]) - starts[a]) for a in ends}
+            )
+            return self.motion_free(starts, part, substeps, substep_limits)
+
+        return largest_free_fraction(free)
 
     def distance(
         self, arm: str, q: FloatArray, others: Mapping[str, FloatArray] | None = None
@@ -182,22 +181,15 @@ class CollisionDistance(ABC):
         near = self.distance(arm, q0, others)
         floor = min(CONTACT_EPSILON, near)
 
-        def free(end: FloatArray) -> bool:
+        delta = np.subtract(q1, q0)
+
+        def free(t: float) -> bool:
+            end = np.asarray(q1, dtype=float) if t == 1.0 else q0 + t * delta
             if not self.segment_free(arm, q0, end, others, substeps, substep_limit):
                 return False
             return near == float("inf") or self.distance(arm, end, others) >= floor
 
-        if free(np.asarray(q1, dtype=float)):
-            return 1.0
-        lo, hi = 0.0, 1.0
-        delta = np.subtract(q1, q0)
-        for _ in range(BISECTIONS):
-            mid = 0.5 * (lo + hi)
-            if free(q0 + mid * delta):
-                lo = mid
-            else:
-                hi = mid
-        return lo
+        return largest_free_fraction(free)
 
     def constrained_step(
         self,
@@ -220,6 +212,21 @@ class CollisionDistance(ABC):
             constrained = True
             s = s * fraction
         return SafeStep(s, fraction, constrained, nearest)
+
+
+def largest_free_fraction(free: Callable[[float], bool]) -> float:
+    """The largest ``t`` in [0, 1] with ``free(t)`` (1 if ``free(1)``), by bisection to
+    2^-:data:`BISECTIONS`, assuming ``free(0)``; 0 if no tested ``t`` is."""
+    if free(1.0):
+        return 1.0
+    lo, hi = 0.0, 1.0
+    for _ in range(BISECTIONS):
+        mid = 0.5 * (lo + hi)
+        if free(mid):
+            lo = mid
+        else:
+            hi = mid
+    return lo
 
 
 def project_step(

@@ -18,7 +18,13 @@ import logging
 import sys
 from pathlib import Path
 
-from orchestrator.cli.run_task import OneLineParser, add_version, print_problem, show_training
+from orchestrator.cli.run_task import (
+    OneLineParser,
+    add_overrides,
+    add_version,
+    print_problem,
+    show_training,
+)
 from orchestrator.exceptions import TaskFileError
 from orchestrator.learning import LearnReport, learn_skill
 
@@ -37,14 +43,7 @@ def build_parser() -> OneLineParser:
         metavar="NAME",
         help="learn this skill only (repeatable; default: every skill of the task)",
     )
-    p.add_argument(
-        "--set",
-        dest="overrides",
-        action="append",
-        default=[],
-        metavar="KEY=VALUE",
-        help="override a field of the task file, e.g. skills.pour.params.n_components=8",
-    )
+    add_overrides(p, "skills.pour.params.n_components=8")
     p.add_argument("--json", action="store_true", help="one JSON line per skill")
     p.add_argument("--quiet", action="store_true", help="print only errors")
     return p

@@ -67,6 +67,18 @@ class OneLineParser(argparse.ArgumentParser):
         raise SystemExit(EXIT_INVALID)
 
 
+def add_overrides(parser: argparse.ArgumentParser, example: str) -> None:
+    """``--set KEY=VALUE`` (repeatable): a field of the task file overridden."""
+    parser.add_argument(
+        "--set",
+        dest="overrides",
+        action="append",
+        default=[],
+        metavar="KEY=VALUE",
+        help=f"override a field, e.g. {example} (repeatable)",
+    )
+
+
 def version_text(prog: str) -> str:
     """``PROG VERSION`` (the installed package's version) for ``--version``."""
     from orchestrator import __version__
@@ -126,14 +138,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--log", metavar="PATH", help="MCAP log (default: logs/<task>-<time>.mcap)")
     p.add_argument("--no-log", action="store_true", help="do not write a log")
     p.add_argument("--seed", type=seed_value, help="draw the world from the file's ranges")
-    p.add_argument(
-        "--set",
-        dest="overrides",
-        action="append",
-        default=[],
-        metavar="KEY=VALUE",
-        help="override a field, e.g. states.pour.timeout=5 (repeatable)",
-    )
+    add_overrides(p, "states.pour.timeout=5")
     p.add_argument(
         "--validate", action="store_true", help="check the file and its goals (IK) without moving"
     )

@@ -21,7 +21,13 @@ import sys
 from pathlib import Path
 
 from hal.cli_output import at_least, output_problem, seed_value
-from orchestrator.cli.run_task import OneLineParser, add_version, print_problem, show_training
+from orchestrator.cli.run_task import (
+    OneLineParser,
+    add_overrides,
+    add_version,
+    print_problem,
+    show_training,
+)
 from orchestrator.exceptions import TaskFileError
 from orchestrator.schema.loader import LoadedTask
 
@@ -69,14 +75,7 @@ def build_parser() -> OneLineParser:
     p.add_argument(
         "--calibration", type=Path, metavar="C.mcap", help="the calibration recording of --session"
     )
-    p.add_argument(
-        "--set",
-        dest="overrides",
-        action="append",
-        default=[],
-        metavar="KEY=VALUE",
-        help="override a field of the task file",
-    )
+    add_overrides(p, "scene.objects.bottle.xy=[0.7, -0.4]")
     p.add_argument("--json", action="store_true", help="print the files written as JSON")
     p.add_argument("--quiet", action="store_true", help="print only errors")
     return p
