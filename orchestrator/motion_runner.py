@@ -54,8 +54,6 @@ class MotionRunner:
     ) -> None:
         self.arm_name = arm
         self.avoid = avoid
-        #: ticks whose step the collision distance changed (slid along an obstacle)
-        self.slid = 0
         self.spec = spec
         self.resolver = resolver
         self.runner = runner
@@ -159,9 +157,7 @@ class MotionRunner:
         if avoid is not None and avoid.near():  # near something: a step that would collide
             step = self.command * dt  # is made safe (slid along), a free one goes as it is
             if not avoid.segment_free(side, q, q + step):
-                safe = avoid.constrained_step(side, q, step)
-                self.command = safe.step / dt
-                self.slid += 1
+                self.command = avoid.constrained_step(side, q, step).step / dt
         arm.set_joint_velocities(self.command)
         if done_phase and self._at_goal(resolver.snapshot.arms[side].gripper_pose):
             arm.stop()

@@ -39,11 +39,9 @@ def skill_arm(loaded: LoadedTask, skill: str) -> str:
         TaskFileError: no state uses the skill.
     """
     for state in loaded.task.states.values():
-        if getattr(state, "skill", None) == skill:
-            return str(state.arm)
-        for motion in getattr(state, "motions", None) or ():
-            if getattr(motion, "skill", None) == skill:
-                return str(motion.arm)
+        for arm, motion in state.motion_list():  # one arm's or several arms' motions
+            if motion.skill == skill:
+                return arm
     raise loaded.error(("skills", skill), f"no state uses the skill {skill!r}: no arm to teach")
 
 

@@ -384,16 +384,23 @@ def test_a_registered_skill_returning_nan_stops_safely(pour_task: Path, tmp_path
 
 
 # -- a command that would collide ---------------------------------------------------------
+def _collision_recorder(collided: list[bool]) -> Callable[[ControlLoop], None]:
+    """A tick observer appending whether the robot is in collision after each tick."""
+
+    def check(loop: ControlLoop) -> None:
+        checker = loop.robot.collisions  # type: ignore[attr-defined]
+        collided.append(bool(checker.in_collision(loop.robot.q)))  # type: ignore[attr-defined]
+
+    return check
+
+
 def test_a_motion_into_the_table_is_refused_with_outcome_collision(
     pour_task: Path, tmp_path: Path
 ) -> None:
     # a grasp goal 20 cm below the bottle's centre: inside the workspace box, under the
     # table's top; the HAL refuses the step that would collide and the state fails
     collided: list[bool] = []
-
-    def check(loop: ControlLoop) -> None:
-        checker = loop.robot.collisions  # type: ignore[attr-defined]
-        collided.append(bool(checker.in_collision(loop.robot.q)))  # type: ignore[attr-defined]
+    check = _collision_recorder(collided)
 
     # (the skills' obstacle avoidance off: the HAL's own refusal is what is tested)
     overrides = ["states.grasp_bottle.goal.offset=[0, 0, -0.2]", "robot.avoid_obstacles=false"]
@@ -413,10 +420,7 @@ def test_with_obstacle_avoidance_a_motion_into_the_table_slides_on_it_never_into
     # (slid along it), so nothing is refused; the gripper cannot follow its reference
     # under the top and the tracking monitor ends the state
     collided: list[bool] = []
-
-    def check(loop: ControlLoop) -> None:
-        checker = loop.robot.collisions  # type: ignore[attr-defined]
-        collided.append(bool(checker.in_collision(loop.robot.q)))  # type: ignore[attr-defined]
+    check = _collision_recorder(collided)
 
     overrides = ["states.grasp_bottle.goal.offset=[0, 0, -0.2]"]
     run = _run(pour_task, tmp_path, overrides, [check])
