@@ -63,6 +63,15 @@ class SceneError(HalError):
     """A scene that cannot be built (an unknown support or gripper, a cycle of ``on``)."""
 
 
+class SceneObjectError(SceneError):
+    """A scene that cannot be built because of one of its objects (``name``: placed inside
+    another, out of its arm's reach): the task file's error points at that object."""
+
+    def __init__(self, name: str, message: str):
+        super().__init__(message)
+        self.name = name
+
+
 class SceneModel(BaseModel):
     """Base of the scene's models: immutable, unknown keys refused, numbers finite."""
 

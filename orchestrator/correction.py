@@ -134,7 +134,7 @@ def teach_correction(
     from hal.sim.operator.gripper_buttons import session_source
     from hal.sim.operator.motion_file import operator_motion
     from hal.teleop.teach import teach
-    from orchestrator.teaching import demo_folder, next_index, place_numbered
+    from orchestrator.teaching import demo_folder, next_index, place_numbered, task_motions
 
     run = read_logged_run(log)
     failure = failure_of(run, loaded)
@@ -142,7 +142,8 @@ def teach_correction(
         robot = robot_at_failure(run, logged, failure)
     folder = demo_folder(loaded, failure.skill) if out is None else out
     try:
-        motion = operator_motion(failure.skill)
+        with task_motions(loaded):
+            motion = operator_motion(failure.skill)
         operator = HumanOperator(RobotReference.of(robot), seed)
         session, _, _ = operator.session_in(motion, operator.scene_as_is(motion))
         folder.mkdir(parents=True, exist_ok=True)

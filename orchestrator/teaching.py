@@ -15,6 +15,7 @@ from __future__ import annotations
 import os
 import re
 from collections.abc import Callable
+from contextlib import AbstractContextManager, nullcontext
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -66,6 +67,16 @@ def demo_folder(loaded: LoadedTask, skill: str) -> Path:
     return folder if folder.is_absolute() else loaded.base_dir / folder
 
 
+def task_motions(loaded: LoadedTask) -> AbstractContextManager[Path]:
+    """The simulated operator's motions for the task, as a context: the ``operator/``
+    folder beside its task file when there is one (a lab's own job keeps its motions with
+    it), else the shipped ones (``tasks/operator``)."""
+    from hal.sim.operator.motion_file import motions_dir, motions_in
+
+    own = loaded.base_dir / "operator"
+    return motions_in(own) if own.is_dir() else nullcontext(motions_dir())
+
+
 def next_index(folder: Path, skill: str) -> int:
     """One more than the highest ``<skill>_<NN>.mcap`` number in ``folder`` (0 if none)."""
     pattern = re.compile(rf"{re.escape(skill)}_(\d+)\.mcap")
@@ -114,8 +125,23 @@ def teach_skill(
         TaskFileError: the skill has no arm or folder; the simulated operator has no motion
             for it; a demonstration failed (naming the cause; nothing written for it).
     """
+    with task_motions(loaded):
+        return _teach(loaded, skill, n, out, seed, mode, recording, announce)
+
+
+def _teach(
+    loaded: LoadedTask,
+    skill: str,
+    n: int,
+    out: Path | None,
+    seed: int,
+    mode: str,
+    recording: Recording | None,
+    announce: Callable[[str], None] | None,
+) -> list[Path]:
+    """:func:`teach_skill` with the task's motions chosen."""
     from hal.exceptions import FrameworkError
-    from hal.sim.operator.motion_file import task_names
+    from hal.sim.operator.motion_file import motions_dir, task_names
 
     arm = skill_arm(loaded, skill)
     folder = demo_folder(loaded, skill) if out is None else out
@@ -127,7 +153,7 @@ def teach_skill(
         raise loaded.error(
             ("skills", skill),
             f"the simulated operator has no motion for {skill!r} (it performs "
-            f"{', '.join(tasks)}; a motion is a file tasks/operator/<skill>.yaml: "
+            f"{', '.join(tasks)}; a motion is a file {motions_dir() / '<skill>.yaml'}: "
             "docs/operator.md): teach from a recording (--session, --calibration)",
         )
     folder.mkdir(parents=True, exist_ok=True)
@@ -144,8 +170,37 @@ def teach_skill(
             temp.unlink(missing_ok=True)
         written.append(path)
         if announce is not None:
-            announce(f"taught {skill}: {path}")
+            announce(f"taught {skill}: {path} ({how_it_went(path, arm)})")
     return written
+
+
+def how_it_went(path: Path, arm: str) -> str:
+    """One demonstration's teleoperation in a few words, from its session report: the
+    ticks tracking the (saturated) target, the time saturated and why, and (the simulated
+    operator's) how far it ended from the motion's goal. A demonstration that was
+    saturated, or ended more than 2 cm from its goal, is worth a look before learning."""
+    from hal.demonstration import read_demonstration
+
+    meta = read_demonstration(path).metadata
+    report = meta.get("teleop_report")
+    arms = report.get("arms", []) if isinstance(report, dict) else []
+    mine = next((a for a in arms if isinstance(a, dict) and a.get("arm") == arm), None)
+    words = []
+    if mine is not None:
+        words.append(f"tracking {100.0 * float(mine['tracking_fraction']):.0f} % of ticks")
+        saturated = float(mine["saturated_s"])
+        why = [k for k in ("reach", "collision") if float(mine.get(f"saturated_{k}_s", 0.0)) > 0]
+        words.append(f"saturated {saturated:.1f} s" + (f" ({', '.join(why)})" if why else ""))
+    final = meta.get("final_position_error_m")
+    if isinstance(final, int | float):
+        words.append(f"ends {1000.0 * final:.0f} mm from the motion's goal")
+    held = meta.get("holding", meta.get("grasped"))
+    if isinstance(held, str):
+        words.append(f"holding {held}")
+    worth_a_look = (mine is not None and float(mine["saturated_s"]) > 0.0) or (
+        isinstance(final, int | float) and final > 0.02
+    )
+    return ", ".join(words) + ("; look at it before learning" if worth_a_look else "")
 
 
 def _record(

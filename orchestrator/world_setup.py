@@ -11,8 +11,8 @@ from typing import TYPE_CHECKING, Any
 
 from hal.exceptions import FrameworkError
 from hal.robot import ROBOTS, Robot, RobotDescription, RobotParams
-from hal.scene import ResolvedScene
-from orchestrator.exceptions import TaskRuntimeError
+from hal.scene import ResolvedScene, SceneObjectError
+from orchestrator.exceptions import TaskFileError, TaskRuntimeError
 
 if TYPE_CHECKING:
     from orchestrator.schema.loader import LoadedTask
@@ -54,6 +54,17 @@ def build_robot(loaded: LoadedTask, seed: int | None = None) -> Robot:
             colliding start, initial joints outside the limits).
     """
     return build_robot_in(loaded, draw_scene(loaded, seed))
+
+
+def robot_error(loaded: LoadedTask, err: TaskRuntimeError) -> TaskFileError:
+    """The task-file error of a robot that could not be built: at the scene object to
+    blame (an object placed inside another: its line in the scene file), else at
+    ``robot``."""
+    cause = err.__cause__
+    if isinstance(cause, SceneObjectError):
+        message = str(cause).removeprefix("scene: ")
+        return loaded.error(("scene", "objects", cause.name), message)
+    return loaded.error(("robot",), str(err))
 
 
 def build_robot_in(loaded: LoadedTask, scene: ResolvedScene) -> Robot:

@@ -18,7 +18,7 @@ import numpy as np
 
 from hal.exceptions import HalError, UnknownNameError
 from hal.mesh import mesh_half_extents
-from hal.scene import ObjectSpec, ResolvedScene, SceneSpec
+from hal.scene import ObjectSpec, ResolvedScene, SceneObjectError, SceneSpec
 from hal.sim.settling import Settling, Support, settle
 from hal.sim.world_plugin import WORLD_PLUGINS, WorldPlugin
 from hal.snapshot import ObjectSnapshot
@@ -112,7 +112,8 @@ class SimWorld(World):
                 tb = coal.Transform3s(b.pose[:3, :3], b.pose[:3, 3])
                 if coal.collide(shapes[a.name], ta, shapes[b.name], tb, request, result):
                     depth = abs(result.getContact(0).penetration_depth)
-                    raise HalError(
+                    raise SceneObjectError(
+                        b.name,
                         f"scene: object {b.name!r} is placed inside {a.name!r} (their "
                         f"volumes overlap by {depth * 1000:.1f} mm at the start); move one"
                     )

@@ -287,12 +287,12 @@ def _validate_contracts(loaded: Any) -> list[Any]:
     (:func:`orchestrator.contracts.check_contracts`); warnings logged."""
     from orchestrator.contracts import INSIDE, check_contracts
     from orchestrator.exceptions import TaskRuntimeError
-    from orchestrator.world_setup import build_robot
+    from orchestrator.world_setup import build_robot, robot_error
 
     try:
         robot = build_robot(loaded)
     except TaskRuntimeError as err:
-        raise loaded.error(("robot",), str(err)) from err
+        raise robot_error(loaded, err) from err
     records = check_contracts(loaded, robot)
     for record in records:
         if record.verdict != INSIDE:
@@ -347,11 +347,13 @@ def exit_status(success: bool, stopped_by: int | None) -> int:
 
 
 def _run(args: argparse.Namespace, loaded: object, raw: list[str]) -> int:
+    from hal.scene import SceneObjectError
     from orchestrator.cli.progress import Progress
     from orchestrator.exceptions import TaskRuntimeError
     from orchestrator.logging.live import LiveViewError, check_port
     from orchestrator.schema.loader import LoadedTask
     from orchestrator.session import run_task
+    from orchestrator.world_setup import robot_error
 
     assert isinstance(loaded, LoadedTask)
     progress = Progress() if (sys.stderr.isatty() and not args.quiet) else None
@@ -378,6 +380,8 @@ def _run(args: argparse.Namespace, loaded: object, raw: list[str]) -> int:
             live_port=args.live,
         )
     except TaskRuntimeError as err:
+        if isinstance(err.__cause__, SceneObjectError):  # at the object's line, as --validate
+            return print_problem(PROG, robot_error(loaded, err))
         print(f"{PROG}: {loaded.path}: {err}", file=sys.stderr)
         return EXIT_INVALID
     except LiveViewError as err:  # taken since the check (a log written in-process)

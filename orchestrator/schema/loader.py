@@ -348,11 +348,11 @@ def load_task_file(
     check_task(loaded, demos=check_demos)
     if check_world:
         from orchestrator.exceptions import TaskRuntimeError
-        from orchestrator.world_setup import build_robot
+        from orchestrator.world_setup import build_robot, robot_error
 
         try:
             robot = build_robot(loaded)
         except TaskRuntimeError as err:
-            raise loaded.error(("robot",), str(err)) from err
+            raise robot_error(loaded, err) from err
         check_goals(loaded, robot)
     return loaded

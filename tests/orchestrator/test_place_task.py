@@ -78,7 +78,11 @@ def test_a_coaster_placed_inside_the_bottle_is_refused_with_the_line(
     code = main([str(task), "--validate", "--set", "scene.objects.coaster.xy=[0.75, -0.44]"])
     err = capsys.readouterr().err
     assert code == 2 and "Traceback" not in err
-    assert f"{task}:" in err and "'coaster' is placed inside 'bottle'" in err
+    # at the coaster's line in the scene file (the object to move), not at the robot
+    scene = task.parent / "scenes" / "place.yaml"
+    line = next(i for i, ln in enumerate(scene.read_text().splitlines(), 1) if ln == "  coaster:")
+    assert f"{scene}:{line}: field scene.objects.coaster: " in err
+    assert "'coaster' is placed inside 'bottle'" in err
 
 
 def test_a_coaster_out_of_the_arms_reach_is_refused_with_the_goals_line(

@@ -10,7 +10,9 @@ with status 2).
 
 from __future__ import annotations
 
-from collections.abc import Iterable, Sequence
+from collections.abc import Iterable, Iterator, Sequence
+from contextlib import contextmanager
+from contextvars import ContextVar
 from functools import lru_cache
 from pathlib import Path
 from typing import Any
@@ -36,11 +38,29 @@ class MotionError(HalError):
     """An operator-motion file that cannot be used (names file, line, field, allowed)."""
 
 
+#: the folder :func:`motions_in` chose (a task's own ``operator/``), None: the default
+_CHOSEN: ContextVar[Path | None] = ContextVar("operator_motions", default=None)
+
+
 def motions_dir() -> Path:
-    """:data:`MOTIONS_DIR` in the source checkout the package runs from, else in the
-    working directory."""
+    """The folder :func:`motions_in` chose; else :data:`MOTIONS_DIR` in the source checkout
+    the package runs from, else in the working directory."""
+    chosen = _CHOSEN.get()
+    if chosen is not None:
+        return chosen
     beside = Path(__file__).resolve().parents[3] / MOTIONS_DIR
     return beside if beside.is_dir() else MOTIONS_DIR
+
+
+@contextmanager
+def motions_in(folder: Path) -> Iterator[Path]:
+    """Inside the block, the motions are ``folder``'s (a task's own ``operator/`` folder,
+    beside its task file) for every lookup by name."""
+    token = _CHOSEN.set(Path(folder).resolve())
+    try:
+        yield Path(folder)
+    finally:
+        _CHOSEN.reset(token)
 
 
 def _line(node: yaml.Node | None, loc: Loc) -> int:
