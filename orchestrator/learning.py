@@ -106,7 +106,8 @@ def learn_skill(
     from orchestrator.schema.validation import demo_files
     from orchestrator.skill_runner import models_dir
     from skills import SkillError
-    from skills.model_cache import fetch_model, model_files, train_skill
+    from skills.model_cache import fetch_model, train_skill
+    from skills.model_file import model_files
 
     spec = loaded.task.skills[name]
     files = demo_files(loaded, name)

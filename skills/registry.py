@@ -5,11 +5,12 @@
 * :func:`create_skill` - ``create_skill("gmr_dmp", {"n_components": 8, ...})``: a plain dict
   from a task file; unknown keys raise :class:`SkillError` listing the allowed ones.
 * :func:`get_or_train` - the orchestrator's entry point. Returns a trained skill for
-  ``name``: loaded from ``models_dir/<name>.npz`` + ``<name>.json`` when the stored metadata
-  (skill type, parameters, sha256 of every demonstration file, format version) matches,
-  trained from the demonstration files (and saved) otherwise. The model files (written
-  atomically, hashed, checked when read) are :mod:`skills.model_cache`'s; its
-  :func:`get_or_train`, :func:`load_skill` and :func:`save_skill` are re-exported here.
+  ``name``: loaded from its slot ``models_dir/<name>/<key>.npz`` + ``.json`` when the
+  stored metadata (skill type, parameters, sha256 of every demonstration file, format
+  version) matches, trained from the demonstration files (and saved) otherwise. The slots
+  are :mod:`skills.model_cache`'s, the model files (written atomically, hashed, checked
+  when read) :mod:`skills.model_file`'s; :func:`get_or_train`, :func:`load_skill` and
+  :func:`save_skill` are re-exported here.
 """
 
 from __future__ import annotations
@@ -21,7 +22,8 @@ from typing import Any, TypeVar
 from hal.exceptions import UnknownNameError, did_you_mean
 from hal.registry import Registry, RegistryError
 from skills.exceptions import SkillError
-from skills.model_cache import get_or_train, load_skill, save_skill, train_skill
+from skills.model_cache import get_or_train, train_skill
+from skills.model_file import load_skill, save_skill
 
 __all__ = [
     "SKILLS",

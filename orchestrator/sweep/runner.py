@@ -95,7 +95,7 @@ class SweepResult:
 def snapshot_models(loaded: LoadedTask, dest: Path) -> Path:
     """Train (or load) the task's skills here, then copy their model files to ``dest``."""
     from orchestrator.skill_runner import models_dir, train_runners
-    from skills.model_cache import model_files
+    from skills.model_file import model_files
 
     runners = train_runners(loaded)
     src = models_dir(loaded)

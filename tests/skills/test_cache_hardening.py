@@ -18,14 +18,14 @@ import pytest
 
 from hal.demonstration import Demonstration, write_demonstration
 from skills import SkillError, get_or_train
-from skills.model_cache import (
+from skills.model_cache import slots
+from skills.model_file import (
     HASH_KEY,
     content_sha256,
     load_skill,
     model_files,
     read_model,
     save_skill,
-    slots,
 )
 
 PARAMS = {"n_components": 4, "formulation": "forcing", "smoothing_sigma": 1.0, "random_state": 2}
@@ -240,7 +240,7 @@ def test_an_oversized_file_is_not_read_as_a_model(
     caplog: pytest.LogCaptureFixture,
     monkeypatch: pytest.MonkeyPatch,
 ) -> None:
-    monkeypatch.setattr("skills.model_cache.MAX_MODEL_BYTES", 1000)
+    monkeypatch.setattr("skills.model_file.MAX_MODEL_BYTES", 1000)
     get_or_train(NAME, "gmr_dmp", PARAMS, trained[0], models)
     assert len(_warnings(caplog)) == 1
     assert re.search(

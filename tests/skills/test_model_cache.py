@@ -10,7 +10,8 @@ import numpy as np
 import pytest
 
 from hal.demonstration import Demonstration, write_demonstration
-from skills.model_cache import fetch_model, model_files, slot_key, slots
+from skills.model_cache import fetch_model, slot_key, slots
+from skills.model_file import model_files
 
 PARAMS = {"n_components": 3, "formulation": "forcing", "smoothing_sigma": 1.0, "random_state": 2}
 

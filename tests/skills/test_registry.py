@@ -10,7 +10,8 @@ import pytest
 
 from hal.demonstration import Demonstration, write_demonstration
 from skills import GMRDMP, SkillError, create_skill, get_or_train, register_skill, skill_types
-from skills.model_cache import model_files, slots
+from skills.model_cache import slots
+from skills.model_file import model_files
 from skills.registry import load_skill, save_skill
 
 PARAMS = {"n_components": 4, "formulation": "forcing", "smoothing_sigma": 1.0, "random_state": 2}
