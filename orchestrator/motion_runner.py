@@ -5,11 +5,14 @@ skill, servos to the goal), adds feedback from the reference to the measured gri
 and turns the twist into joint velocities for the arm; after the step
 :meth:`MotionRunner.observe` measures the distance to the goal and the gripper's speed.
 The motion is done when the skill's motion is over and the gripper rests at the goal
-within the tolerances; the arm then holds.
+within the tolerances; the arm then holds. A goal with ``free_yaw_deg`` takes, when the
+motion is planned, the turn about the vertical the arm reaches free
+(:func:`~orchestrator.goal_yaw.choose_yaw`) and keeps it while it follows its source.
 """
 
 from __future__ import annotations
 
+import logging
 import math
 
 import numpy as np
@@ -18,6 +21,7 @@ from hal.collision_distance import CollisionDistance
 from hal.diff_ik import DifferentialIK
 from hal.pose import error_rotvec_s, pose_error, rotation_angle, to_pose7
 from hal.robot import Robot
+from orchestrator.goal_yaw import choose_yaw, turned
 from orchestrator.goals import FloatArray, GoalResolver
 from orchestrator.schema.models import MotionSpec
 from orchestrator.skill_runner import Reference, SkillRunner
@@ -27,6 +31,8 @@ GAIN_POSITION = 8.0
 GAIN_ROTATION = 6.0
 #: re-resolve a following goal every n ticks.
 FOLLOW_EVERY = 5
+
+log = logging.getLogger(__name__)
 
 
 class MotionRunner:
@@ -61,7 +67,27 @@ class MotionRunner:
         self.arm = robot.arm(arm)
         self._dt = robot.dt
         self.entry = resolver.gripper_pose(arm)
-        self.goal = resolver.resolve(spec.goal, self.entry)
+        #: the goal's turn about world z, degrees (``free_yaw_deg``; 0: as written)
+        self.yaw_deg = 0.0
+        goal = resolver.resolve(spec.goal, self.entry)
+        if spec.goal.free_yaw_deg > 0.0:
+            distance = avoid if avoid is not None else robot.collision_distance()
+            choice = choose_yaw(
+                self.arm,
+                goal,
+                self.arm.positions(),
+                spec.goal.free_yaw_deg,
+                None if distance is None else lambda q: distance.in_collision(arm, q),
+            )
+            self.yaw_deg = choice.yaw_deg
+            if choice.yaw_deg != 0.0:
+                log.info(
+                    "the %s arm's goal turned %+g deg about z (reached free, residual %.2g)",
+                    arm,
+                    choice.yaw_deg,
+                    choice.residual,
+                )
+        self.goal = turned(goal, self.yaw_deg)
         self._follow = spec.goal.follow
         self._tol_rot = math.radians(spec.tolerances.orientation_deg)
         self.reference: Reference | None = None
@@ -110,7 +136,7 @@ class MotionRunner:
         side = self.arm_name
         resolver = self.resolver
         if self._follow and tick % FOLLOW_EVERY == 0:
-            goal = resolver.resolve(self.spec.goal, self.entry)
+            goal = turned(resolver.resolve(self.spec.goal, self.entry), self.yaw_deg)
             if goal is not self.goal and np.abs(goal - self.goal).max() > 1e-4:
                 self.goal = goal
                 if self.runner is not None:

@@ -43,6 +43,8 @@ states:
       offset: [0.0, 0.0, 0.03]        # grasp 3 cm above the bottle's centre
       orientation_from: left_gripper
       rotate: {axis: x, deg: 90, frame: world}
+      free_yaw_deg: 45                # the bottle is grasped from any side: turned about z
+                                      # only where the arm cannot reach it well, or free
     tolerances: {position_m: 0.01, orientation_deg: 3, speed_m_s: 0.03}
     timeout: 15
     on_enter: [{gripper: open}]

@@ -216,7 +216,11 @@ class GoalSpec(Frozen):
     (default: ``from``'s), then each ``rotate`` in order (world: ``R <- Rot R``; tool:
     ``R <- R Rot``). A source is a scene object, a robot frame (``left_gripper``, a link)
     or ``entry`` (the moving arm's gripper at the state's entry). With ``follow`` the
-    goal is re-resolved during the motion (e.g. when the glass arm moves).
+    goal is re-resolved during the motion (e.g. when the glass arm moves). With
+    ``free_yaw_deg`` the orientation may turn about the world z axis by up to that many
+    degrees either way (an upright object symmetric about its axis, a bottle grasped from
+    any side): where the arm cannot reach the goal unturned, or only in collision, the
+    smallest turn it reaches free is taken (:mod:`orchestrator.goal_yaw`).
     """
 
     source: FrameRef = Field(alias="from", description="object, robot frame or entry")
@@ -225,6 +229,12 @@ class GoalSpec(Frozen):
     orientation_from: FrameRef | None = Field(None, description="default: from")
     rotate: list[Rotation] = Field([], description="rotations applied in order")
     follow: bool = Field(True, description="re-resolve while moving")
+    free_yaw_deg: float = Field(
+        0.0,
+        ge=0.0,
+        le=180.0,
+        description="the orientation may turn about world z by up to this, degrees (0-180)",
+    )
 
     @field_validator("rotate", mode="before")
     @classmethod

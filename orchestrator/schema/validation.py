@@ -16,7 +16,7 @@ from __future__ import annotations
 import glob
 import itertools
 from collections import deque
-from collections.abc import Iterable
+from collections.abc import Callable, Iterable
 from dataclasses import dataclass
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
@@ -419,10 +419,18 @@ def check_goals(loaded: LoadedTask, robot: Robot) -> None:
         TaskFileError: with every goal that fails.
     """
     from hal.diff_ik import solve_ik
+    from orchestrator.goal_yaw import REACH_LIMIT, choose_yaw
 
     task = loaded.task
     box_min, box_max = np.asarray(task.robot.workspace.min), np.asarray(task.robot.workspace.max)
     q = {side: robot.arm(side).positions() for side in robot.arms}
+    distance = robot.collision_distance()
+
+    def free_of(arm: str) -> Callable[[Any], bool] | None:
+        if distance is None:
+            return None
+        return lambda qa: distance.in_collision(arm, qa)
+
     problems = []
     for planned in planned_motions(loaded, robot):
         where, arm, goal = planned.where, planned.arm, planned.goal
@@ -439,9 +447,22 @@ def check_goals(loaded: LoadedTask, robot: Robot) -> None:
                     f"(min {box_min.tolist()}, max {box_max.tolist()})",
                 )
             )
+        elif planned.motion.goal.free_yaw_deg > 0.0:  # the turn the run will take
+            free_yaw = planned.motion.goal.free_yaw_deg
+            choice = choose_yaw(robot.arm(arm), goal, q[arm], free_yaw, free_of(arm))
+            if choice.residual > REACH_LIMIT:
+                problems.append(
+                    loaded.problem(
+                        where,
+                        f"the {arm} arm cannot reach {rounded} m at any turn within "
+                        f"+-{free_yaw:g} deg about z (smallest IK residual "
+                        f"{choice.best_residual:.3g})",
+                    )
+                )
+            q[arm] = choice.q
         else:
             sol, residual = solve_ik(robot.arm(arm), goal, q0=q[arm])
-            if residual > 5e-3:
+            if residual > REACH_LIMIT:
                 problems.append(
                     loaded.problem(
                         where,
