@@ -13,11 +13,13 @@ from scipy.spatial.transform import Rotation
 from hal.events import Event, EventKind
 from hal.mocap.replay import ReplaySource
 from hal.mocap.session import MocapSession
+from hal.pose import from_pose7, to_pose7_s
 from hal.sim.operator.scene import pour_world
 from hal.sim.sim_baxter import SimBaxter, SimBaxterConfig
 from hal.teleop.body_frame import elbow_object, wrist_object
 from hal.teleop.calibration import Calibration
 from hal.teleop.cartesian import CartesianConfig, CartesianTeleop
+from hal.teleop.saturation import ArmSaturation, SaturationConfig
 from hal.teleop.teach import TeachResult, teach
 
 RATE = 100.0
@@ -180,8 +182,10 @@ def test_a_target_out_of_reach_saturates_at_the_boundary() -> None:
 
 
 @pytest.mark.xfail(
-    reason="known gap (issue 13): on the way back the arm can stay saturated "
-    "at a contact it met at full stretch",
+    reason="known gap (issue 13): on the way back the stuck reference resumes (the IK "
+    "solved again) and reaches the returning target, but near the stretched arm's "
+    "singularity it loses it again: the re-solved joint-space way, capped at 0.95 of the "
+    "target's own speed limit, is slower than the target (0.45 m off at the end)",
     strict=True,
 )
 def test_a_target_out_of_reach_is_tracked_again_once_reachable() -> None:
@@ -193,8 +197,10 @@ def test_a_target_out_of_reach_is_tracked_again_once_reachable() -> None:
 
 
 RESUME_GAP = (
-    "known gap (issue 13): after resting on the table the arm stays saturated at the "
-    "contact instead of resuming (the local, first-order slide finds no way up)"
+    "known gap (issue 13): after resting on the table the arm can end wedged, several "
+    "links at contact and a wrist joint at its limit: neither the re-solved IK (its "
+    "straight way blocked), nor the orientation-held lift, nor the slide finds a free "
+    "first step (a local trap a planner would have to leave)"
 )
 
 
@@ -263,3 +269,39 @@ def test_a_first_pose_in_a_collision_aligns_to_a_safe_configuration(mode: str) -
     kinds = _kinds(res)
     assert kinds[0] == "collision"  # it starts saturated at the table
     assert np.mean(_tracking_error(res) < 0.01) > 0.9  # at its saturated target
+
+
+#: the right arm stretched, its elbow straight at its limit (where the out-of-reach test's
+#: reference leaves it), rad
+STRETCHED = np.array([0.25, 0.26, 0.12, -0.05, 1.78, 0.60, 1.42])
+
+
+def _reference_run(config: SaturationConfig, ticks: int = 150) -> tuple[list[str], float]:
+    """The reach saturation alone (no collisions) from STRETCHED toward the robot's start
+    pose (0.53 m away, reachable), the arm following its reference: the kinds and the
+    final pose error."""
+    rob = SimBaxter(SimBaxterConfig(check_collisions=False))
+    arm = rob.arm("right")
+    desired = list(to_pose7_s(arm.forward_kinematics()))
+    saturation = ArmSaturation(arm, None, config)
+    q = STRETCHED.copy()
+    kinds = []
+    for _ in range(ticks):
+        tick = saturation.pose(desired, q, None, arm.velocity_limit * 0.02)
+        assert np.all(tick.q_ref >= arm.lower) and np.all(tick.q_ref <= arm.upper)
+        q = tick.q_ref
+        kinds.append(tick.kind)
+    goal = from_pose7(desired)
+    reached = arm.forward_kinematics(None, q)
+    error = float(np.linalg.norm(reached[:3, 3] - goal[:3, 3]))
+    return kinds, error
+
+
+def test_a_reference_stuck_at_the_straight_elbow_resumes_toward_a_reachable_target() -> None:
+    kinds, error = _reference_run(SaturationConfig())
+    assert "none" in kinds and set(kinds[kinds.index("none") :]) == {"none"}  # tracked again
+    assert error < 1e-3
+    # without re-solving the IK the local reference (and its orientation-held lift) stays
+    # in the stretched arm's local minimum
+    kinds, error = _reference_run(SaturationConfig(resume_iterations=0))
+    assert "none" not in kinds and error > 0.1
