@@ -11,7 +11,7 @@ joint step (joint mapping), projected along the close obstacles (first order,
 being free (:meth:`hal.collision_distance.CollisionDistance.safe_fraction`). A reference
 that is stuck (at a joint limit, at the stretched arm's singularity, wedged at a contact)
 resumes through the IK solved again from the arm's configuration with the collision
-distance as a constraint (:meth:`ArmSaturation._resume`). If ``q_ref``
+distance as a constraint (:mod:`hal.teleop.resume`). If ``q_ref``
 reaches the target, the target is unchanged (``kind`` "none"); otherwise the *saturated
 target* is where ``q_ref`` got: "reach" (joint limits, beyond the arm's length, or faster
 than the arm can move this tick) or "collision" (an obstacle stopped it). The arm goes to
@@ -23,24 +23,19 @@ from __future__ import annotations
 
 import math
 from collections.abc import Mapping
-from dataclasses import dataclass, replace
+from dataclasses import dataclass
 
 import numpy as np
 
 from hal.arm import Arm
-from hal.collision_distance import SAFETY_DISTANCE, CollisionDistance, Proximity, project_step
+from hal.collision_distance import CollisionDistance, Proximity, project_step
 from hal.demonstration import SATURATION_KINDS
-from hal.diff_ik import DifferentialIK, solve_ik
+from hal.diff_ik import DifferentialIK
 from hal.pose import from_pose7, pose_error, to_pose7_s
 from hal.teleop.body_frame import FloatArray
+from hal.teleop.resume import StuckResume, free_part, within_limits
 
 KINDS = SATURATION_KINDS
-#: m, how far toward the target's position a stuck reference looks for a configuration
-#: with its orientation held (near enough for the straight way there to be free)
-RESUME_REACH = 0.05
-#: alternating projections of a stuck reference's translation onto the close pairs'
-#: constraints and the joint limits
-TRANSLATION_PASSES = 8
 
 
 @dataclass(frozen=True)
@@ -61,7 +56,7 @@ class SaturationConfig:
             the pose error (its norm, the rotation weighted by ``rotation_weight``) is
             stuck: the local reference stalls at a joint limit, at the stretched arm's
             singularity or at a contact it cannot slide off, or moves away; it then
-            resumes (:meth:`ArmSaturation._resume`).
+            resumes (:mod:`hal.teleop.resume`).
         resume_iterations: iterations of the IK that resumption solves
             (:func:`hal.diff_ik.solve_ik`).
     """
@@ -118,14 +113,14 @@ class ArmSaturation:
         self._ik = DifferentialIK(arm)
         self.q_ref: FloatArray | None = None
         self._last_kind = "none"
-        #: the IK solution a stuck reference is resuming toward (None: not resuming)
-        self._resume_q: FloatArray | None = None
+        #: the way on of a stuck reference (:mod:`hal.teleop.resume`)
+        self.resume = StuckResume(arm, distance, self.config, self._ik)
 
     def reset(self) -> None:
         """Start again from the arm's configuration at the next call."""
         self.q_ref = None
         self._last_kind = "none"
-        self._resume_q = None
+        self.resume.reset()
 
     def safe_step(
         self,
@@ -165,14 +160,11 @@ class ArmSaturation:
     def _straight(
         self, start: FloatArray, q: FloatArray, others: Mapping[str, FloatArray] | None
     ) -> tuple[FloatArray, bool]:
-        """``q`` moved back toward ``start`` until the straight way there is free (and
-        whether it was moved)."""
         assert self.distance is not None
-        t = self.distance.safe_fraction(self.arm.name, start, q, others)
-        return (q, False) if t == 1.0 else (start + t * (q - start), True)
+        return free_part(self.distance, self.arm.name, start, q, others)
 
     def _clip(self, q: FloatArray) -> FloatArray:
-        return np.minimum(np.maximum(q, self.arm.lower), self.arm.upper)
+        return within_limits(self.arm, q)
 
     def pose(
         self,
@@ -186,7 +178,7 @@ class ArmSaturation:
         get from where it is); ``budget`` (7,) rad: how far each joint can move in the
         tick (the velocity limits times the period; None: no bound). A target farther
         than the budget allows is saturated ("reach": out of reach this tick). A stuck
-        reference resumes (:meth:`_resume`)."""
+        reference resumes (:class:`~hal.teleop.resume.StuckResume`)."""
         arm = self.arm
         start = np.array(start, dtype=float)
         # the close pairs where the arm is, once: the tick's motion is small (first order)
@@ -196,11 +188,11 @@ class ArmSaturation:
         goal = from_pose7(desired)
         q, hit, reached = self._reference(goal, start, close, lo, hi, others)
         if not reached:
-            resumed = self._resume(goal, start, q, close, others, budget)
+            resumed = self.resume.way_on(goal, start, q, close, others, budget)
             if resumed is not None:
                 q, hit, reached = resumed
         if reached:
-            self._resume_q = None
+            self.resume.reset()
         self.q_ref = q
         if reached:
             self._last_kind = "none"
@@ -255,195 +247,6 @@ class ArmSaturation:
             hit = hit or cut
             reached = reached and not cut
         return q, hit, reached
-
-    def _resume(
-        self,
-        goal: FloatArray,
-        start: FloatArray,
-        q_local: FloatArray,
-        close: list[Proximity],
-        others: Mapping[str, FloatArray] | None,
-        budget: FloatArray | None,
-    ) -> tuple[FloatArray, bool, bool] | None:
-        """A stuck tick's way on from ``start`` (7,) rad, ``(q, hit, reached)``, or None:
-        the local reference ``q_local`` (7,) stands. The reference is stuck when it
-        removed less than :attr:`SaturationConfig.resume_progress` of the pose error
-        (:meth:`_error`): it stalls at a joint limit, at the stretched arm's singularity or
-        at a contact whose slide the orientation blocks, or it moves away.
-
-        * A configuration reaching ``goal`` (4, 4) to which the straight joint-space way
-          is free (:meth:`_solve`) is gone toward (:meth:`_toward`, each joint at most
-          ``budget`` (7,) rad), and kept to on the next ticks (the IK warm-started from
-          it, so that the arm keeps to one solution) until the target is reached or has
-          no such configuration any more.
-        * Otherwise the best of: a step along the obstacles toward a blocked solution; a
-          step toward a configuration :data:`RESUME_REACH` closer to the target's
-          position with the orientation held; a one-step translation lifted off the close
-          pairs (:meth:`_translation`). It is taken if it is nearer the target than
-          ``q_local`` (pose error), or else nearer in position (off a contact, the
-          orientation comes after).
-        """
-        e_local = self._error(q_local, goal)
-        resuming = self._resume_q is not None
-        if not resuming and e_local <= self._error(start, goal) - self.config.resume_progress:
-            return None
-        candidates: list[tuple[float, FloatArray, bool]] = []
-        solved = self._solve(goal, start, others, self._resume_q)
-        self._resume_q = None
-        if solved is not None:
-            way = self._toward(solved, start, others, budget)
-            if way is not None:
-                q, constrained = way
-                if solved[1]:  # a free way to the target: taken, and kept to
-                    self._resume_q = solved[0]
-                    return q, constrained, self._reaches(q, goal)
-                candidates.append((self._error(q, goal), q, constrained))
-        # the position first, the orientation held, a short way (RESUME_REACH) toward it
-        current = self.arm.forward_kinematics(None, start)
-        held = current.copy()
-        offset = goal[:3, 3] - current[:3, 3]
-        norm = float(np.linalg.norm(offset))
-        held[:3, 3] += offset * min(1.0, RESUME_REACH / norm) if norm > 0.0 else 0.0
-        way = self._toward(self._solve(held, start, others, None), start, others, budget)
-        if way is not None:
-            q, constrained = way
-            candidates.append((self._error(q, goal), q, constrained))
-        q, hit = self._translation(goal, start, close, others, budget)
-        candidates.append((self._error(q, goal), q, hit))
-        error, q, hit = min(candidates, key=lambda c: c[0])
-        if error < e_local:
-            return q, hit, False
-        # none nearer in pose: the one nearest in position, if it is (off a contact, the
-        # orientation comes after)
-        distance = self._position_error(q_local, goal) - self.config.resume_progress
-        ways = [(self._position_error(c[1], goal), c[1], c[2]) for c in candidates]
-        error, q, hit = min(ways, key=lambda c: c[0])
-        return (q, hit, False) if error < distance else None
-
-    def _toward(
-        self,
-        solved: tuple[FloatArray, bool] | None,
-        start: FloatArray,
-        others: Mapping[str, FloatArray] | None,
-        budget: FloatArray | None,
-    ) -> tuple[FloatArray, bool] | None:
-        """``(q, constrained)``: ``start`` (7,) rad moved toward the configuration of
-        ``solved`` (:meth:`_solve`), each joint at most ``budget`` (7,) rad; along the
-        obstacles in the way (:meth:`CollisionDistance.constrained_step`) if the straight
-        segment there is not free; cut where it stops being free. None: no step."""
-        if solved is None:
-            return None
-        solution, free = solved
-        whole = solution - start
-        step = whole if budget is None else np.clip(whole, -budget, budget)
-        constrained = False
-        if self.distance is not None:
-            name = self.arm.name
-            if not free:  # along what is in the way
-                safe = self.distance.constrained_step(name, start, step, others)
-                step, constrained = self._clip(start + safe.step) - start, safe.constrained
-                if budget is not None:
-                    step = np.clip(step, -budget, budget)
-            if constrained or not np.array_equal(step, whole):
-                # off the free segment (or moved by the projection): checked again
-                t = self.distance.safe_fraction(name, start, start + step, others)
-                step, constrained = step * t, constrained or t < 1.0
-        if float(np.max(np.abs(step))) <= 1e-9:
-            return None
-        return start + step, constrained
-
-    def _translation(
-        self,
-        goal: FloatArray,
-        start: FloatArray,
-        close: list[Proximity],
-        others: Mapping[str, FloatArray] | None,
-        budget: FloatArray | None,
-    ) -> tuple[FloatArray, bool]:
-        """``(q, hit)``: ``start`` (7,) rad moved by one differential-IK step toward the
-        position of ``goal`` (4, 4), the orientation held (first order), scaled into
-        ``budget`` (7,) rad, then projected along the ``close`` pairs and away from them
-        (by :data:`~hal.collision_distance.SAFETY_DISTANCE`, first order) and into the
-        joint limits and the budget (alternately), and cut where it stops being free."""
-        arm = self.arm
-        dt = self.config.ik_period
-        twist = np.zeros(6)
-        twist[:3] = (goal[:3, 3] - arm.forward_kinematics(None, start)[:3, 3]) / dt
-        jacobian = arm.jacobian(None, start)
-        step = self._ik.joint_velocities(twist, dt, q=start, jacobian=jacobian) * dt
-        lo, hi = arm.lower - start, arm.upper - start
-        if budget is not None:
-            ratio = float(np.max(np.abs(step) / budget))
-            step = step / ratio if ratio > 1.0 else step
-            lo, hi = np.maximum(lo, -budget), np.minimum(hi, budget)
-        hit = False
-        if close:  # and off them: each pair counted SAFETY_DISTANCE closer than it is
-            lifted = [replace(p, distance=p.distance - SAFETY_DISTANCE) for p in close]
-            for _ in range(TRANSLATION_PASSES):
-                step, changed = project_step(step, lifted)
-                hit = hit or changed
-                boxed = np.minimum(np.maximum(step, lo), hi)
-                if np.array_equal(boxed, step):
-                    break
-                step = boxed
-        q = start + np.minimum(np.maximum(step, lo), hi)
-        if self.distance is not None:
-            q, cut = self._straight(start, q, others)
-            hit = hit or cut
-        return q, hit
-
-    def _solve(
-        self,
-        goal: FloatArray,
-        start: FloatArray,
-        others: Mapping[str, FloatArray] | None,
-        resumed: FloatArray | None,
-    ) -> tuple[FloatArray, bool] | None:
-        """``(q, free)``: a collision-free configuration (7,) reaching ``goal`` (4, 4)
-        (:func:`~hal.diff_ik.solve_ik`), one the straight segment from ``start`` reaches
-        freely if any (``free``: :meth:`CollisionDistance.segment_free`); found from
-        ``resumed`` (the configuration being resumed toward), from ``start``, and from
-        halfway between ``start`` and the middle of the joint ranges (the differential IK
-        hardly moves a joint off its limit: from a straight elbow it stays in the
-        stretched arm's local minimum); None if none of them reaches it."""
-        arm = self.arm
-        seeds = [start] if resumed is None else [resumed, start]
-        seeds.append(0.5 * start + 0.25 * (arm.lower + arm.upper))
-        blocked = None
-        for seed in seeds:
-            q, _ = solve_ik(arm, goal, seed, iterations=self.config.resume_iterations)
-            if not self._reaches(q, goal):
-                continue
-            if self.distance is None:
-                return q, True
-            if self.distance.in_collision(arm.name, q, others):
-                continue
-            if self.distance.segment_free(arm.name, start, q, others):
-                return q, True
-            if blocked is None:
-                blocked = q
-        return None if blocked is None else (blocked, False)
-
-    def _reaches(self, q: FloatArray, goal: FloatArray) -> bool:
-        """Whether the gripper at ``q`` (7,) is at ``goal`` (4, 4) within the tolerances."""
-        c = self.config
-        e = pose_error(self.arm.forward_kinematics(None, q), goal)
-        return (
-            float(np.linalg.norm(e[:3])) < c.position_tolerance
-            and float(np.linalg.norm(e[3:])) < c.rotation_tolerance
-        )
-
-    def _position_error(self, q: FloatArray, goal: FloatArray) -> float:
-        """m, how far the gripper at ``q`` (7,) is from the position of ``goal`` (4, 4)."""
-        return float(np.linalg.norm(goal[:3, 3] - self.arm.forward_kinematics(None, q)[:3, 3]))
-
-    def _error(self, q: FloatArray, goal: FloatArray) -> float:
-        """m, the pose error of the gripper at ``q`` (7,) to ``goal`` (4, 4), its rotation
-        weighted by :attr:`SaturationConfig.rotation_weight` (the position first, as the
-        reference when the target is out of reach)."""
-        e = pose_error(self.arm.forward_kinematics(None, q), goal)
-        e[3:] *= self.config.rotation_weight
-        return float(np.linalg.norm(e))
 
     def joints(
         self,
