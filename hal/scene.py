@@ -221,7 +221,9 @@ class SceneSpec(SceneModel):
     allowed_contacts: list[tuple[str, str]] = Field(
         [],
         description="pairs of objects whose contact is not a collision (an allowed-"
-        "collision matrix: e.g. one container held over another's rim)",
+        "collision matrix: e.g. one container held over another's rim); one of a pair may "
+        "be a gripper, <arm>_gripper: its hand may touch the object even while another "
+        "gripper holds it (a handover)",
     )
 
     @model_validator(mode="after")
@@ -240,11 +242,15 @@ class SceneSpec(SceneModel):
     @model_validator(mode="after")
     def _known_contacts(self) -> SceneSpec:
         for pair in self.allowed_contacts:
+            hands = [n for n in pair if n not in self.objects and n.endswith("_gripper")]
+            if len(hands) == 2:
+                raise ValueError(f"allowed_contacts: {list(pair)} names two grippers, no object")
             for name in pair:
-                if name not in self.objects:
+                if name not in self.objects and name not in hands:
                     raise ValueError(
                         f"allowed_contacts: unknown object {name!r} (objects: "
-                        f"{', '.join(self.objects) or 'none'}){did_you_mean(name, self.objects)}"
+                        f"{', '.join(self.objects) or 'none'}, or a gripper <arm>_gripper)"
+                        f"{did_you_mean(name, self.objects)}"
                     )
         return self
 

@@ -5,8 +5,11 @@ thorax marker; they perform the calibration poses (METHOD §2) as minimum-jerk j
 motions and a task's operator motion (a motion file, ``tasks/operator/<task>.yaml``:
 :mod:`hal.sim.operator.motion`) as minimum-jerk wrist motions planned so that, through
 Cartesian teleoperation, the robot's steered gripper does the job in the simulated world.
-The other hand holds still where the robot's other gripper is (holding the glass in the
-pour world). The tracker then adds noise, dropouts and misdetection jumps.
+The robot may be any simulated robot whose arms declare the operator's hand that steers
+them (``teleop.hand`` in its description: Baxter's arms by the hands of their side, the
+Panda's one arm by the right hand). The other hand holds still where the robot's other
+gripper is (holding the glass in the pour world), or, steering no arm, hangs at rest. The
+tracker then adds noise, dropouts and misdetection jumps.
 
 Everything random is drawn from ``numpy.random.default_rng(seed)``: the same seed gives
 the same sessions, bit for bit. Per demonstration the person's arms and stance are drawn,
@@ -18,6 +21,7 @@ from __future__ import annotations
 
 from collections.abc import Mapping
 from dataclasses import dataclass, field
+from typing import TYPE_CHECKING
 
 import numpy as np
 from scipy.spatial.transform import Rotation
@@ -29,7 +33,7 @@ from hal.sim.operator.faults import TrackerFaults, apply_faults
 from hal.sim.operator.gripper_path import DemoScene, GripperPath, gripper_path
 from hal.sim.operator.min_jerk import segments
 from hal.sim.operator.motion import START, OperatorMotion
-from hal.sim.operator.motion_file import operator_motion
+from hal.sim.operator.motion_file import MotionError, operator_motion
 from hal.teleop.body_frame import (
     BODY_TO_BASE,
     HAND_TO_GRIPPER_QUAT,
@@ -39,7 +43,10 @@ from hal.teleop.body_frame import (
     wrist_object,
 )
 from hal.teleop.calibration import ArmCalibration, Calibration
-from hal.teleop.cartesian import RobotShoulder
+from hal.teleop.cartesian import RobotShoulder, teleop_arms
+
+if TYPE_CHECKING:
+    from hal.sim.sim_robot import SimRobot
 
 RATE_HZ = 100.0
 
@@ -76,12 +83,13 @@ class RobotReference:
     """What the operator knows of the robot: shoulders, the nominal scene and poses.
 
     Attributes:
-        shoulders: per side, the robot's shoulder.
+        shoulders: per teleoperated robot arm, its shoulder.
         grippers: (4, 4) start pose of every gripper (``right_gripper``, ...), base frame.
         objects: (3,) nominal centre of every scene object (a held one: its gripper's
             position plus its offset), m.
         holders: held object -> the gripper holding it at the start.
         graspable: the graspable objects.
+        hands: per teleoperated robot arm, the operator's hand that steers it.
     """
 
     shoulders: Mapping[str, RobotShoulder]
@@ -89,14 +97,15 @@ class RobotReference:
     objects: Mapping[str, FloatArray]
     holders: Mapping[str, str]
     graspable: frozenset[str]
+    hands: Mapping[str, str] = field(default_factory=lambda: {s: s for s in SIDES})
 
     @classmethod
-    def of(cls, robot: object) -> RobotReference:
-        """From a (fresh) :class:`~hal.sim.sim_baxter.SimBaxter`."""
-        from hal.sim.sim_baxter import SimBaxter
-
-        assert isinstance(robot, SimBaxter)
-        grippers = {f"{s}_gripper": robot.gripper_pose(s).copy() for s in SIDES}
+    def of(cls, robot: SimRobot) -> RobotReference:
+        """From a (fresh) simulated robot (:class:`~hal.sim.sim_robot.SimRobot`)."""
+        arms = teleop_arms(robot)
+        grippers = {
+            f"{a}_gripper": robot.gripper_pose(a).copy() for a in robot.description.gripper_arms
+        }
         objects: dict[str, FloatArray] = {}
         holders: dict[str, str] = {}
         for name in robot.world.object_names:
@@ -107,8 +116,16 @@ class RobotReference:
             else:
                 objects[name] = robot.world.pose(name)[:3, 3].copy()
         graspable = frozenset(n for n in objects if robot.world.spec(n).graspable)
-        shoulders = {s: RobotShoulder.of(robot.arm(s)) for s in SIDES}
-        return cls(shoulders, grippers, objects, holders, graspable)
+        shoulders = {
+            a: RobotShoulder.of(robot.arm(a), spec.shoulder, spec.arm_length)
+            for a, spec in arms.items()
+        }
+        hands = {a: spec.hand for a, spec in arms.items()}
+        return cls(shoulders, grippers, objects, holders, graspable, hands)
+
+    def arm_of(self, hand: str) -> str | None:
+        """The robot arm ``hand`` steers (None: it steers none)."""
+        return next((a for a, h in self.hands.items() if h == hand), None)
 
 
 class HumanOperator:
@@ -243,15 +260,23 @@ class HumanOperator:
             else:
                 objects[name] = objects[name] + d
         positions = {**objects, **grippers}
+        other = motion.other
+        if other is not None:  # set up first: the start may name it or what it holds
+            at = DemoScene(positions, np.zeros(3)).at(other.at)
+            positions[other.gripper] = at
+            if other.holding is not None:  # it stands under its place, to be taken there
+                positions[other.holding] = at - np.asarray(other.grasp_offset, dtype=float)
         start = DemoScene(positions, np.zeros(3)).at(motion.start.at) + shift
         return DemoScene(positions, start)
 
     def wrist_targets(
-        self, side: str, gripper: FloatArray, rot: Rotation
+        self, arm_name: str, gripper: FloatArray, rot: Rotation
     ) -> tuple[FloatArray, Rotation]:
-        """Wrist positions (T, 3) and hand rotations in the body frame for gripper
-        positions ``gripper`` (T, 3) and rotations ``rot``: the inverse of the scaling."""
-        arm, sh = self.arms[side], self.robot.shoulders[side]
+        """Wrist positions (T, 3) and hand rotations in the body frame that put robot arm
+        ``arm_name``'s gripper at ``gripper`` (T, 3) with rotations ``rot``: the inverse
+        of the scaling (of the hand that steers it)."""
+        arm = self.arms[self.robot.hands[arm_name]]
+        sh = self.robot.shoulders[arm_name]
         p = arm.shoulder + (gripper - sh.position) @ BODY_TO_BASE * (arm.length / sh.arm_length)
         hand = (
             Rotation.from_matrix(BODY_TO_BASE.T)
@@ -289,17 +314,30 @@ class HumanOperator:
         scale = 1.0 + self.rng.uniform(-r, r)
         path = gripper_path(motion, scene, scale, RATE_HZ)
         n = len(path.t)
-        markers = {}  # the steered arm first (the tracker's faults are drawn in this order)
-        for side in sorted(SIDES, key=lambda s: f"{s}_gripper" != motion.gripper):
-            if f"{side}_gripper" == motion.gripper:
-                pos, rot = path.position, path.rotation
-            else:  # the other hand holds still where the robot's gripper is
-                pose = self.robot.grippers[f"{side}_gripper"]
-                pos = np.repeat(scene.positions[f"{side}_gripper"][None], n, axis=0)
-                rot = Rotation.from_matrix(np.repeat(pose[None, :3, :3], n, axis=0))
-            p, hand = self.wrist_targets(side, pos, rot)
-            swivel = np.full(n, self.swivel[side])
-            elbow, wrist = self.arms[side].inverse(p, hand, swivel)
+        markers = {}  # the steered hand first (the tracker's faults are drawn in this order)
+        steered = self.robot.hands.get(motion.side)
+        if steered is None:
+            raise MotionError(
+                f"{motion.task}: no hand of the operator steers the {motion.side} arm "
+                f"(teleoperated arms: {', '.join(self.robot.hands) or 'none'})"
+            )
+        for side in sorted(SIDES, key=lambda s: s != steered):
+            arm = self.robot.arm_of(side)
+            if arm is None:  # steering no arm: the hand hangs at rest (zero joint angles)
+                elbow, wrist = self.arms[side].forward(np.zeros((n, 7)))
+            else:
+                if arm == motion.side:
+                    pos, rot = path.position, path.rotation
+                else:  # the other hand holds still where the robot's gripper is
+                    frame = f"{arm}_gripper"
+                    held = motion.other if motion.other and motion.other.gripper == frame else None
+                    pose = self.robot.grippers[frame]
+                    pos = np.repeat(scene.positions[frame][None], n, axis=0)
+                    r_other = pose[:3, :3] if held is None else held.orientation.matrix()
+                    rot = Rotation.from_matrix(np.repeat(r_other[None], n, axis=0))
+                p, hand = self.wrist_targets(arm, pos, rot)
+                swivel = np.full(n, self.swivel[side])
+                elbow, wrist = self.arms[side].inverse(p, hand, swivel)
             markers[elbow_object(side)] = elbow
             markers[wrist_object(side)] = wrist
         meta: dict[str, object] = {"kind": "task", "task": motion.task}
@@ -322,6 +360,8 @@ def recorded_frames(motion: OperatorMotion, robot: RobotReference) -> tuple[str,
     set-up places (graspable, drawn or named by the motion; in the scene's order), then
     the other grippers the steps or the draws name."""
     named = {*motion.frames_used(), *motion.vary.positions, motion.start.holding}
+    if motion.other is not None:
+        named |= {motion.other.gripper, motion.other.holding}
     objects = [n for n in robot.objects if n in robot.graspable or n in named]
     grippers = [n for n in robot.grippers if n in named and n != motion.gripper]
     return (*objects, *grippers)

@@ -10,7 +10,9 @@ generic :class:`~hal.sim.sim_robot.SimRobot` is built from it. What a descriptio
   frame);
 * ``arms``: per arm name (in the order of the configuration vector) its 7 joints, its
   home configuration, optional narrower limits than the URDF's, and its gripper (the
-  frame at the fingertip centre, the finger joints, stroke and speed);
+  frame at the fingertip centre, the finger joints, stroke and speed), and how an
+  operator's hand steers it in teleoperation (``teleop``: the hand, the shoulder frame
+  the Cartesian scaling is about, the workspace box, whether joint mapping applies);
 * ``control``: the control modes the arms accept, the velocity-command timeout and the
   position mode's default speed ratio;
 * ``collision``: whether motions are checked by default, and the joints never commanded
@@ -23,7 +25,7 @@ from __future__ import annotations
 
 from functools import lru_cache
 from pathlib import Path
-from typing import Annotated
+from typing import Annotated, Literal
 
 from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_validator
 
@@ -86,6 +88,42 @@ class GripperSpec(_Frozen):
     )
 
 
+Interval = tuple[float, float]
+
+
+class TeleopSpec(_Frozen):
+    """How the operator's hand steers one arm (Cartesian teleoperation, METHOD §3)."""
+
+    hand: Literal["left", "right"] = Field(description="the operator's hand that steers it")
+    shoulder: str = Field(
+        description="URDF frame whose origin at the zero configuration is the robot's "
+        "shoulder: the wrist is scaled about it"
+    )
+    arm_length: float | None = Field(
+        None,
+        gt=0.0,
+        le=3.0,
+        description="R_arm, shoulder to gripper at full stretch, m (None: measured at the "
+        "zero configuration)",
+    )
+    workspace: tuple[Interval, Interval, Interval] = Field(
+        description="the saturation box, base frame, m: [[x_min, x_max], [y_min, y_max], "
+        "[z_min, z_max]]"
+    )
+    joint_mapping: bool = Field(
+        False,
+        description="the operator's joint angles map onto its joints (METHOD §4: Baxter's "
+        "S/E/W joints only)",
+    )
+
+    @model_validator(mode="after")
+    def _ordered(self) -> TeleopSpec:
+        for axis, (lo, hi) in zip("xyz", self.workspace, strict=True):
+            if not lo < hi:
+                raise ValueError(f"workspace {axis}: expected [min, max] with min < max")
+        return self
+
+
 class ArmSpec(_Frozen):
     """One 7-DoF arm."""
 
@@ -95,6 +133,7 @@ class ArmSpec(_Frozen):
     home: Joints7 = Field(description="start joint positions, rad")
     limits: LimitsSpec = Field(LimitsSpec(), description="narrower limits than the URDF's")
     gripper: GripperSpec | None = Field(None, description="its gripper (None: no gripper)")
+    teleop: TeleopSpec | None = Field(None, description="its teleoperation (None: not taught)")
 
 
 class ControlSpec(_Frozen):
@@ -150,6 +189,11 @@ class SimRobotDescription(_Frozen):
                 if joint in seen:
                     raise ValueError(f"joint {joint!r} belongs to arms {seen[joint]} and {arm}")
                 seen[joint] = arm
+        hands = [(a, s.teleop.hand) for a, s in self.arms.items() if s.teleop is not None]
+        for i, (arm, hand) in enumerate(hands):
+            other = next((a for a, h in hands[:i] if h == hand), None)
+            if other is not None:
+                raise ValueError(f"arms {other} and {arm} are both steered by the {hand} hand")
         return self
 
     @property
@@ -160,6 +204,11 @@ class SimRobotDescription(_Frozen):
     def gripper_arms(self) -> tuple[str, ...]:
         """The arms that have a gripper."""
         return tuple(a for a, s in self.arms.items() if s.gripper is not None)
+
+    @property
+    def teleop_arms(self) -> dict[str, TeleopSpec]:
+        """The arms an operator can teach, with their teleoperation (in arm order)."""
+        return {a: s.teleop for a, s in self.arms.items() if s.teleop is not None}
 
     @property
     def key(self) -> str:

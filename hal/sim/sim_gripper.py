@@ -80,6 +80,9 @@ class SimGripper(Gripper):
             settled = None if held else world.settling_of(name)
             where = f": {settled.describe()}" if settled is not None else ""
             extra = settled.data() if settled is not None else {}
+            if held:  # a handover: who has it now
+                where = f" (still held by the {', '.join(held)} gripper)"
+                extra = {"held_by": list(held)}
             self._emit(
                 EventKind.RELEASE,
                 f"{self.name} gripper released {name}{where}",

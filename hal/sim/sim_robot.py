@@ -360,9 +360,19 @@ class SimRobot(Robot):
             spec = world.spec(name)
             holders = world.held_by(name)
             # a free graspable object may meet every hand (one closes around it); a held
-            # one only its holders' hands
+            # one only its holders' hands and those the scene allows (a handover)
             free = spec.graspable and not holders
-            touch = (all_hands if free else frozenset()) | world.scene.spec.allowed(name)
+            allowed = world.scene.spec.allowed(name)
+            objects_allowed = allowed & set(world.object_names)
+            touch = (all_hands if free else frozenset()) | objects_allowed
+            for other in allowed - objects_allowed:  # <arm>_gripper: its hand
+                arm = other.removesuffix("_gripper")
+                if arm not in hands:
+                    raise HalError(
+                        f"scene: allowed_contacts: {other!r} is not a gripper of the robot "
+                        f"(grippers: {', '.join(f'{a}_gripper' for a in hands)})"
+                    )
+                touch = touch | hands[arm]
             pose = world.pose(name)
             joint = 0
             if holders:

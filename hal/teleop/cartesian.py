@@ -6,9 +6,11 @@ Per arm, every tick of period ``T`` (50 Hz):
    corrected for the elbow-wrist misalignment: ``R_E * R_E,MISS^-1 * R_W^E`` (METHOD §2);
 2. scaling about the shoulders: ``p_R = s_R + A (p_H - s_H) R_arm / H_arm`` with ``A`` the
    body-to-base rotation, ``s_H`` the calibrated shoulder, ``s_R`` the robot's shoulder
-   (the ``<side>_s1`` joint, at the zero configuration) and ``R_arm`` the robot's
+   (the frame its robot description names, ``teleop.shoulder``: Baxter's ``<side>_s1``,
+   the Panda's ``panda_joint2``, at the zero configuration) and ``R_arm`` the robot's
    shoulder-to-gripper length at full stretch;
-3. saturation of ``p_R`` to the workspace box (``X_sat``, ``Y_sat``, ``Z_sat``), then to
+3. saturation of ``p_R`` to the arm's workspace box (``X_sat``, ``Y_sat``, ``Z_sat``, its
+   description's ``teleop.workspace``), then to
    the nearest safe pose along the way (:mod:`hal.teleop.saturation`: out of reach, across
    the other arm, into the table), which is the target tracked below;
 4. inverse differential kinematics (:class:`hal.diff_ik.DifferentialIK`: weighted,
@@ -21,6 +23,10 @@ Per arm, every tick of period ``T`` (50 Hz):
    obstacle, cut at the last free configuration: the robot never has to refuse it);
 6. Euler integration ``q_k = q_{k-1} + qdot T``, sent as a raw joint-position command
    (or ``qdot`` as a velocity command).
+
+Each robot arm is steered by one of the operator's hands (``teleop.hand`` in the robot's
+description: Baxter's arms by the hands of their side, the Panda's ``arm`` by the right
+hand); the arms without a ``teleop`` block are not teleoperated.
 
 The owner of the loop feeds every tracker frame (:meth:`CartesianTeleop.feed`, 100 Hz)
 and calls :meth:`CartesianTeleop.tick` every second frame; it steps the robot.
@@ -37,6 +43,7 @@ import numpy as np
 from hal.arm import Arm
 from hal.collision_distance import collision_distance
 from hal.diff_ik import DifferentialIK
+from hal.exceptions import HalError, UnknownNameError
 from hal.mocap_source import MocapFrame
 from hal.pose import (
     conjugate_s,
@@ -49,11 +56,11 @@ from hal.pose import (
     to_pose7_s,
 )
 from hal.robot import Robot
+from hal.sim.robot_description import TeleopSpec
 from hal.teleop.body_frame import (
     BODY_TO_BASE,
     BODY_TO_BASE_QUAT,
     HAND_TO_GRIPPER_QUAT,
-    SIDES,
     FloatArray,
     elbow_object,
     wrist_object,
@@ -64,11 +71,6 @@ from hal.teleop.saturation import ArmSaturation, SaturationConfig, TickTarget
 
 Box = tuple[tuple[float, float], tuple[float, float], tuple[float, float]]
 
-#: Default workspace boxes per arm, base frame, m: (x, y, z) intervals.
-DEFAULT_WORKSPACE: dict[str, Box] = {
-    "right": ((0.30, 1.10), (-1.00, 0.30), (-0.15, 0.60)),
-    "left": ((0.30, 1.10), (-0.30, 1.00), (-0.15, 0.60)),
-}
 COMMANDS = ("raw_position", "velocity")
 
 
@@ -83,10 +85,12 @@ class CartesianConfig:
         feedforward_smoothing: ``a`` of the first-order low-pass on the feed-forward,
             ``v_k = a v_{k-1} + (1 - a) (target_k - target_{k-1}) / T`` (tracker noise
             would otherwise reach the joints amplified by ``1 / T``).
-        workspace: per arm, the saturation box (base frame, m).
+        workspace: per arm, the saturation box (base frame, m); an arm not in it (and
+            by default every arm) takes its description's (``teleop.workspace``).
         command: ``"raw_position"`` (integrated joint positions) or ``"velocity"``.
         correct_misalignment: apply ``R_E,MISS^-1`` to the wrist orientation.
-        robot_arm_length: ``R_arm`` in m; None: measured on the robot model.
+        robot_arm_length: ``R_arm`` in m for every arm; None: the description's
+            (``teleop.arm_length``), else measured on the robot model.
         max_speed: the position target moves at most this fast, m/s (None: no limit). A
             safety limit, not in the thesis: a catch-up after a tracker dropout or a
             misdetection that outlasts the jump filter would otherwise reach the robot as
@@ -101,7 +105,7 @@ class CartesianConfig:
     gain_rotation: float = 8.0
     feedforward: bool = True
     feedforward_smoothing: float = 0.8
-    workspace: Mapping[str, Box] = field(default_factory=lambda: dict(DEFAULT_WORKSPACE))
+    workspace: Mapping[str, Box] = field(default_factory=dict)
     command: str = "velocity"
     correct_misalignment: bool = True
     robot_arm_length: float | None = None
@@ -122,12 +126,43 @@ class RobotShoulder:
     arm_length: float
 
     @classmethod
-    def of(cls, arm: Arm, arm_length: float | None = None) -> RobotShoulder:
+    def of(cls, arm: Arm, frame: str, arm_length: float | None = None) -> RobotShoulder:
+        """The shoulder at the origin of ``frame`` at the zero configuration; ``R_arm``
+        ``arm_length`` (None: from there to the gripper at the zero configuration)."""
         zero = np.zeros(7)
-        s1 = arm.forward_kinematics(f"{arm.name}_s1", zero)[:3, 3]
+        s1 = arm.forward_kinematics(frame, zero)[:3, 3]
         if arm_length is None:
             arm_length = float(np.linalg.norm(arm.forward_kinematics(None, zero)[:3, 3] - s1))
         return cls(np.array(s1), float(arm_length))
+
+
+def teleop_arms(robot: Robot) -> dict[str, TeleopSpec]:
+    """The arms of ``robot`` an operator steers, with how (``teleop`` in its description).
+
+    Raises:
+        HalError: the robot declares no teleoperated arm.
+    """
+    from hal.sim.sim_robot import SimRobot
+
+    arms = robot.description.teleop_arms if isinstance(robot, SimRobot) else {}
+    if not arms:
+        raise HalError(
+            f"{type(robot).__name__}: no arm declares a teleoperation (an arm's teleop: "
+            "hand, shoulder, workspace in its robot description: docs/hal.md)"
+        )
+    return arms
+
+
+def teleop_arm(robot: Robot, arm: str) -> TeleopSpec:
+    """How the operator steers ``arm`` of ``robot``.
+
+    Raises:
+        UnknownNameError: ``arm`` is not teleoperated (the message lists the arms that are).
+    """
+    arms = teleop_arms(robot)
+    if arm not in arms:
+        raise UnknownNameError("teleoperated arm", arm, tuple(arms))
+    return arms[arm]
 
 
 _A: list[list[float]] = BODY_TO_BASE.tolist()
@@ -139,13 +174,15 @@ _CATCH_UP = 0.95
 
 
 class CartesianTeleop:
-    """Both arms (or ``sides``) of ``robot`` follow the operator's wrists.
+    """The teleoperated arms (or ``sides``) of ``robot`` follow the operator's wrists.
 
     Args:
         robot: the robot (commands through its arms, the caller steps it).
-        calibration: the operator's calibration (shoulders, misalignment, arm lengths).
+        calibration: the operator's calibration (shoulders, misalignment, arm lengths) of
+            the hands that steer ``sides``.
         config: settings.
-        sides: the arms to teleoperate.
+        sides: the robot arms to teleoperate (None: every arm with a ``teleop`` block in
+            the robot's description); each follows its hand (``teleop.hand``).
     """
 
     def __init__(
@@ -153,14 +190,18 @@ class CartesianTeleop:
         robot: Robot,
         calibration: Calibration,
         config: CartesianConfig | None = None,
-        sides: Sequence[str] = SIDES,
+        sides: Sequence[str] | None = None,
     ) -> None:
         self.robot = robot
         self.calibration = calibration
         self.config = config or CartesianConfig()
         if self.config.command not in COMMANDS:
             raise ValueError(f"unknown command {self.config.command!r}; allowed: {COMMANDS}")
-        self.sides = tuple(sides)
+        specs = teleop_arms(robot)
+        self.sides = tuple(specs if sides is None else sides)
+        specs = {s: teleop_arm(robot, s) for s in self.sides}
+        #: per robot arm, the operator's hand that steers it
+        self.hands = {s: specs[s].hand for s in self.sides}
         self.arms = {s: robot.arm(s) for s in self.sides}
         self.ik = {s: DifferentialIK(a) for s, a in self.arms.items()}
         self.distance = collision_distance(robot) if self.config.collision_aware else None
@@ -172,16 +213,29 @@ class CartesianTeleop:
         #: per arm, the target of the last tick (desired, saturated, kind)
         self.last_ticks: dict[str, TickTarget] = {}
         self.shoulders = {
-            s: RobotShoulder.of(a, self.config.robot_arm_length) for s, a in self.arms.items()
+            s: RobotShoulder.of(
+                a,
+                specs[s].shoulder,
+                self.config.robot_arm_length
+                if self.config.robot_arm_length is not None
+                else specs[s].arm_length,
+            )
+            for s, a in self.arms.items()
         }
-        names = ["body"] + [n for s in self.sides for n in (elbow_object(s), wrist_object(s))]
+        hands = self.hands
+        names = ["body"] + [
+            n for s in self.sides for n in (elbow_object(hands[s]), wrist_object(hands[s]))
+        ]
         self.filters = FilterBank(names)  # at the thesis's 100 Hz until told the tracker's
-        self._mis_inv = {s: conjugate_s(calibration[s].misalignment.tolist()) for s in self.sides}
-        self._scale = {
-            s: self.shoulders[s].arm_length / calibration[s].arm_length for s in self.sides
+        self._mis_inv = {
+            s: conjugate_s(calibration[hands[s]].misalignment.tolist()) for s in self.sides
         }
-        self._lo = {s: np.array([b[0] for b in self.config.workspace[s]]) for s in self.sides}
-        self._hi = {s: np.array([b[1] for b in self.config.workspace[s]]) for s in self.sides}
+        self._scale = {
+            s: self.shoulders[s].arm_length / calibration[hands[s]].arm_length for s in self.sides
+        }
+        boxes = {s: self.config.workspace.get(s, specs[s].workspace) for s in self.sides}
+        self._lo = {s: np.array([b[0] for b in boxes[s]]) for s in self.sides}
+        self._hi = {s: np.array([b[1] for b in boxes[s]]) for s in self.sides}
         self._previous_pq: dict[str, list[float] | None] = {s: None for s in self.sides}
         self._previous_tracked: dict[str, list[float] | None] = {s: None for s in self.sides}
         self._ff = {s: [0.0] * 6 for s in self.sides}
@@ -189,7 +243,7 @@ class CartesianTeleop:
         self._affine = {}
         for s in self.sides:
             M = BODY_TO_BASE * self._scale[s]
-            o = self.shoulders[s].position - M @ calibration[s].shoulder
+            o = self.shoulders[s].position - M @ calibration[hands[s]].shoulder
             self._affine[s] = (M.tolist(), o.tolist())
         self._lo_l = {s: self._lo[s].tolist() for s in self.sides}
         self._hi_l = {s: self._hi[s].tolist() for s in self.sides}
@@ -218,13 +272,13 @@ class CartesianTeleop:
     def _target(self, side: str) -> list[float] | None:
         """The target as ``[x, y, z, qx, qy, qz, qw]`` (plain floats: the hot path)."""
         body = self.filters.value("body")
-        wrist = self.filters.value(wrist_object(side))
+        wrist = self.filters.value(wrist_object(self.hands[side]))
         if body is None or wrist is None:
             return None
         w = relative_pose_s(body, wrist)
         q = w[3:]
         if self.config.correct_misalignment:
-            elbow = self.filters.value(elbow_object(side))
+            elbow = self.filters.value(elbow_object(self.hands[side]))
             if elbow is not None:
                 qe = relative_pose_s(body, elbow)[3:]
                 q_mis = multiply_s(self._mis_inv[side], multiply_s(conjugate_s(qe), q))
@@ -250,7 +304,7 @@ class CartesianTeleop:
     def wrist_for(self, side: str, gripper: FloatArray) -> tuple[FloatArray, FloatArray]:
         """Inverse of :meth:`map_to_robot` without saturation: the wrist position (3,) and
         rotation (3, 3) in the body frame that put the gripper at ``gripper`` (4, 4)."""
-        cal = self.calibration[side]
+        cal = self.calibration[self.hands[side]]
         p = (
             cal.shoulder
             + BODY_TO_BASE.T

@@ -44,11 +44,12 @@ from hal.mocap.session import MocapSession, read_session
 from hal.mocap.vicon_csv import write_vicon_csv
 from hal.sim.human_operator import HumanOperator
 from hal.sim.operator.gripper_buttons import session_source
-from hal.sim.operator.motion_file import task_names
+from hal.sim.operator.motion_file import operator_motion, task_names
 from hal.sim.operator.scene import build_robot
 from hal.teleop.calibration import Calibration, calibrate
 from hal.teleop.session_report import SessionReport
 from hal.teleop.simulated import (
+    check_mode_for,
     demo_seed,
     outcome,
     record_simulated,
@@ -101,6 +102,8 @@ def _record(args: argparse.Namespace) -> int:
     _check_output("--sessions-dir", args.sessions_dir, folder=True)
     started = time.perf_counter()
     summary: list[str] = []
+    for task in _tasks(args.task):  # a mode a task's robot does not take: before any work
+        check_mode_for(task, args.mode)
     for task in _tasks(args.task):
         out = Path(args.out) / task if args.task == "all" else Path(args.out)
         for i in range(args.n):
@@ -166,6 +169,7 @@ def _teach(args: argparse.Namespace) -> int:
         robot,
         calibration,
         session_source(session, robot),
+        arm=operator_motion(task).side,
         mode=args.mode,
         out_path=args.out,
         metadata={"task": task, "session": Path(args.session).stem},

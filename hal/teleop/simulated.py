@@ -2,7 +2,8 @@
 
 This is the seeded path that produces the shipped demonstrations: for each
 demonstration a :class:`~hal.sim.human_operator.HumanOperator` (seeded) performs the
-calibration and the task in front of a fresh simulated Baxter; the sessions are replayed
+calibration and the task in front of a fresh simulated robot (the type its motion file
+names, ``robot:``: Baxter by default, the Panda); the sessions are replayed
 through :class:`~hal.mocap.replay.ReplaySource` (optionally via MCAP files on disk) into
 :func:`~hal.teleop.teach.teach`.
 """
@@ -25,21 +26,44 @@ from hal.sim.human_operator import (
 )
 from hal.sim.operator.gripper_buttons import session_source
 from hal.sim.operator.gripper_path import DemoScene, GripperPath
-from hal.sim.operator.motion_file import operator_motion
+from hal.sim.operator.motion_file import operator_motion, sim_robot_class
 from hal.sim.operator.scene import build_robot, motion_world, pour_world
 from hal.sim.operator.session_scene import scene_from_session
-from hal.sim.sim_baxter import SimBaxter
 from hal.teleop.body_frame import FloatArray
 from hal.teleop.calibration import Calibration
-from hal.teleop.teach import TeachResult, teach
+from hal.teleop.teach import TeachResult, check_mode, teach
+
+
+def robot_reference(task: str | None = None) -> RobotReference:
+    """What the simulated operator knows of the motion's default simulated robot
+    (``robot:``, Baxter by default) in the world of ``task``'s motion
+    (``<motions folder>/<task>.yaml``; default: Baxter in the pour world)."""
+    if task is None:
+        return _reference(None, None, 0)
+    motion = operator_motion(task)
+    path = motion.file  # one task name in two folders, or an edited file: another robot
+    return _reference(task, str(path), path.stat().st_mtime_ns if path else 0)
 
 
 @lru_cache(maxsize=8)
-def robot_reference(task: str | None = None) -> RobotReference:
-    """What the simulated operator knows of the default simulated Baxter in the world of
-    ``task``'s motion (tasks/operator/<task>.yaml; default: the pour world)."""
-    world = pour_world() if task is None else motion_world(operator_motion(task))
-    return RobotReference.of(SimBaxter(scene=world.draw(None)))
+def _reference(task: str | None, path: str | None, mtime_ns: int) -> RobotReference:
+    """:func:`robot_reference`, cached by the motion file and its modification time."""
+    if task is None:
+        return RobotReference.of(sim_robot_class("sim_baxter")(scene=pour_world().draw(None)))
+    motion = operator_motion(task)
+    robot = sim_robot_class(motion.robot)(scene=motion_world(motion).draw(None))
+    return RobotReference.of(robot)
+
+
+def check_mode_for(task: str, mode: str) -> None:
+    """Refuse ``mode`` for ``task`` before any work when its robot does not take it.
+
+    Raises:
+        HalError: an unknown mode, or joint mapping on a robot whose arm does not declare
+            it (:func:`hal.teleop.teach.check_mode`: the Panda).
+    """
+    motion = operator_motion(task)
+    check_mode(sim_robot_class(motion.robot)(), mode, (motion.side,))
 
 
 def demo_seed(seed: int, task: str, index: int) -> int:
@@ -62,13 +86,19 @@ def scene_from_metadata(session: MocapSession) -> tuple[str, DemoScene, GripperP
 
 
 def outcome(task: str, scene: DemoScene, path: GripperPath) -> object:
-    """``on_finish`` callback: what happened in the world, for the metadata."""
+    """``on_finish`` callback: what happened in the world, for the metadata. A motion that
+    starts empty-handed and has no grip step ends in a grasp (grasp_bottle): the gripper
+    closes after the last frame and ``grasped`` says what it took; otherwise ``holding``."""
+    motion = operator_motion(task)
+    closes = motion.start.holding is None and not any(s.grip for s in motion.steps)
 
     def check(robot: Robot) -> dict[str, object]:
-        gripper = robot.gripper("right")
-        pos: FloatArray = robot.arm("right").forward_kinematics()[:3, 3]
+        gripper = robot.gripper(motion.side)
+        pos: FloatArray = robot.arm(motion.side).forward_kinematics()[:3, 3]
         out: dict[str, object] = {"final_position_error_m": float(np.linalg.norm(pos - path.goal))}
-        if task == "grasp_bottle":
+        if closes:  # the arm holds still first (its last velocity command would carry
+            # it on for the velocity timeout: out of a narrow hand's reach of the axis)
+            robot.arm(motion.side).stop()
             gripper.close()
             for _ in range(int(1.5 * robot.rate_hz)):
                 robot.step()
@@ -105,7 +135,9 @@ def record_simulated(
 
     Raises:
         CalibrationError: the calibration recording is unusable (nothing is written).
+        HalError: ``mode`` does not teach the motion's robot (joint mapping on the Panda).
     """
+    check_mode_for(task, mode)
     op = HumanOperator(robot_reference(task), seed, operator)
     cal_session = op.calibration_session()
     session, scene, path = op.task_session(task)
@@ -132,7 +164,7 @@ def record_simulated(
         robot,
         calibration if calibration is not None else cal_session,
         session_source(session, robot),
-        arm="right",
+        arm=operator_motion(task).side,
         mode=mode,
         out_path=out_path,
         metadata=meta,

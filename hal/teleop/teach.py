@@ -20,13 +20,14 @@ import numpy as np
 
 from hal.demonstration import Demonstration, write_demonstration
 from hal.diff_ik import solve_ik
+from hal.exceptions import HalError
 from hal.mocap.session import MocapSession
 from hal.mocap_source import MocapFrame, MocapSource
 from hal.pose import to_pose7_s
 from hal.robot import Robot
 from hal.teleop.body_frame import SIDES, elbow_object, wrist_object
 from hal.teleop.calibration import Calibration, calibrate
-from hal.teleop.cartesian import CartesianConfig, CartesianTeleop
+from hal.teleop.cartesian import CartesianConfig, CartesianTeleop, teleop_arm, teleop_arms
 from hal.teleop.joint_mapping import JointMappingConfig, JointMappingTeleop
 from hal.teleop.recorder import DemoRecorder
 from hal.teleop.saturation import ArmSaturation
@@ -54,21 +55,76 @@ def tracked_objects(sides: Sequence[str] = SIDES) -> tuple[str, ...]:
     return ("body", *(n for s in sides for n in (elbow_object(s), wrist_object(s))))
 
 
+def teleop_sides(robot: Robot, sides: Sequence[str] | None = None) -> tuple[str, ...]:
+    """The robot arms teaching teleoperates: ``sides``, or every arm whose robot
+    description has a ``teleop`` block (Baxter's left and right, the Panda's arm).
+
+    Raises:
+        HalError: the robot declares no teleoperated arm; UnknownNameError: an arm of
+            ``sides`` is not one.
+    """
+    if sides is None:
+        return tuple(teleop_arms(robot))
+    for side in sides:
+        teleop_arm(robot, side)
+    return tuple(sides)
+
+
+def hands(robot: Robot, sides: Sequence[str] | None = None) -> tuple[str, ...]:
+    """The operator's hands that steer ``sides`` (:func:`teleop_sides`), in their order:
+    the hands a calibration must cover."""
+    return tuple(teleop_arm(robot, s).hand for s in teleop_sides(robot, sides))
+
+
 def make_teleop(
     robot: Robot,
     calibration: Calibration,
     mode: str,
-    sides: Sequence[str] = SIDES,
+    sides: Sequence[str] | None = None,
     config: CartesianConfig | JointMappingConfig | None = None,
 ) -> CartesianTeleop | JointMappingTeleop:
-    """The teleoperation of ``mode`` ("cartesian" or "joint_mapping")."""
+    """The teleoperation of ``mode`` ("cartesian" or "joint_mapping") of ``sides`` (None:
+    :func:`teleop_sides`).
+
+    Raises:
+        HalError: joint mapping on an arm that does not take it (it maps the human joint
+            angles onto Baxter's S/E/W joints: ``teleop.joint_mapping`` in the robot's
+            description); an unknown mode.
+    """
+    arms = check_mode(robot, mode, sides)
     if mode == "cartesian":
         assert config is None or isinstance(config, CartesianConfig)
-        return CartesianTeleop(robot, calibration, config, sides)
-    if mode == "joint_mapping":
-        assert config is None or isinstance(config, JointMappingConfig)
-        return JointMappingTeleop(robot, calibration, config, sides)
-    raise ValueError(f"unknown teleoperation mode {mode!r}; allowed: {', '.join(MODES)}")
+        return CartesianTeleop(robot, calibration, config, arms)
+    assert config is None or isinstance(config, JointMappingConfig)
+    return JointMappingTeleop(robot, calibration, config, arms)
+
+
+def check_mode(robot: Robot, mode: str, sides: Sequence[str] | None = None) -> tuple[str, ...]:
+    """The arms ``mode`` teleoperates on ``robot`` (:func:`teleop_sides`), checked.
+
+    Raises:
+        HalError: an unknown mode; joint mapping on an arm that does not take it.
+    """
+    arms = teleop_sides(robot, sides)
+    if mode not in MODES:
+        raise HalError(f"unknown teleoperation mode {mode!r}; allowed: {', '.join(MODES)}")
+    refused = [
+        a for a in arms if mode == "joint_mapping" and not teleop_arm(robot, a).joint_mapping
+    ]
+    if refused:
+        from hal.sim.sim_robot import SimRobot
+
+        where = (
+            f"hal/sim/robots/{robot.description.name}.yaml"
+            if isinstance(robot, SimRobot)
+            else "its robot description"
+        )
+        raise HalError(
+            f"joint_mapping teleoperation maps the operator's joint angles onto Baxter's "
+            f"S/E/W joints; the {type(robot).__name__} arm {refused[0]!r} does not take it "
+            f"(teleop.joint_mapping in {where}); allowed here: cartesian"
+        )
+    return arms
 
 
 def align(
@@ -227,7 +283,7 @@ def teach(
     out_path: str | Path | None = None,
     metadata: dict[str, object] | None = None,
     config: CartesianConfig | JointMappingConfig | None = None,
-    sides: Sequence[str] = SIDES,
+    sides: Sequence[str] | None = None,
     align_first: bool = True,
     on_finish: Callable[[Robot], dict[str, object]] | None = None,
     on_step: Callable[[], None] | None = None,
@@ -241,11 +297,14 @@ def teach(
             is recorded or written).
         source: the task's tracker stream (100 Hz).
         arm: the arm whose demonstration is recorded.
-        mode: "cartesian" or "joint_mapping"; both arms in ``sides`` are teleoperated.
+        mode: "cartesian" or "joint_mapping" (Baxter's arms only); every arm in ``sides``
+            is teleoperated.
         out_path: where to write the demonstration MCAP (None: not written).
         metadata: stored with the demonstration (task, operator, session, seed, ...);
             mode, arm, the calibration and the tracker rejection count are added.
         config: settings of the teleoperation mode.
+        sides: the robot arms teleoperated (None: every arm with a ``teleop`` block in
+            the robot's description), each by its hand.
         align_first: move the arms to the operator's start pose before recording.
         on_finish: called after the last tick; its dict is added to the metadata.
         on_step: called after every robot step (a log, a stop flag: it may raise to
@@ -253,8 +312,15 @@ def teach(
 
     Raises:
         CalibrationError: the calibration recording is unusable (nothing is recorded).
+        HalError: joint mapping on a robot that does not take it (nothing is recorded).
     """
-    cal = calibration if isinstance(calibration, Calibration) else calibrate(calibration, sides)
+    sides = teleop_sides(robot, sides)
+    check_mode(robot, mode, sides)  # before the calibration's work
+    cal = (
+        calibration
+        if isinstance(calibration, Calibration)
+        else calibrate(calibration, hands(robot, sides))
+    )
     teleop = make_teleop(robot, cal, mode, sides, config)
     teleop.use_tracker_rate(source.rate_hz)
     if align_first:

@@ -121,8 +121,10 @@ def _events(motion: OperatorMotion, scale: float) -> tuple[GripperEvent, ...]:
     out: list[GripperEvent] = []
     clock = motion.rest.before
     for step in motion.steps:
-        if step.grip is not None:
+        if isinstance(step.grip, str):
             out.append(GripperEvent(clock, motion.gripper, step.grip))
+        elif step.grip is not None:
+            out.append(GripperEvent(clock, step.grip.gripper, step.grip.action))
         elif step.hold is not None:
             clock += step.hold * scale
         else:

@@ -107,8 +107,21 @@ class Start(MotionModel):
     holding: str | None = Field(
         None,
         description="a graspable scene object already in the gripper (the scene set-up "
-        "grasps it at its centre in the start orientation, then moves to the start)",
+        "grasps it at its centre plus grasp_offset in the start orientation, then moves to "
+        "the start)",
     )
+    grasp_offset: Vec3 = Field(
+        (0.0, 0.0, 0.0),
+        description="where the set-up grasps the held object: the gripper's offset from its "
+        "centre, base-frame axes, m (a top grasp holds it above its centre)",
+    )
+
+
+class OtherGripper(Start):
+    """The gripper the operator does not steer, set up before the demonstration and held
+    still there (a handover: the other hand holds the object out, or holds it too)."""
+
+    gripper: str = Field(description="the other gripper, e.g. right_gripper")
 
 
 class Move(MotionModel):
@@ -141,14 +154,24 @@ class Turn(MotionModel):
     duration: PositiveFloat = Field(description="s (stretched by the time scale)")
 
 
+class Grip(MotionModel):
+    """The operator presses a gripper's button: ``{action: open, gripper: right_gripper}``
+    (the other gripper letting go in a handover)."""
+
+    action: Literal["open", "close"] = Field(description="open or close")
+    gripper: str = Field(description="whose gripper, e.g. right_gripper")
+
+
 class Step(MotionModel):
     """One step: exactly one of move, turn, hold, grip."""
 
     move: Move | None = None
     turn: Turn | None = None
     hold: PositiveFloat | None = Field(None, description="stand still, s (stretched)")
-    grip: Literal["open", "close"] | None = Field(
-        None, description="the operator opens or closes the steered gripper here"
+    grip: Literal["open", "close"] | Grip | None = Field(
+        None,
+        description="the operator opens or closes the steered gripper here (open, close), "
+        "or another one ({action: open, gripper: right_gripper})",
     )
 
     @model_validator(mode="after")
@@ -200,8 +223,18 @@ class OperatorMotion(MotionModel):
         "(SeedSequence([set seed, seed_stream, index])); a new task takes a free number"
     )
     scene: str = Field(description="the scene file it is performed in, relative to this file")
+    robot: str = Field(
+        "sim_baxter",
+        description="the simulated robot type it is taught on (robot.type: sim_baxter, "
+        "sim_panda); its grippers are the ones the motion may steer and name",
+    )
     gripper: str = Field(description="the gripper the operator steers, e.g. right_gripper")
     start: Start
+    other: OtherGripper | None = Field(
+        None,
+        description="where the other gripper is set up (its place, orientation and the "
+        "object it holds; default: it holds still where the robot has it)",
+    )
     rest: Rest = Rest()
     steps: list[Step] = Field(min_length=1, description="what the gripper does, in order")
     vary: Vary = Vary()
@@ -214,6 +247,11 @@ class OperatorMotion(MotionModel):
         return (base / self.scene).resolve()
 
     @property
+    def file(self) -> Path | None:
+        """The file it was read from (None: a motion built in memory)."""
+        return self._file
+
+    @property
     def side(self) -> str:
         """The steered arm: ``right`` for ``right_gripper``."""
         return self.gripper.removesuffix("_gripper")
@@ -224,4 +262,5 @@ class OperatorMotion(MotionModel):
 
     def frames_used(self) -> tuple[str, ...]:
         """Every frame the start and the steps name (in order of appearance)."""
-        return tuple(dict.fromkeys([self.start.at.frame, *self.step_frames()]))
+        other = [self.other.at.frame] if self.other is not None else []
+        return tuple(dict.fromkeys([self.start.at.frame, *other, *self.step_frames()]))

@@ -15,7 +15,7 @@ from contextlib import contextmanager
 from contextvars import ContextVar
 from functools import lru_cache
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import yaml
 from pydantic import BaseModel, ValidationError
@@ -26,9 +26,12 @@ from hal.sim.operator.motion import START, OperatorMotion
 from hal.teleop.body_frame import SIDES
 from hal.yaml_loader import InputFileError, Yaml12Loader, load_yaml, read_limited
 
+if TYPE_CHECKING:
+    from hal.sim.sim_robot import SimRobot
+
 #: the motion files, relative to the project's folder (or the working directory)
 MOTIONS_DIR = Path("tasks/operator")
-#: the robot grippers the operator's two arms steer
+#: the robot grippers the operator's two arms steer on Baxter (the default robot)
 GRIPPERS: tuple[str, ...] = tuple(f"{side}_gripper" for side in SIDES)
 
 Loc = tuple[str | int, ...]
@@ -137,8 +140,36 @@ def _text(path: Path) -> str:
         raise MotionError(f"{path}: cannot read the motion file ({err.strerror})") from err
 
 
-def read_motion(path: str | Path, grippers: Sequence[str] = GRIPPERS) -> OperatorMotion:
-    """The operator motion of ``path``, validated against its scene and ``grippers``.
+def sim_robot_class(name: str) -> type[SimRobot]:
+    """The simulated robot type ``name`` (``robot.type``: ``sim_baxter``, ``sim_panda``).
+
+    Raises:
+        MotionError: no simulated robot type of that name (the message lists them).
+    """
+    import hal.sim  # noqa: F401  (registers the simulated robots)
+    from hal.robot import ROBOTS
+    from hal.sim.sim_robot import SimRobot
+
+    names = [n for n in ROBOTS.names() if issubclass(ROBOTS.get(n), SimRobot)]
+    if name not in names:
+        raise MotionError(_unknown("simulated robot type", name, names))
+    cls = ROBOTS.get(name)
+    assert issubclass(cls, SimRobot)
+    return cls
+
+
+def robot_grippers(name: str) -> tuple[str, ...]:
+    """The grippers (``<arm>_gripper``) of the simulated robot type ``name``, in arm order.
+
+    Raises:
+        MotionError: an unknown robot type.
+    """
+    return tuple(f"{arm}_gripper" for arm in sim_robot_class(name).description.gripper_arms)
+
+
+def read_motion(path: str | Path, grippers: Sequence[str] | None = None) -> OperatorMotion:
+    """The operator motion of ``path``, validated against its scene and ``grippers``
+    (None: its robot's, :func:`robot_grippers`).
 
     Raises:
         MotionError: unreadable, not YAML, a bad field, an unknown frame, object or
@@ -178,6 +209,11 @@ def read_motion(path: str | Path, grippers: Sequence[str] = GRIPPERS) -> Operato
         scene = read_scene((path.parent / motion.scene).resolve())
     except SceneError as err:
         raise fail(("scene",), str(err)) from err
+    if grippers is None:
+        try:
+            grippers = robot_grippers(motion.robot)
+        except MotionError as err:
+            raise fail(("robot",), str(err)) from err
     _check_names(motion, scene, tuple(grippers), fail)
     motion._file = path
     return motion
@@ -196,7 +232,22 @@ def _check_names(
         raise fail(("gripper",), _unknown("gripper", motion.gripper, grippers))
     if motion.start.at.frame == START:
         raise fail(("start", "at", "frame"), "the start cannot be relative to itself")
+    other = motion.other
+    if other is not None:
+        others = tuple(g for g in grippers if g != motion.gripper)
+        if other.gripper not in others:
+            raise fail(
+                ("other", "gripper"),
+                _unknown("gripper", other.gripper, others) + " (not the steered one)",
+            )
     places: list[tuple[Loc, str]] = [(("start", "at", "frame"), motion.start.at.frame)]
+    if other is not None:
+        if other.at.frame == START:
+            raise fail(
+                ("other", "at", "frame"),
+                "the other gripper is set up before the start: its place cannot be relative to it",
+            )
+        places.append((("other", "at", "frame"), other.at.frame))
     places += [
         (("steps", i, "move", "to", "frame"), s.move.to.frame)
         for i, s in enumerate(motion.steps)
@@ -205,11 +256,24 @@ def _check_names(
     for loc, name in places:
         if name not in frames:
             raise fail(loc, _unknown("frame", name, frames))
-    held = motion.start.holding
-    if held is not None:
-        graspable = [n for n, o in scene.objects.items() if o.graspable and o.held_in is None]
-        if held not in graspable:
-            raise fail(("start", "holding"), _unknown("graspable object", held, graspable))
+    graspable = [n for n, o in scene.objects.items() if o.graspable and o.held_in is None]
+    held = [(("start", "holding"), motion.start.holding)]
+    if other is not None:
+        held.append((("other", "holding"), other.holding))
+        if other.holding is not None and other.holding == motion.start.holding:
+            raise fail(
+                ("other", "holding"),
+                f"{other.holding!r} is in the steered gripper at the start: the other "
+                "one cannot hold it too (let the steered gripper close on it: a grip step)",
+            )
+    for loc, obj in held:
+        if obj is not None and obj not in graspable:
+            raise fail(loc, _unknown("graspable object", obj, graspable))
+    for i, step in enumerate(motion.steps):
+        if step.grip is not None and not isinstance(step.grip, str):
+            if step.grip.gripper not in grippers:
+                loc = ("steps", i, "grip", "gripper")
+                raise fail(loc, _unknown("gripper", step.grip.gripper, grippers))
     for name in motion.vary.positions:
         if name not in frames:
             raise fail(("vary", "positions", name), _unknown("frame", name, frames))

@@ -17,7 +17,7 @@ from hal.mocap.session import MocapSession
 from hal.scene import read_scene
 from hal.sim.operator.gripper_path import DemoScene, GripperPath, gripper_path
 from hal.sim.operator.motion import START, FloatArray, OperatorMotion
-from hal.sim.operator.motion_file import GRIPPERS, operator_motion, task_names
+from hal.sim.operator.motion_file import operator_motion, robot_grippers, task_names
 
 
 def _position(session: MocapSession, key: str) -> FloatArray:
@@ -51,7 +51,7 @@ def scene_from_session(session: MocapSession) -> tuple[OperatorMotion, DemoScene
     motion = operator_motion(task)
     spec = read_scene(motion.scene_path())
     positions: dict[str, FloatArray] = {}
-    for name in (*spec.objects, *GRIPPERS):
+    for name in (*spec.objects, *robot_grippers(motion.robot)):
         if name in m:
             positions[name] = _position(session, name)
     for name, obj in spec.objects.items():  # a held object puts its gripper
@@ -60,6 +60,8 @@ def scene_from_session(session: MocapSession) -> tuple[OperatorMotion, DemoScene
     needed = [f for f in motion.step_frames() if f != START]
     if motion.start.holding is not None:
         needed.append(motion.start.holding)
+    if motion.other is not None:  # the other gripper's set-up place
+        needed.append(motion.other.gripper)
     for name in needed:
         if name not in positions:
             _position(session, name)  # raises: missing

@@ -19,6 +19,11 @@ arms:                       # in the order of the configuration vector
       max_width: 0.09       # m, the wide finger slots
       speed: 0.09           # m/s: a full stroke in about a second
       radial_tolerance: 0.025
+    teleop:                 # the operator's left hand (both modes, METHOD §3-4)
+      hand: left
+      shoulder: left_s1        # the wrist is scaled about s1 (zero configuration)
+      workspace: [[0.30, 1.10], [-0.30, 1.00], [-0.15, 0.60]]   # x, y, z, m
+      joint_mapping: true
   right:
     joints: [right_s0, right_s1, right_e0, right_e1, right_w0, right_w1, right_w2]
     # gripper 0.2 m above the table, pointing forward, ready to grasp a bottle from
@@ -30,6 +35,11 @@ arms:                       # in the order of the configuration vector
       max_width: 0.09
       speed: 0.09
       radial_tolerance: 0.025
+    teleop:                 # the operator's right hand (both modes, METHOD §3-4)
+      hand: right
+      shoulder: right_s1       # the wrist is scaled about s1 (zero configuration)
+      workspace: [[0.30, 1.10], [-1.00, 0.30], [-0.15, 0.60]]   # x, y, z, m
+      joint_mapping: true
 control:
   modes: [position, raw_position, velocity]   # Baxter's SDK joint modes
   velocity_timeout: 0.2     # s, as Baxter's motor controller

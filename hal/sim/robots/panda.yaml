@@ -21,6 +21,15 @@ arms:
       max_width: 0.08       # m, each finger 0.04 (the URDF's upper limit)
       speed: 0.1            # m/s of finger distance (0.05 m/s per finger)
       radial_tolerance: 0.02
+    # the operator's right hand steers it (Cartesian teleoperation only: joint mapping
+    # is Baxter's S/E/W joints). The wrist is scaled about joint 2 (the shoulder's pitch,
+    # 0.333 m above the base) by R_arm / H_arm; R_arm is the fingertip centre's farthest
+    # from it, arm stretched (joint 4 at its upper limit, joint 6 at 160 deg): 0.933 m.
+    teleop:
+      hand: right
+      shoulder: panda_joint2
+      arm_length: 0.933
+      workspace: [[0.15, 0.80], [-0.60, 0.60], [0.02, 0.80]]   # x, y, z, m: above the table
 control:
   modes: [position, raw_position, velocity]
   velocity_timeout: 0.2

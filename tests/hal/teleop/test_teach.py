@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 from hal.demonstration import read_demonstration
-from hal.sim.operator.motion_file import task_names
+from hal.sim.operator.motion_file import operator_motion, task_names
 from hal.teleop.cli import main
 from hal.teleop.simulated import demo_seed, record_simulated
 
@@ -23,7 +23,8 @@ def test_fourteen_demonstrations_are_shipped_per_task(task: str) -> None:
     demo = read_demonstration(files[0])
     for key in ("task", "arm", "mode", "operator", "session", "seed", "calibration", "goal"):
         assert key in demo.metadata
-    assert demo.metadata["task"] == task and demo.metadata["arm"] == "right"
+    # the arm the motion steers: Baxter's right, the Panda's arm
+    assert demo.metadata["task"] == task and demo.metadata["arm"] == operator_motion(task).side
     assert np.allclose(demo.t[1] - demo.t[0], 0.02)
 
 
@@ -63,9 +64,11 @@ def test_demonstrations_do_the_job_in_the_simulated_world() -> None:
         for path in sorted((DEMOS / task).glob("*.mcap")):
             m = read_demonstration(path).metadata
             assert m["final_position_error_m"] < 0.015, path  # type: ignore[operator]
-            if task == "grasp_bottle":
+            motion = operator_motion(task)
+            grips = [s.grip for s in motion.steps if isinstance(s.grip, str)]
+            if motion.start.holding is None and not grips:  # a grasp: closed at the end
                 assert m["grasped"] == "bottle", path
-            elif task == "retreat":  # let go of the bottle first
+            elif grips and grips[-1] == "open":  # let go of the bottle first (retreat)
                 assert m["holding"] is None, path
             else:
                 assert m["holding"] == "bottle", path
