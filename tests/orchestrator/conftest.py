@@ -36,6 +36,19 @@ def pour_task(pour_dir: Path) -> Path:
     return path
 
 
+def copy_task(root: Path, name: str, skills: tuple[str, ...]) -> Path:
+    """A copy of ``tasks/<name>.yaml`` in ``root/tasks``, with the scenes, the operator
+    motions and the demonstrations of ``skills``; returns the copied task file."""
+    folder = root / "tasks"
+    folder.mkdir()
+    shutil.copy(REPO / "tasks" / f"{name}.yaml", folder / f"{name}.yaml")
+    shutil.copytree(REPO / "tasks" / "scenes", folder / "scenes")
+    shutil.copytree(REPO / "tasks" / "operator", folder / "operator")
+    for skill in skills:
+        shutil.copytree(REPO / "tasks" / "demos" / skill, folder / "demos" / skill)
+    return folder / f"{name}.yaml"
+
+
 def cli_env() -> dict[str, str]:
     """Environment for running the CLI in a subprocess from this checkout."""
     env = dict(os.environ)

@@ -7,7 +7,6 @@ demonstrations (its own model cache)."""
 
 from __future__ import annotations
 
-import shutil
 import subprocess
 import sys
 from pathlib import Path
@@ -21,7 +20,7 @@ from orchestrator.logging.log_reader import RunLog, read_log
 from orchestrator.schema.loader import load_task_file
 from orchestrator.session import run_task
 
-from .conftest import REPO
+from .conftest import copy_task
 
 SKILLS = ("grasp_bottle", "bring_to_handover", "take_bottle", "carry_to_mat")
 STATES = ["grasp_bottle", "bring_to_handover", "take_bottle", "carry_to_mat", "release"]
@@ -33,14 +32,7 @@ RESTING_Z = (-0.09, -0.085)
 @pytest.fixture(scope="module")
 def task(tmp_path_factory: pytest.TempPathFactory) -> Path:
     """A copy of tasks/handover.yaml, its scene, operator motions and demonstrations."""
-    root = tmp_path_factory.mktemp("handover") / "tasks"
-    root.mkdir()
-    shutil.copy(REPO / "tasks" / "handover.yaml", root / "handover.yaml")
-    shutil.copytree(REPO / "tasks" / "scenes", root / "scenes")
-    shutil.copytree(REPO / "tasks" / "operator", root / "operator")
-    for skill in SKILLS:
-        shutil.copytree(REPO / "tasks" / "demos" / skill, root / "demos" / skill)
-    return root / "handover.yaml"
+    return copy_task(tmp_path_factory.mktemp("handover"), "handover", SKILLS)
 
 
 @pytest.fixture(scope="module")

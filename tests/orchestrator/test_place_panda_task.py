@@ -6,7 +6,6 @@ cache)."""
 
 from __future__ import annotations
 
-import shutil
 from pathlib import Path
 
 import pytest
@@ -16,7 +15,7 @@ from orchestrator.cli.teach import main as teach
 from orchestrator.schema.loader import load_task_file
 from orchestrator.session import run_task
 
-from .conftest import REPO
+from .conftest import copy_task
 
 SKILLS = ("panda_grasp_bottle", "panda_carry_to_coaster", "panda_retreat")
 STATES = ("grasp_bottle", "carry_to_coaster", "retreat")
@@ -25,14 +24,7 @@ STATES = ("grasp_bottle", "carry_to_coaster", "retreat")
 @pytest.fixture(scope="module")
 def task(tmp_path_factory: pytest.TempPathFactory) -> Path:
     """A copy of tasks/place_panda.yaml, its scene, operator motions and demonstrations."""
-    root = tmp_path_factory.mktemp("place_panda") / "tasks"
-    root.mkdir()
-    shutil.copy(REPO / "tasks" / "place_panda.yaml", root / "place_panda.yaml")
-    shutil.copytree(REPO / "tasks" / "scenes", root / "scenes")
-    shutil.copytree(REPO / "tasks" / "operator", root / "operator")
-    for skill in SKILLS:
-        shutil.copytree(REPO / "tasks" / "demos" / skill, root / "demos" / skill)
-    return root / "place_panda.yaml"
+    return copy_task(tmp_path_factory.mktemp("place_panda"), "place_panda", SKILLS)
 
 
 def _checks(result) -> dict[tuple[str, str], dict]:
@@ -87,38 +79,37 @@ def test_joint_mapping_on_the_panda_is_refused_with_exit_2_and_nothing_written(
     assert not out.exists() or not list(out.glob("*.mcap"))
 
 
-def test_a_panda_motion_naming_a_baxter_gripper_is_refused_with_the_line(
-    task: Path, tmp_path: Path, capsys: pytest.CaptureFixture[str]
+@pytest.mark.parametrize(
+    ("good", "bad", "message"),
+    [
+        (
+            "gripper: arm_gripper",
+            "gripper: right_gripper",
+            "field gripper: unknown gripper 'right_gripper'; allowed: arm_gripper",
+        ),
+        (
+            "robot: sim_panda",
+            "robot: sim_pandas",
+            "field robot: unknown simulated robot type 'sim_pandas'; allowed: ",
+        ),
+    ],
+    ids=["a Baxter gripper", "an unknown robot type"],
+)
+def test_a_panda_motion_naming_what_the_robot_lacks_is_refused_with_the_line(
+    task: Path,
+    tmp_path: Path,
+    capsys: pytest.CaptureFixture[str],
+    good: str,
+    bad: str,
+    message: str,
 ) -> None:
     text = (task.parent / "operator" / "panda_retreat.yaml").read_text()
-    bad = tmp_path / "operator" / "panda_retreat.yaml"
-    bad.parent.mkdir()
-    bad.write_text(
-        text.replace("../scenes", str(task.parent / "scenes")).replace(
-            "gripper: arm_gripper", "gripper: right_gripper"
-        )
-    )
-    line = next(i for i, t in enumerate(bad.read_text().splitlines(), 1) if "right_gripper" in t)
-    assert operator_main(["check", str(bad)]) == 2
+    broken = tmp_path / "operator" / "panda_retreat.yaml"
+    broken.parent.mkdir()
+    broken.write_text(text.replace("../scenes", str(task.parent / "scenes")).replace(good, bad))
+    line = next(i for i, t in enumerate(broken.read_text().splitlines(), 1) if bad in t)
+    assert operator_main(["check", str(broken)]) == 2
     err = capsys.readouterr().err
-    assert (
-        f"{bad}:{line}: field gripper: unknown gripper 'right_gripper'; allowed: arm_gripper" in err
-    )
-
-
-def test_a_motion_naming_an_unknown_robot_type_is_refused_with_the_line(
-    task: Path, tmp_path: Path, capsys: pytest.CaptureFixture[str]
-) -> None:
-    text = (task.parent / "operator" / "panda_retreat.yaml").read_text()
-    bad = tmp_path / "operator" / "panda_retreat.yaml"
-    bad.parent.mkdir()
-    bad.write_text(
-        text.replace("../scenes", str(task.parent / "scenes")).replace(
-            "robot: sim_panda", "robot: sim_pandas"
-        )
-    )
-    line = next(i for i, t in enumerate(bad.read_text().splitlines(), 1) if "sim_pandas" in t)
-    assert operator_main(["check", str(bad)]) == 2
-    err = capsys.readouterr().err
-    assert f"{bad}:{line}: field robot: unknown simulated robot type 'sim_pandas'" in err
-    assert "sim_baxter" in err and "did you mean 'sim_panda'?" in err
+    assert f"{broken}:{line}: {message}" in err
+    if "robot" in good:
+        assert "sim_baxter" in err and "did you mean 'sim_panda'?" in err

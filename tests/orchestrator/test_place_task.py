@@ -4,7 +4,6 @@ the shipped task and demonstrations (its own model cache)."""
 
 from __future__ import annotations
 
-import shutil
 from pathlib import Path
 
 import numpy as np
@@ -15,7 +14,7 @@ from orchestrator.cli.run_task import main
 from orchestrator.schema.loader import load_task_file
 from orchestrator.session import run_task
 
-from .conftest import REPO
+from .conftest import copy_task
 
 SKILLS = ("grasp_bottle", "carry_to_coaster", "retreat")
 NOMINAL_COASTER = (0.72, -0.19)
@@ -24,14 +23,7 @@ NOMINAL_COASTER = (0.72, -0.19)
 @pytest.fixture(scope="module")
 def task(tmp_path_factory: pytest.TempPathFactory) -> Path:
     """A copy of tasks/place.yaml, its scene, operator motions and demonstrations."""
-    root = tmp_path_factory.mktemp("place") / "tasks"
-    root.mkdir()
-    shutil.copy(REPO / "tasks" / "place.yaml", root / "place.yaml")
-    shutil.copytree(REPO / "tasks" / "scenes", root / "scenes")
-    shutil.copytree(REPO / "tasks" / "operator", root / "operator")
-    for skill in SKILLS:
-        shutil.copytree(REPO / "tasks" / "demos" / skill, root / "demos" / skill)
-    return root / "place.yaml"
+    return copy_task(tmp_path_factory.mktemp("place"), "place", SKILLS)
 
 
 def _checks(result) -> dict[tuple[str, str], dict]:
