@@ -36,6 +36,16 @@ def pour_task(pour_dir: Path) -> Path:
     return path
 
 
+@pytest.fixture(scope="module")
+def shipped(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    """A copy of tasks/pour.yaml with the shipped demonstrations (its own model cache)."""
+    root = tmp_path_factory.mktemp("tasks")
+    shutil.copy(REPO / "tasks" / "pour.yaml", root / "pour.yaml")
+    for folder in ("scenes", "demos"):
+        shutil.copytree(REPO / "tasks" / folder, root / folder)
+    return root / "pour.yaml"
+
+
 def copy_task(root: Path, name: str, skills: tuple[str, ...]) -> Path:
     """A copy of ``tasks/<name>.yaml`` in ``root/tasks``, with the scenes, the operator
     motions and the demonstrations of ``skills``; returns the copied task file."""

@@ -3,7 +3,6 @@ as written, or only in collision (orchestrator/goal_yaw.py)."""
 
 from __future__ import annotations
 
-import shutil
 from pathlib import Path
 
 import numpy as np
@@ -103,16 +102,6 @@ def test_the_goal_check_refuses_a_goal_no_turn_reaches_and_names_the_turns() -> 
         check_goals(loaded, build_robot_in(loaded, draw_scene(loaded, OUT_OF_REACH)))
     # the far corner passes: the check takes the turn the run will take
     check_goals(loaded, build_robot_in(loaded, draw_scene(loaded, FAR_CORNER)))
-
-
-@pytest.fixture(scope="module")
-def shipped(tmp_path_factory: pytest.TempPathFactory) -> Path:
-    """A copy of tasks/pour.yaml with the shipped demonstrations (its own model cache)."""
-    root = tmp_path_factory.mktemp("tasks")
-    shutil.copy(REPO / "tasks" / "pour.yaml", root / "pour.yaml")
-    for folder in ("scenes", "demos"):
-        shutil.copytree(REPO / "tasks" / folder, root / folder)
-    return root / "pour.yaml"
 
 
 def test_the_turned_grasp_pours_where_the_unturned_one_timed_out(shipped: Path) -> None:

@@ -3,7 +3,6 @@
 
 from __future__ import annotations
 
-import shutil
 from pathlib import Path
 
 import pytest
@@ -11,22 +10,10 @@ import pytest
 from orchestrator.schema.loader import load_task_file
 from orchestrator.session import run_task
 
-from .conftest import REPO
-
 WIDE = [
     "scene.objects.bottle.range.position=[0.3, 0.3]",
     "scene.objects.glass.range.position=[0.1, 0.1, 0.0]",
 ]
-
-
-@pytest.fixture(scope="module")
-def shipped(tmp_path_factory: pytest.TempPathFactory) -> Path:
-    """A copy of tasks/pour.yaml with the shipped demonstrations (its own model cache)."""
-    root = tmp_path_factory.mktemp("tasks")
-    shutil.copy(REPO / "tasks" / "pour.yaml", root / "pour.yaml")
-    for folder in ("scenes", "demos"):
-        shutil.copytree(REPO / "tasks" / folder, root / folder)
-    return root / "pour.yaml"
 
 
 def test_a_reach_the_hal_refuses_slides_past_the_glass_with_avoidance(shipped: Path) -> None:
