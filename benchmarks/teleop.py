@@ -12,7 +12,7 @@
 * ``tick_us_median`` / ``tick_us_p95``: one 50 Hz teleoperation tick, both arms: filter
   two 100 Hz frames, map, one IK step, send the commands (target 200; robot steps
   excluded); the fastest of five passes over the three tasks (the machine may be shared);
-* ``record_42_demos_s``: recording the 42 shipped demonstrations (target 30);
+* ``record_42_demos_s``: recording the pour job's 42 shipped demonstrations (target 30);
 * ``joint_mapping_tick_us_median``: the peer of ``tick_us_median``, measured the same way
   on the same sessions: one tick of the thesis's other method, joint-mapping teleoperation
   (filter two frames, shoulder/elbow/wrist angles remapped, joint position commands), with
@@ -135,10 +135,18 @@ def calibration_errors() -> dict[str, float]:
     }
 
 
+#: the pour job's skills: the 42 demonstrations the recording target was set for (the
+#: other jobs' sets came later; ``--task all`` records every one)
+POUR_SKILLS = ("grasp_bottle", "reach_glass", "pour")
+
+
 def record_all() -> float:
+    """s to record the pour job's 42 demonstrations, as the shipped ones are recorded."""
     with tempfile.TemporaryDirectory() as tmp:
         t0 = time.perf_counter()
-        cli_main(["record", "--task", "all", "--out", tmp, "--n", "14", "--seed", "0"])
+        for task in POUR_SKILLS:
+            out = f"{tmp}/{task}"
+            cli_main(["record", "--task", task, "--out", out, "--n", "14", "--seed", "0"])
         return time.perf_counter() - t0
 
 
