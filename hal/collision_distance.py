@@ -25,9 +25,9 @@ Two queries, and a step built on them:
 from __future__ import annotations
 
 from abc import ABC, abstractmethod
-from collections.abc import Callable, Mapping, Sequence
+from collections.abc import Callable, Iterator, Mapping, Sequence
 from dataclasses import dataclass
-from typing import TYPE_CHECKING, Protocol, runtime_checkable
+from typing import TYPE_CHECKING, Any, Protocol, runtime_checkable
 
 import numpy as np
 import pinocchio as pin
@@ -357,33 +357,32 @@ class CheckerDistance(CollisionDistance):
         full[self._idx_q[arm]] = q
         return full
 
+    def distance(
+        self, arm: str, q: FloatArray, others: Mapping[str, FloatArray] | None = None
+    ) -> float:
+        # the pairs' distances alone: no gradient (a bisection asks this at every step)
+        full = self.full(arm, q, others)
+        if self.checker.is_clear(full):
+            return float("inf")
+        return min((d for _, _, _, d, _ in self._close_pairs(arm, full)), default=float("inf"))
+
     def proximities(
         self, arm: str, q: FloatArray, others: Mapping[str, FloatArray] | None = None
     ) -> list[Proximity]:
         full = self.full(arm, q, others)
         if self.checker.is_clear(full):  # nothing within the clearance: no close pair
             return []
-        gd = self._sync()
+        self._sync()
         model, data, geom = self._model, self._data, self._geom
         assert geom is not None
-        pin.computeCollisions(model, data, geom, gd, full, False)
-        moved = self._moved[arm]
         objects = geom.geometryObjects
+        moved = self._moved[arm]
         names = self.checker.names
         out: list[Proximity] = []
         jacobians: dict[int, FloatArray] = {}
-        for k, i, j in self._pairs[arm]:
-            if not gd.collisionResults[k].isCollision():
-                continue
-            result = pin.computeDistance(geom, gd, k)
-            d = float(result.min_distance) - self._margins[k]
+        for i, j, result, d, n in self._close_pairs(arm, full):
             p1 = np.array(result.getNearestPoint1())
             p2 = np.array(result.getNearestPoint2())
-            n = np.array(result.normal)
-            norm = float(np.linalg.norm(n))
-            if not norm > 0.0:
-                continue
-            n = n / norm
             if not jacobians:
                 pin.computeJointJacobians(model, data, full)
             grad = np.zeros(7)
@@ -394,6 +393,27 @@ class CheckerDistance(CollisionDistance):
             first, second = (i, j) if objects[i].parentJoint in moved else (j, i)
             out.append(Proximity((names[first], names[second]), d, grad))
         return out
+
+    def _close_pairs(
+        self, arm: str, full: FloatArray
+    ) -> Iterator[tuple[int, int, Any, float, FloatArray]]:
+        """The arm's pairs within :data:`INFLUENCE_DISTANCE` at the configuration ``full``
+        (nq,): ``(first, second, coal's distance result, distance (m) from the pair's
+        allowed contact, unit normal)`` (the other arm's own pairs cannot change with this
+        one; a pair without a normal is left out)."""
+        gd = self._sync()
+        geom = self._geom
+        assert geom is not None
+        pin.updateGeometryPlacements(self._model, self._data, geom, gd, full)
+        for k, i, j in self._pairs[arm]:
+            if not pin.computeCollision(geom, gd, k):
+                continue
+            result = pin.computeDistance(geom, gd, k)
+            n = np.array(result.normal)
+            norm = float(np.linalg.norm(n))
+            if not norm > 0.0:
+                continue
+            yield i, j, result, float(result.min_distance) - self._margins[k], n / norm
 
     def _point_jacobian(
         self, arm: str, joint: int, point: FloatArray, cache: dict[int, FloatArray]
