@@ -6,6 +6,7 @@ import os
 import shutil
 import sys
 from pathlib import Path
+from typing import Any
 
 import pytest
 
@@ -44,6 +45,19 @@ def shipped(tmp_path_factory: pytest.TempPathFactory) -> Path:
     for folder in ("scenes", "demos"):
         shutil.copytree(REPO / "tasks" / folder, root / folder)
     return root / "pour.yaml"
+
+
+def assert_set_down(result: Any) -> dict[str, Any]:
+    """The place job's checks passed (held through the grasp and the carry; placed within
+    2 cm, resting, upright within 10 deg, released at the end); returns the placed figures."""
+    checks = {(c["state"], c["check"]): c for c in result.checks}
+    assert checks[("grasp_bottle", "holding")]["passed"]
+    assert checks[("carry_to_coaster", "holding")]["passed"]
+    placed: dict[str, Any] = checks[("retreat", "placed")]["figures"]
+    assert placed["error_m"] < 0.02 and abs(placed["gap_m"]) < 0.01
+    assert checks[("retreat", "upright")]["figures"]["tilt_deg"] < 10.0
+    assert checks[("retreat", "released")]["figures"]["held_by"] is None
+    return placed
 
 
 def copy_task(root: Path, name: str, skills: tuple[str, ...]) -> Path:

@@ -15,7 +15,7 @@ from orchestrator.cli.teach import main as teach
 from orchestrator.schema.loader import load_task_file
 from orchestrator.session import run_task
 
-from .conftest import copy_task
+from .conftest import assert_set_down, copy_task
 
 SKILLS = ("panda_grasp_bottle", "panda_carry_to_coaster", "panda_retreat")
 STATES = ("grasp_bottle", "carry_to_coaster", "retreat")
@@ -27,10 +27,6 @@ def task(tmp_path_factory: pytest.TempPathFactory) -> Path:
     return copy_task(tmp_path_factory.mktemp("place_panda"), "place_panda", SKILLS)
 
 
-def _checks(result) -> dict[tuple[str, str], dict]:
-    return {(c["state"], c["check"]): c for c in result.checks}
-
-
 @pytest.mark.parametrize("seed", [None, 5003])
 def test_the_panda_sets_the_bottle_down_upright_on_the_drawn_coaster_and_lets_go(
     task: Path, seed: int | None
@@ -38,13 +34,7 @@ def test_the_panda_sets_the_bottle_down_upright_on_the_drawn_coaster_and_lets_go
     result, _ = run_task(load_task_file(task), seed=seed, log_path="")
     assert result.success and result.outcome == "done", result.reason
     assert result.states == list(STATES)
-    checks = _checks(result)
-    assert checks[("grasp_bottle", "holding")]["passed"]
-    assert checks[("carry_to_coaster", "holding")]["passed"]
-    placed = checks[("retreat", "placed")]["figures"]
-    assert placed["error_m"] < 0.02 and abs(placed["gap_m"]) < 0.01
-    assert checks[("retreat", "upright")]["figures"]["tilt_deg"] < 10.0
-    assert checks[("retreat", "released")]["figures"]["held_by"] is None
+    assert_set_down(result)
 
 
 @pytest.mark.parametrize("skill", SKILLS)

@@ -14,7 +14,7 @@ from orchestrator.cli.run_task import main
 from orchestrator.schema.loader import load_task_file
 from orchestrator.session import run_task
 
-from .conftest import copy_task
+from .conftest import assert_set_down, copy_task
 
 SKILLS = ("grasp_bottle", "carry_to_coaster", "retreat")
 NOMINAL_COASTER = (0.72, -0.19)
@@ -24,10 +24,6 @@ NOMINAL_COASTER = (0.72, -0.19)
 def task(tmp_path_factory: pytest.TempPathFactory) -> Path:
     """A copy of tasks/place.yaml, its scene, operator motions and demonstrations."""
     return copy_task(tmp_path_factory.mktemp("place"), "place", SKILLS)
-
-
-def _checks(result) -> dict[tuple[str, str], dict]:
-    return {(c["state"], c["check"]): c for c in result.checks}
 
 
 def test_the_task_validates(task: Path, capsys: pytest.CaptureFixture[str]) -> None:
@@ -45,13 +41,7 @@ def test_the_bottle_is_set_down_upright_on_the_drawn_coaster_and_let_go(
     result, _ = run_task(load_task_file(task), seed=seed, log_path="")
     assert result.success and result.outcome == "done", result.reason
     assert result.states == list(SKILLS)
-    checks = _checks(result)
-    assert checks[("grasp_bottle", "holding")]["passed"]
-    assert checks[("carry_to_coaster", "holding")]["passed"]
-    placed = checks[("retreat", "placed")]["figures"]
-    assert placed["error_m"] < 0.02 and abs(placed["gap_m"]) < 0.01
-    assert checks[("retreat", "upright")]["figures"]["tilt_deg"] < 10.0
-    assert checks[("retreat", "released")]["figures"]["held_by"] is None
+    placed = assert_set_down(result)
     assert result.figures["error_m"] == placed["error_m"]
 
 
