@@ -63,7 +63,13 @@ def check_mode_for(task: str, mode: str) -> None:
             it (:func:`hal.teleop.teach.check_mode`: the Panda).
     """
     motion = operator_motion(task)
-    check_mode(sim_robot_class(motion.robot)(), mode, (motion.side,))
+    _check_mode(motion.robot, mode, motion.side)
+
+
+@lru_cache(maxsize=16)
+def _check_mode(robot_type: str, mode: str, side: str) -> None:
+    """:func:`check_mode_for` once per robot type, mode and arm (it builds the robot)."""
+    check_mode(sim_robot_class(robot_type)(), mode, (side,))
 
 
 def demo_seed(seed: int, task: str, index: int) -> int:
