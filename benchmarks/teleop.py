@@ -15,8 +15,9 @@
 * ``record_42_demos_s``: recording the pour job's 42 shipped demonstrations (target 30);
 * ``joint_mapping_tick_us_median``: the peer of ``tick_us_median``, measured the same way
   on the same sessions: one tick of the thesis's other method, joint-mapping teleoperation
-  (filter two frames, shoulder/elbow/wrist angles remapped, joint position commands), with
-  ``ratio_tick_vs_joint_mapping`` = Cartesian / joint mapping.
+  (filter two frames, shoulder/elbow/wrist angles remapped, joint position commands), and
+  its ``joint_mapping_tick_us_p95``, with ``ratio_tick_vs_joint_mapping`` = Cartesian /
+  joint mapping.
 """
 
 from __future__ import annotations
@@ -166,9 +167,8 @@ def main() -> None:
     result["tick_us_p95"] = round(float(np.percentile(ticks, 95)), 1)
     jm = min((joint_mapping_ticks(seed=2) for _ in range(5)), key=lambda p: float(np.median(p)))
     result["joint_mapping_tick_us_median"] = round(float(np.median(jm)), 1)
-    result["ratio_tick_vs_joint_mapping"] = round(
-        float(np.median(ticks)) / float(np.median(jm)), 3
-    )
+    result["joint_mapping_tick_us_p95"] = round(float(np.percentile(jm, 95)), 1)
+    result["ratio_tick_vs_joint_mapping"] = round(float(np.median(ticks)) / float(np.median(jm)), 3)
     with contextlib.redirect_stdout(io.StringIO()):
         result["record_42_demos_s"] = round(record_all(), 2)
     print(json.dumps(result))

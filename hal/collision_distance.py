@@ -25,7 +25,7 @@ Two queries, and a step built on them:
 from __future__ import annotations
 
 from abc import ABC, abstractmethod
-from collections.abc import Callable, Iterator, Mapping, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass
 from typing import TYPE_CHECKING, Any, Protocol, runtime_checkable
 
@@ -36,6 +36,7 @@ from numpy.typing import NDArray
 from hal.robot import Robot
 
 if TYPE_CHECKING:
+    from hal.collision_broad_phase import BroadPhase
     from hal.sim.collision_checker import CollisionChecker
 
 FloatArray = NDArray[np.float64]
@@ -51,6 +52,12 @@ BISECTIONS = 10
 #: configuration at a hair's breadth from contact is one that coal's GJK may call either
 #: way the next time, from another warm start)
 CONTACT_EPSILON = 5e-4
+#: exact answers of the checker kept per configuration (the same configuration is asked
+#: again within a tick: the start of a step, then its safe fraction)
+_MEMO_SIZE = 256
+#: after a clearance certificate that can prove nothing (a pair at contact), this many of
+#: the robot's next configurations go without one (its cost, for no answer)
+_IDLE_CERTIFICATES = 3
 
 
 @dataclass(frozen=True)
@@ -317,6 +324,12 @@ class CheckerDistance(CollisionDistance):
         self._gd: pin.GeometryData | None = None
         self._pairs: dict[str, list[tuple[int, int, int]]] = {}
         self._margins: list[float] = []
+        self._broad: BroadPhase | None = None
+        #: the checker's answers by configuration (bytes of the (nq,) vector), per query
+        self._memo: dict[tuple[str, bytes], Any] = {}
+        self._certified_at: bytes | None = None
+        #: robot configurations left without a certificate (after one that proved nothing)
+        self._idle = 0
 
     def _sync(self) -> pin.GeometryData:
         """Own geometry data with the checker's active pairs, margins grown."""
@@ -344,10 +357,122 @@ class CheckerDistance(CollisionDistance):
             for arm, moved in self._moved.items()
         }
         self._geom, self._gd, self._version = geom, gd, c.version
+        from hal.collision_broad_phase import BroadPhase  # (hal.sim imports this module)
+
+        self._broad = BroadPhase(
+            c,
+            {arm: [k for k, _, _ in pairs] for arm, pairs in self._pairs.items()},
+            INFLUENCE_DISTANCE,
+        )
+        self._memo.clear()
+        self._certified_at = None
+        self._idle = 0
         return gd
+
+    def _remember(self, key: tuple[str, bytes], value: Any) -> Any:
+        memo = self._memo
+        if len(memo) >= _MEMO_SIZE:
+            memo.clear()
+        memo[key] = value
+        return value
+
+    def _proves(self, ends: Sequence[FloatArray], clear: bool) -> bool:
+        """Whether every pair is certainly farther than the checker's clearance (``clear``;
+        else than contact) beyond its allowed contact at every configuration (nq,) whose
+        coordinates each lie between their values in ``ends`` (a segment, or a point):
+        :meth:`BroadPhase.proves`, the certificate made where the robot is now if the
+        last one does not prove it."""
+        self._sync()
+        broad = self._broad
+        assert broad is not None
+        margin = broad.clearance if clear else 0.0
+        for attempt in (0, 1):
+            if attempt:
+                now = np.asarray(self.configuration(), dtype=float)
+                key = now.tobytes()
+                if key == self._certified_at:
+                    return False
+                if self._idle:  # the last one proved nothing: not at every configuration
+                    self._idle -= 1
+                    self._certified_at = key
+                    return False
+                broad.certify(now, self.checker.reach, (0.0, broad.clearance))
+                self._certified_at = key
+                self._idle = 0 if broad.useful else _IDLE_CERTIFICATES
+            moved = broad.moved(ends)
+            if moved is None:
+                if not broad.complete:
+                    return False
+                continue
+            if broad.proves(moved, margin):
+                return True
+        return False
+
+    def _is_clear(self, full: FloatArray) -> bool:
+        """:meth:`CollisionChecker.is_clear` of ``full`` (nq,): by the certificate, or
+        asked once per configuration."""
+        self._sync()  # (a memo of other objects is gone)
+        key = ("clear", full.tobytes())
+        hit = self._memo.get(key)
+        if hit is None:
+            clear = self._proves((full,), True) or self.checker.is_clear(full)
+            hit = self._remember(key, clear)
+        return bool(hit)
+
+    def _in_collision(self, full: FloatArray) -> bool:
+        """:meth:`CollisionChecker.in_collision` of ``full`` (nq,), as :meth:`_is_clear`."""
+        self._sync()
+        key = ("collision", full.tobytes())
+        hit = self._memo.get(key)
+        if hit is None:
+            collides = not self._proves((full,), False) and self.checker.in_collision(full)
+            hit = self._remember(key, collides)
+        return bool(hit)
 
     def near(self) -> bool:
         return True if self._near is None else self._near()
+
+    def _far_step(
+        self, arm: str, q0: FloatArray, q1: FloatArray, others: Mapping[str, FloatArray] | None
+    ) -> bool:
+        """Whether nothing is within the clearance of ``arm`` at ``q0`` (7,) and its motion to
+        ``q1`` (7,) (``others`` where given) is certainly free, however it is executed (every
+        coordinate moves between its two values): the step is whole, the answers of
+        :meth:`safe_fraction` and :meth:`constrained_step` without their calls."""
+        start = self.full(arm, q0, others)
+        if not self._is_clear(start):
+            return False
+        end = start.copy()
+        end[self._idx_q[arm]] = q1
+        return self._proves((start, end), False)
+
+    def safe_fraction(
+        self,
+        arm: str,
+        q0: FloatArray,
+        q1: FloatArray,
+        others: Mapping[str, FloatArray] | None = None,
+        substeps: int = 1,
+        substep_limit: FloatArray | None = None,
+    ) -> float:
+        if self._far_step(arm, q0, np.asarray(q1, dtype=float), others):
+            return 1.0
+        return super().safe_fraction(arm, q0, q1, others, substeps, substep_limit)
+
+    def constrained_step(
+        self,
+        arm: str,
+        q: FloatArray,
+        step: FloatArray,
+        others: Mapping[str, FloatArray] | None = None,
+        substeps: int = 1,
+        substep_limit: FloatArray | None = None,
+        iterations: int = 20,
+    ) -> SafeStep:
+        s = np.array(step, dtype=float)
+        if self._far_step(arm, q, q + s, others):
+            return SafeStep(s, 1.0, False, float("inf"))
+        return super().constrained_step(arm, q, step, others, substeps, substep_limit, iterations)
 
     def full(self, arm: str, q: FloatArray, others: Mapping[str, FloatArray] | None) -> FloatArray:
         """(nq,) the robot's configuration with ``arm`` at ``q`` and ``others`` where given."""
@@ -362,15 +487,15 @@ class CheckerDistance(CollisionDistance):
     ) -> float:
         # the pairs' distances alone: no gradient (a bisection asks this at every step)
         full = self.full(arm, q, others)
-        if self.checker.is_clear(full):
+        if self._is_clear(full):
             return float("inf")
-        return min((d for _, _, _, d, _ in self._close_pairs(arm, full)), default=float("inf"))
+        return min((c[2] for c in self._close_pairs(arm, full)), default=float("inf"))
 
     def proximities(
         self, arm: str, q: FloatArray, others: Mapping[str, FloatArray] | None = None
     ) -> list[Proximity]:
         full = self.full(arm, q, others)
-        if self.checker.is_clear(full):  # nothing within the clearance: no close pair
+        if self._is_clear(full):  # nothing within the clearance: no close pair
             return []
         self._sync()
         model, data, geom = self._model, self._data, self._geom
@@ -380,9 +505,7 @@ class CheckerDistance(CollisionDistance):
         names = self.checker.names
         out: list[Proximity] = []
         jacobians: dict[int, FloatArray] = {}
-        for i, j, result, d, n in self._close_pairs(arm, full):
-            p1 = np.array(result.getNearestPoint1())
-            p2 = np.array(result.getNearestPoint2())
+        for i, j, d, n, p1, p2 in self._close_pairs(arm, full):
             if not jacobians:
                 pin.computeJointJacobians(model, data, full)
             grad = np.zeros(7)
@@ -396,16 +519,27 @@ class CheckerDistance(CollisionDistance):
 
     def _close_pairs(
         self, arm: str, full: FloatArray
-    ) -> Iterator[tuple[int, int, Any, float, FloatArray]]:
+    ) -> list[tuple[int, int, float, FloatArray, FloatArray, FloatArray]]:
         """The arm's pairs within :data:`INFLUENCE_DISTANCE` at the configuration ``full``
-        (nq,): ``(first, second, coal's distance result, distance (m) from the pair's
-        allowed contact, unit normal)`` (the other arm's own pairs cannot change with this
-        one; a pair without a normal is left out)."""
+        (nq,): ``(first, second, distance (m) from the pair's allowed contact, unit normal,
+        nearest point on first, on second)`` (the other arm's own pairs cannot change with
+        this one; a pair without a normal is left out). Coal's test runs on the pairs the
+        broad phase leaves (:meth:`BroadPhase.close_candidates`: the others are farther),
+        in the order of the pairs, on one geometry data for both arms: coal's distance of a
+        pair starts from where its last one ended, so the same calls give the same bits."""
         gd = self._sync()
-        geom = self._geom
-        assert geom is not None
+        broad, geom = self._broad, self._geom
+        assert broad is not None and geom is not None
+        if broad.complete:
+            pairs = geom.collisionPairs
+            candidates = [
+                (k, pairs[k].first, pairs[k].second) for k in broad.close_candidates(arm, full)
+            ]
+        else:  # a geometry the broad phase skips: every pair
+            candidates = self._pairs[arm]
         pin.updateGeometryPlacements(self._model, self._data, geom, gd, full)
-        for k, i, j in self._pairs[arm]:
+        out = []
+        for k, i, j in candidates:
             if not pin.computeCollision(geom, gd, k):
                 continue
             result = pin.computeDistance(geom, gd, k)
@@ -413,7 +547,17 @@ class CheckerDistance(CollisionDistance):
             norm = float(np.linalg.norm(n))
             if not norm > 0.0:
                 continue
-            yield i, j, result, float(result.min_distance) - self._margins[k], n / norm
+            out.append(
+                (
+                    i,
+                    j,
+                    float(result.min_distance) - self._margins[k],
+                    n / norm,
+                    np.array(result.getNearestPoint1()),
+                    np.array(result.getNearestPoint2()),
+                )
+            )
+        return out
 
     def _point_jacobian(
         self, arm: str, joint: int, point: FloatArray, cache: dict[int, FloatArray]
@@ -426,12 +570,20 @@ class CheckerDistance(CollisionDistance):
             )[:, self._idx_v[arm]]
             cache[joint] = J
         r = point - self._data.oMi[joint].translation
-        return np.asarray(J[:3] - np.cross(r, J[3:].T).T)
+        # the linear part less r x w column by column: np.cross's operations and layout
+        # (the product with a normal then sums in the same order)
+        w = J[3:]
+        r0, r1, r2 = r
+        cross = np.empty((w.shape[1], 3))
+        cross[:, 0] = r1 * w[2] - r2 * w[1]
+        cross[:, 1] = r2 * w[0] - r0 * w[2]
+        cross[:, 2] = r0 * w[1] - r1 * w[0]
+        return np.asarray(J[:3] - cross.T)
 
     def in_collision(
         self, arm: str, q: FloatArray, others: Mapping[str, FloatArray] | None = None
     ) -> bool:
-        return self.checker.in_collision(self.full(arm, q, others))
+        return self._in_collision(self.full(arm, q, others))
 
     def motion_free(
         self,
@@ -446,6 +598,13 @@ class CheckerDistance(CollisionDistance):
         s0 = np.array(self.configuration(), dtype=float)
         for arm, q in starts.items():
             s0[self._idx_q[arm]] = q
+        end = s0.copy()
+        for arm, q1 in ends.items():
+            end[self._idx_q[arm]] = q1
+        # certainly free: every configuration checked below has each coordinate between
+        # its values at the two ends (a straight or a clipped step), and all of those are
+        if self._proves((s0, end), False):
+            return True
         deltas = {arm: np.subtract(q1, starts[arm]) for arm, q1 in ends.items()}
         for k in range(1, n + 1):
             s1 = s0.copy()

@@ -38,6 +38,12 @@ from hal.teleop.resume import StuckResume, free_part, within_limits
 KINDS = SATURATION_KINDS
 
 
+def _norm(v: FloatArray) -> float:
+    """The Euclidean norm of the vector ``v`` as ``np.linalg.norm`` computes it (the
+    square root of its dot product with itself), without its argument handling."""
+    return math.sqrt(float(v.dot(v)))
+
+
 @dataclass(frozen=True)
 class SaturationConfig:
     """Settings of the saturation.
@@ -222,21 +228,25 @@ class ArmSaturation:
         hit = False
         reached = False
         weight = np.ones(6)
+        # the arm's own configuration: its pose and Jacobian as the robot has them (the
+        # same numbers, without building and checking a configuration)
+        here = np.array_equal(start, arm.state().q)
         for k in range(2 * c.iterations + 1):
-            e = pose_error(arm.forward_kinematics(None, q), goal)
-            if (
-                float(np.linalg.norm(e[:3])) < c.position_tolerance
-                and float(np.linalg.norm(e[3:])) < c.rotation_tolerance
-            ):
+            now = here and k == 0
+            e = pose_error(
+                arm.forward_kinematics() if now else arm.forward_kinematics(None, q), goal
+            )
+            if _norm(e[:3]) < c.position_tolerance and _norm(e[3:]) < c.rotation_tolerance:
                 reached = True
                 break
             if k == c.iterations:  # not reached: the position first
                 weight[3:] = c.rotation_weight
             if k == 2 * c.iterations:
                 break
-            qdot = self._ik.joint_velocities(
-                e * weight * (0.5 / dt), dt, q=q, jacobian=arm.jacobian(None, q)
-            )
+            jacobian = arm.jacobian() if now else arm.jacobian(None, q)
+            # (a weight of ones leaves the error as it is, to the bit)
+            twist = (e * weight if k >= c.iterations else e) * (0.5 / dt)
+            qdot = self._ik.joint_velocities(twist, dt, q=q, jacobian=jacobian)
             q = np.minimum(np.maximum(q + qdot * dt, lo), hi)
             if close:
                 moved, constrained = project_step(q - start, close)

@@ -5,13 +5,16 @@ real robot's checker (distances and their gradients, safe fractions, constrained
 from __future__ import annotations
 
 import numpy as np
+import pinocchio as pin
 import pytest
 
+from hal.collision_broad_phase import BroadPhase
 from hal.collision_distance import (
     BISECTIONS,
     CONTACT_EPSILON,
     INFLUENCE_DISTANCE,
     SAFETY_DISTANCE,
+    CheckerDistance,
     Proximity,
     collision_distance,
     largest_free_fraction,
@@ -213,3 +216,147 @@ def test_a_free_step_away_from_everything_is_not_constrained() -> None:
     assert not safe.constrained and safe.fraction == 1.0
     assert safe.distance == float("inf")
     np.testing.assert_array_equal(safe.step, step)
+
+
+# -- the broad phase: the same decisions as the exact tests --------------------------------
+
+
+def _configurations(n: int, seed: int) -> list[np.ndarray]:
+    """``n`` full configurations of the pour scene's Baxter: both arms anywhere in their
+    limits, and as many on the way from ABOVE into the table (close to it)."""
+    r = robot()
+    distance = collision_distance(r)
+    assert isinstance(distance, CheckerDistance)
+    rng = np.random.default_rng(seed)
+    out = []
+    for i in range(n):
+        right = (
+            rng.uniform(r.arm("right").lower, r.arm("right").upper)
+            if i % 2
+            else ABOVE + rng.uniform(0.6, 1.0) * (IN_TABLE - ABOVE) + rng.normal(0.0, 0.05, 7)
+        )
+        left = rng.uniform(r.arm("left").lower, r.arm("left").upper)
+        out.append(distance.full("right", right, {"left": left}))
+    return out
+
+
+def _brute_close(checker: object, full: np.ndarray) -> set[int]:
+    """The pairs within the influence distance by coal's test of every active pair."""
+    c = checker
+    gd = pin.GeometryData(c.geom)  # type: ignore[attr-defined]
+    for request, own in zip(gd.collisionRequests, c.geom_data.collisionRequests):  # type: ignore[attr-defined]
+        request.security_margin = INFLUENCE_DISTANCE + own.security_margin
+    pin.updateGeometryPlacements(c.model, c.model.createData(), c.geom, gd, full)  # type: ignore[attr-defined]
+    active = c.geom_data.activeCollisionPairs  # type: ignore[attr-defined]
+    return {
+        k
+        for k in range(len(c.geom.collisionPairs))  # type: ignore[attr-defined]
+        if active[k] and pin.computeCollision(c.geom, gd, k)  # type: ignore[attr-defined]
+    }
+
+
+def test_the_broad_phase_keeps_every_pair_within_the_influence_distance() -> None:
+    r = robot()
+    c = r.collisions
+    assert c is not None
+    active = [k for k in range(len(c.geom.collisionPairs)) if c.geom_data.activeCollisionPairs[k]]
+    broad = BroadPhase(c, {"all": active}, INFLUENCE_DISTANCE)
+    skipped = 0
+    for full in _configurations(60, seed=1):
+        kept = broad.close_candidates("all", full)
+        assert kept == sorted(kept)
+        assert _brute_close(c, full) <= set(kept)
+        skipped += len(active) - len(kept)
+    assert skipped > 0.9 * 60 * len(active)  # it does skip: the far pairs are most
+
+
+def test_the_certificate_only_proves_what_the_checker_finds() -> None:
+    r = robot()
+    c = r.collisions
+    assert c is not None
+    broad = BroadPhase(c, {}, INFLUENCE_DISTANCE)
+    rng = np.random.default_rng(2)
+    proved = {0.0: [0, 0], broad.clearance: [0, 0]}  # per margin: proven, not proven
+    for qc in _configurations(20, seed=3):
+        broad.certify(qc, c.reach, (0.0, broad.clearance))
+        for scale in (0.0, 1e-3, 1e-2, 5e-2):
+            q = qc + rng.normal(0.0, scale, qc.shape)
+            moved = broad.moved((q,))
+            assert moved is not None
+            if broad.proves(moved, 0.0):
+                assert not c.in_collision(q)
+            if broad.proves(moved, broad.clearance):
+                assert c.is_clear(q)
+            for margin, counts in proved.items():
+                counts[0 if broad.proves(moved, margin) else 1] += 1
+            # a segment: every configuration between its ends is covered
+            q1 = qc + rng.normal(0.0, scale, qc.shape)
+            both = broad.moved((q, q1))
+            assert both is not None
+            if broad.proves(both, 0.0):
+                for t in np.linspace(0.0, 1.0, 11):
+                    assert not c.in_collision(q + t * (q1 - q))
+    for proven, not_proven in proved.values():  # neither vacuous nor always true
+        assert proven > 0 and not_proven > 0
+
+
+def test_the_collision_distance_decides_as_without_its_broad_phase() -> None:
+    class Exact(CheckerDistance):
+        def _proves(self, ends: object, clear: bool) -> bool:
+            return False
+
+    r = robot()
+    assert r.collisions is not None
+    fast = collision_distance(r)
+    assert isinstance(fast, CheckerDistance)
+    joints = {name: tuple(arm.joint_names) for name, arm in r.arms.items()}
+    exact = Exact(r.collisions, lambda: r.q, joints)
+    # the checker's own tests asked by each (the broad phase must spare some)
+    asked = {fast: 0, exact: 0}
+    checker = r.collisions
+    for name in ("is_clear", "in_collision", "first_collision"):
+        test = getattr(checker, name)
+
+        def counted(*args: object, _test: object = test) -> object:
+            asked[current[0]] += 1
+            return _test(*args)  # type: ignore[operator]
+
+        setattr(checker, name, counted)
+    current: list[CheckerDistance] = [fast]
+
+    def ask(d: CheckerDistance, query: str, *args: object) -> object:
+        current[0] = d
+        return getattr(d, query)(*args)
+
+    rng = np.random.default_rng(4)
+    outcomes: set[tuple[str, bool]] = set()
+    here = {arm: r.arm(arm).state().q for arm in ("left", "right")}
+    for i, full in enumerate(_configurations(40, seed=5)):
+        if i % 2:  # anywhere (the checker decides), or near where the robot is (proven)
+            right = full[fast._idx_q["right"]]
+            left = {"left": full[fast._idx_q["left"]]}
+        else:  # (a tick's motion: a few mrad)
+            right = here["right"] + rng.normal(0.0, 0.002, 7)
+            left = {"left": here["left"] + rng.normal(0.0, 0.001, 7)}
+        step = rng.normal(0.0, 0.02 if i % 2 else 0.003, 7)
+        for d in (fast, exact):
+            ask(d, "distance", "right", right, left)  # the same calls (coal's warm starts)
+        collide = [ask(d, "in_collision", "right", right, left) for d in (fast, exact)]
+        assert collide[0] == collide[1]
+        a, b = (ask(d, "distance", "right", right, left) for d in (fast, exact))
+        assert a == pytest.approx(b, abs=1e-9) or a == b == float("inf")
+        pa, pb = (ask(d, "proximities", "right", right, left) for d in (fast, exact))
+        assert [p.pair for p in pa] == [p.pair for p in pb]  # type: ignore[attr-defined]
+        for substeps, limit in ((1, None), (2, None), (2, np.full(7, 0.004))):
+            args = ("right", right, right + step, left, substeps, limit)
+            free = ask(fast, "segment_free", *args)
+            assert free == ask(exact, "segment_free", *args)
+            outcomes.add(("segment", bool(free)))
+        both = ({"right": right, **left}, {"right": right + step, "left": left["left"] - step})
+        free = ask(fast, "motion_free", *both, 2)
+        assert free == ask(exact, "motion_free", *both, 2)
+        outcomes.add(("motion", bool(free)))
+        outcomes.add(("close", bool(pa)))
+    # every answer both ways (the comparison is not vacuous)
+    assert outcomes == {(q, a) for q in ("segment", "motion", "close") for a in (True, False)}
+    assert asked[fast] < 0.75 * asked[exact]
