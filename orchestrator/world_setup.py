@@ -6,6 +6,7 @@ from its parameters and the task's scene (:mod:`hal.scene`) drawn with the seed.
 
 from __future__ import annotations
 
+import gc
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
@@ -68,7 +69,14 @@ def robot_error(loaded: LoadedTask, err: TaskRuntimeError) -> TaskFileError:
 
 
 def build_robot_in(loaded: LoadedTask, scene: ResolvedScene) -> Robot:
-    """The task's robot in ``scene`` (see :func:`build_robot`)."""
+    """The task's robot in ``scene`` (see :func:`build_robot`).
+
+    The garbage of earlier runs (a robot, its control loop and its log, kept in reference
+    cycles until the cyclic collector finds them) is collected first: here, before the
+    run, rather than at an arbitrary tick of the next control loop, where freeing a
+    simulator's collision data took several ms of cache misses.
+    """
+    gc.collect()
     spec = loaded.task.robot
     if spec.mocap is not None and spec.mocap.scene_from_session:
         return _session_robot(loaded)
