@@ -245,11 +245,13 @@ class StateRunner:
             self._set_phase("dwell")
             return None
         if self.phase == "move":
+            done = True
             for motion in self.motions.values():
                 failed = motion.step(self.ticks)
                 if failed is not None:
                     return Ending("skill_error", failed)
-            if all(m.done for m in self.motions.values()):
+                done = done and motion.done
+            if done:  # every motion (the state ends when all have)
                 self._set_phase("dwell")
             return None
         if self.phase == "dwell" and self.robot.time - self.phase_started >= self.spec.dwell:

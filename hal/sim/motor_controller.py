@@ -99,6 +99,10 @@ class MotorController:
         # next attempt after one that failed
         self._clear_at = np.zeros(nq)
         self._clear_version = -1
+        # the bytes of the last configuration found inside the certificate's ball: the
+        # next step starts there (unless it was changed since, e.g. the fingers moved),
+        # so its start needs no second test
+        self._in_ball: bytes | None = None
         self._skipped = 0
         self._clear_retry = 0
         self._timeout_s = velocity_timeout + 1e-9
@@ -189,9 +193,10 @@ class MotorController:
             self._clear_version == checker.version
             and self._skipped < self.collision_every - 1
             and self._in_clear_ball(q_new)
-            and self._in_clear_ball(q)
+            and (q.tobytes() == self._in_ball or self._in_clear_ball(q))
         ):  # the segment lies in the ball (it is convex): free
             self._skipped += 1
+            self._in_ball = q_new.tobytes()
             return None
         if self._clear_retry > 0:
             self._clear_retry -= 1
@@ -200,6 +205,7 @@ class MotorController:
                 np.copyto(self._clear_at, q_new)
                 self._clear_version = checker.version
                 self._skipped = 0
+                self._in_ball = q_new.tobytes()
                 return None
             self._clear_retry = self.collision_every - 1  # near something: check each step
         self._clear_version = -1
