@@ -203,6 +203,7 @@ class LogFormatter:
                 return True
         for row in rows[done:]:
             self._telemetry(row)
+        self.writer.pump()  # compress now, before waiting for the next batch
         return False
 
     def _item(self, kind: int, payload: Any) -> bool:

@@ -14,6 +14,13 @@ offsets) and CRCs.
 Schemas and channels are written into the open chunk when registered (as the library's
 writer does), so a stream reader finds them before the first message that needs them,
 also in a file cut after any chunk.
+
+A compressed chunk is compressed as it grows: :meth:`McapWriter.pump` feeds the records
+added since the last call to the chunk's streaming compressor (one zstd or LZ4 frame per
+chunk, as the specification wants), so ending a chunk only ends its frame. The log's
+writer pumps after each batch, while it would otherwise wait for the next one: the
+compression is spread over the run instead of falling on the chunk ends (a transition, the
+close), where the control process may be waiting for the file.
 """
 
 from __future__ import annotations
@@ -21,7 +28,7 @@ from __future__ import annotations
 import struct
 import zlib
 from collections.abc import Callable
-from typing import IO, Any
+from typing import IO, Any, Protocol
 
 from mcap.data_stream import RecordBuilder
 from mcap.opcode import Opcode
@@ -46,8 +53,36 @@ _MESSAGE = struct.Struct("<BQHIQQ")
 _MESSAGE_OVERHEAD = _MESSAGE.size - 9
 
 
-def compressor(name: str) -> Callable[[bytes], bytes] | None:
-    """The chunk compressor called ``name`` (None: ``""``, no compression).
+class FrameCompressor(Protocol):
+    """One chunk's streaming compressor: ``compress`` takes the next records (and may
+    return nothing yet), ``flush`` ends the frame and returns the rest."""
+
+    def compress(self, data: bytes | memoryview) -> bytes: ...
+
+    def flush(self) -> bytes: ...
+
+
+class _Lz4Frame:
+    """An LZ4 frame compressed as it is fed (``lz4.frame``'s streaming compressor)."""
+
+    def __init__(self) -> None:
+        import lz4.frame  # type: ignore[import-not-found]
+
+        self._c = lz4.frame.LZ4FrameCompressor()
+        self._head: bytes = self._c.begin()
+
+    def compress(self, data: bytes | memoryview) -> bytes:
+        head, self._head = self._head, b""
+        return head + self._c.compress(data)  # type: ignore[no-any-return]
+
+    def flush(self) -> bytes:
+        head, self._head = self._head, b""
+        return head + self._c.flush()  # type: ignore[no-any-return]
+
+
+def compressor(name: str) -> Callable[[], FrameCompressor] | None:
+    """What makes a new chunk's compressor for the compression called ``name`` (None:
+    ``""``, no compression).
 
     Raises:
         ValueError: an unknown name (the message lists the valid ones).
@@ -55,13 +90,13 @@ def compressor(name: str) -> Callable[[bytes], bytes] | None:
     if name == "":
         return None
     if name == "lz4":
-        import lz4.frame  # type: ignore[import-not-found]
+        import lz4.frame  # noqa: F401  (an uninstalled library fails here)
 
-        return lz4.frame.compress  # type: ignore[no-any-return]
+        return _Lz4Frame
     if name == "zstd":
         import zstandard  # type: ignore[import-not-found]
 
-        return zstandard.ZstdCompressor().compress  # type: ignore[no-any-return]
+        return zstandard.ZstdCompressor().compressobj  # type: ignore[no-any-return]
     raise ValueError(f"unknown compression {name!r}; valid: '', 'lz4', 'zstd'")
 
 
@@ -80,8 +115,14 @@ class McapWriter:
         self._stream = stream
         self._chunk_size = chunk_size
         self._compression = compression
-        self._compress = compressor(compression)
+        self._new_frame = compressor(compression)
         self._records = bytearray()  # the open chunk's records
+        # a compressed chunk: its compressor, the bytes of records fed to it so far, their
+        # CRC and what it returned
+        self._frame: FrameCompressor | None = None
+        self._fed = 0
+        self._crc = 0
+        self._compressed: list[bytes] = []
         self._index: dict[int, list[int]] = {}  # channel -> [log_time, offset, ...]
         self._offset = 0  # bytes written to the stream
         self._schemas: list[Schema] = []
@@ -194,6 +235,23 @@ class McapWriter:
         if len(records) > self._chunk_size:
             self._end_chunk()
 
+    def pump(self) -> None:
+        """Compress the open chunk's records added since the last call (nothing without
+        compression): the work its end would do, done now."""
+        if self._new_frame is None:
+            return
+        records = self._records
+        if self._fed == len(records):
+            return
+        if self._frame is None:
+            self._frame = self._new_frame()
+        with memoryview(records) as view, view[self._fed :] as new:
+            self._crc = zlib.crc32(new, self._crc)
+            out = self._frame.compress(new)
+        if out:
+            self._compressed.append(out)
+        self._fed = len(records)
+
     def _end_chunk(self) -> None:
         """Write the open chunk and its message indexes (nothing when it has no message)."""
         index = self._index
@@ -208,7 +266,15 @@ class McapWriter:
             self._start_time = min(self._start_time, start)
             self._end_time = max(self._end_time, end)
         self._n_messages += len(times)
-        data = records if self._compress is None else self._compress(bytes(records))
+        if self._new_frame is None:
+            data: bytes | bytearray = records
+            crc = zlib.crc32(records)
+        else:
+            self.pump()
+            assert self._frame is not None
+            self._compressed.append(self._frame.flush())
+            data, crc = b"".join(self._compressed), self._crc
+            self._frame, self._fed, self._crc, self._compressed = None, 0, 0, []
         # the chunk record by hand, so the records are written without being copied
         comp = self._compression.encode()
         head = struct.pack(
@@ -218,7 +284,7 @@ class McapWriter:
             start,
             end,
             len(records),
-            zlib.crc32(records),
+            crc,
             len(comp),
             comp,
             len(data),

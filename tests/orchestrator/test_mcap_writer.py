@@ -59,3 +59,37 @@ def test_messages_in_several_chunks_read_back_with_index_and_statistics(
 def test_an_unknown_compression_is_refused_with_the_valid_ones() -> None:
     with pytest.raises(ValueError, match=r"unknown compression 'brotli'; valid: '', 'lz4', 'zstd'"):
         McapWriter(io.BytesIO(), compression="brotli")
+
+
+@pytest.mark.parametrize("compression", ["lz4", "zstd"])
+def test_a_chunk_compressed_as_it_grows_reads_back_as_one_frame_with_its_crc(
+    tmp_path: Path, compression: str
+) -> None:
+    """``pump`` between messages (the log writer's, after each batch) compresses the open
+    chunk in parts; each chunk is still one frame whose CRC is the uncompressed records'."""
+    pumped, whole = io.BytesIO(), io.BytesIO()
+    for out, pump_every in ((pumped, 7), (whole, 0)):
+        w = McapWriter(out, chunk_size=2048, compression=compression)
+        w.start(library="test")
+        a = w.register_channel("/a", "json", w.register_schema("s", "jsonschema", b"{}"))
+        for i in range(500):
+            w.add_message(a, i, b'{"i":%d,"pad":"%s"}' % (i, b"x" * (i % 40)), i)
+            if pump_every and i % pump_every == 0:
+                w.pump()
+                w.pump()  # nothing new: a no-op
+            if i == 250:
+                w.flush()
+        w.finish()
+    for out in (pumped, whole):
+        out.seek(0)
+        reader = make_reader(out, validate_crcs=True)
+        summary = reader.get_summary()
+        assert summary is not None and len(summary.chunk_indexes) > 5
+        got = [(m.log_time, m.data) for _, _, m in reader.iter_messages()]
+        assert [t for t, _ in got] == list(range(500))
+        assert got[42][1] == b'{"i":42,"pad":"%s"}' % (b"x" * 2)
+    records = list(StreamReader(io.BytesIO(pumped.getvalue()), validate_crcs=True).records)
+    assert records  # every chunk's CRC checks
+    parsed = parse_mcap(pumped.getvalue())
+    assert parsed.complete and len(parsed.messages) == 500
+    assert set(parsed.compressions) == {compression}
