@@ -41,6 +41,7 @@ TARGETS: dict[tuple[str, str], tuple[Compare, Any, str]] = {
     ("lasa", "converged_within_1pct"): (operator.eq, True, "benchmarks/lasa.py"),
     ("control_tick", "tick_us_median"): (LE, 300.0, "issue 5"),
     ("control_tick", "realtime_factor"): (GE, 100.0, "issue 5"),
+    ("control_tick_peer", "ratio_realtime_factor"): (GE, 0.9, "issue 10"),
     ("mcap_write", "identical_messages"): (operator.eq, True, "benchmarks/mcap_write.py"),
 }
 
@@ -69,9 +70,13 @@ PEERS = [
      "the same tick without MCAP logging [us] (the cost of logging, not an outside peer)"),
     ("control_tick", "realtime_factor", "realtime_factor_no_log",
      "the realtime factor without logging"),
+    ("control_tick_peer", "realtime_factor", "peer_realtime_factor",
+     "the pour job's realtime factor at 24bae14, before issue 10 (its own benchmark)"),
+    ("control_tick_peer", "realtime_factor_cpu", "peer_realtime_factor_cpu",
+     "the same from the loop's CPU time"),
 ]
 #: figures where higher is better (the others are times or errors)
-HIGHER_BETTER = {"realtime_factor"}
+HIGHER_BETTER = {"realtime_factor", "realtime_factor_cpu"}
 #: benchmarks without a peer, and what they are held to instead (none at present)
 NO_PEER: dict[str, str] = {}
 
@@ -83,6 +88,7 @@ QUICK_ARGS: dict[str, list[str] | None] = {
     "teleop": None,
     "corrections": None,  # four sweeps and a correction per failure: minutes, not seconds
     "control_tick": ["--runs", "1"],
+    "control_tick_peer": None,  # the peer's tree from git and 2 x 5 benchmark processes
     "mcap_write": ["--messages", "3000"],
 }
 SKIP = {"report"}
