@@ -55,6 +55,12 @@ CONTACT_EPSILON = 5e-4
 #: exact answers of the checker kept per configuration (the same configuration is asked
 #: again within a tick: the start of a step, then its safe fraction)
 _MEMO_SIZE = 256
+#: the broad phase (:class:`~hal.collision_broad_phase.BroadPhase`) is built (again after
+#: the objects changed) once this many certificate queries were made with the robot at one
+#: configuration: teleoperation's saturation asks dozens a tick and repays its ~10 ms build
+#: at once; the control loop asks one every few ticks, where the exact checker alone is
+#: cheaper (the same answers either way)
+BROAD_PHASE_AFTER = 8
 #: after a clearance certificate that can prove nothing (a pair at contact), this many of
 #: the robot's next configurations go without one (its cost, for no answer)
 _IDLE_CERTIFICATES = 3
@@ -321,18 +327,38 @@ class CheckerDistance(CollisionDistance):
             }
         self._version = -1
         self._geom: pin.GeometryModel | None = None
+        #: the checker's objects the answers below are of (its version and geometry)
+        self._seen_version = -1
+        self._seen_geom: pin.GeometryModel | None = None
         self._gd: pin.GeometryData | None = None
         self._pairs: dict[str, list[tuple[int, int, int]]] = {}
         self._margins: list[float] = []
         self._broad: BroadPhase | None = None
+        # certificate queries at one configuration of the robot (before a broad phase)
+        self._asked, self._asked_at = 0, b""
         #: the checker's answers by configuration (bytes of the (nq,) vector), per query
         self._memo: dict[tuple[str, bytes], Any] = {}
         self._certified_at: bytes | None = None
         #: robot configurations left without a certificate (after one that proved nothing)
         self._idle = 0
 
+    def _fresh(self) -> None:
+        """Forget the answers, the certificate and the broad phase of other objects (the
+        checker's objects changed since they were made): cheap, for every query."""
+        c = self.checker
+        if c.version == self._seen_version and c.geom is self._seen_geom:
+            return
+        self._seen_version, self._seen_geom = c.version, c.geom
+        self._broad = None  # built again once these objects have been asked enough
+        self._asked = 0
+        self._memo.clear()
+        self._certified_at = None
+        self._idle = 0
+
     def _sync(self) -> pin.GeometryData:
-        """Own geometry data with the checker's active pairs, margins grown."""
+        """Own geometry data with the checker's active pairs, margins grown (built for
+        the queries that measure distances, when the objects changed)."""
+        self._fresh()
         c = self.checker
         if c.version == self._version and c.geom is self._geom and self._gd is not None:
             return self._gd
@@ -357,16 +383,6 @@ class CheckerDistance(CollisionDistance):
             for arm, moved in self._moved.items()
         }
         self._geom, self._gd, self._version = geom, gd, c.version
-        from hal.collision_broad_phase import BroadPhase  # (hal.sim imports this module)
-
-        self._broad = BroadPhase(
-            c,
-            {arm: [k for k, _, _ in pairs] for arm, pairs in self._pairs.items()},
-            INFLUENCE_DISTANCE,
-        )
-        self._memo.clear()
-        self._certified_at = None
-        self._idle = 0
         return gd
 
     def _remember(self, key: tuple[str, bytes], value: Any) -> Any:
@@ -382,9 +398,22 @@ class CheckerDistance(CollisionDistance):
         coordinates each lie between their values in ``ends`` (a segment, or a point):
         :meth:`BroadPhase.proves`, the certificate made where the robot is now if the
         last one does not prove it."""
-        self._sync()
+        self._fresh()
         broad = self._broad
-        assert broad is not None
+        if broad is None:  # its build (~10 ms) pays off over many queries, not a few
+            here = self.configuration().tobytes()
+            self._asked = self._asked + 1 if here == self._asked_at else 1
+            self._asked_at = here
+            if self._asked < BROAD_PHASE_AFTER:
+                return False
+            from hal.collision_broad_phase import BroadPhase  # (hal.sim imports this module)
+
+            self._sync()  # the arms' pairs
+            broad = self._broad = BroadPhase(
+                self.checker,
+                {arm: [k for k, _, _ in pairs] for arm, pairs in self._pairs.items()},
+                INFLUENCE_DISTANCE,
+            )
         margin = broad.clearance if clear else 0.0
         for attempt in (0, 1):
             if attempt:
@@ -411,7 +440,7 @@ class CheckerDistance(CollisionDistance):
     def _is_clear(self, full: FloatArray) -> bool:
         """:meth:`CollisionChecker.is_clear` of ``full`` (nq,): by the certificate, or
         asked once per configuration."""
-        self._sync()  # (a memo of other objects is gone)
+        self._fresh()  # (a memo of other objects is gone)
         key = ("clear", full.tobytes())
         hit = self._memo.get(key)
         if hit is None:
@@ -421,7 +450,7 @@ class CheckerDistance(CollisionDistance):
 
     def _in_collision(self, full: FloatArray) -> bool:
         """:meth:`CollisionChecker.in_collision` of ``full`` (nq,), as :meth:`_is_clear`."""
-        self._sync()
+        self._fresh()
         key = ("collision", full.tobytes())
         hit = self._memo.get(key)
         if hit is None:
@@ -529,13 +558,13 @@ class CheckerDistance(CollisionDistance):
         pair starts from where its last one ended, so the same calls give the same bits."""
         gd = self._sync()
         broad, geom = self._broad, self._geom
-        assert broad is not None and geom is not None
-        if broad.complete:
+        assert geom is not None
+        if broad is not None and broad.complete:
             pairs = geom.collisionPairs
             candidates = [
                 (k, pairs[k].first, pairs[k].second) for k in broad.close_candidates(arm, full)
             ]
-        else:  # a geometry the broad phase skips: every pair
+        else:  # no broad phase yet, or a geometry it skips: every pair
             candidates = self._pairs[arm]
         pin.updateGeometryPlacements(self._model, self._data, geom, gd, full)
         out = []
