@@ -168,8 +168,11 @@ def teleop_arm(robot: Robot, arm: str) -> TeleopSpec:
 _A: list[list[float]] = BODY_TO_BASE.tolist()
 #: a saturated target is followed at up to this times ``max_speed``: ``max_speed`` is the
 #: teleoperation's speed limit, and the gripper, which tracks the capped reference within
-#: a few percent between two robot steps, must stay under it (a demonstration never
-#: moves faster than the operator's target may)
+#: a few percent between two robot steps, must stay under it (along the boundary of what
+#: it can reach, a demonstration never moves faster than the operator's target may). Not
+#: while catching up with a target that is reachable again (a free way to a configuration
+#: reaching it, :attr:`hal.teleop.resume.StuckResume.catching_up`): the arm goes there at
+#: its joint velocity limits, a cap tied to the target's speed would never close the gap
 _CATCH_UP = 0.95
 
 
@@ -332,28 +335,32 @@ class CartesianTeleop:
             pq = self._target(side)
             if pq is None:
                 continue
-            prev = self._previous_pq[side]
+            desired_prev = prev = self._previous_pq[side]
             if c.max_speed is not None and prev is not None:
                 pq = _rate_limited(pq, prev, c.max_speed * T)
-            self._previous_pq[side] = pq
+            self._previous_pq[side] = desired = pq
             arm = self.arms[side]
             q = arm.state().q
-            sat = self.saturation[side].pose(pq, q, others, arm.velocity_limit * T)
-            if sat.saturated and c.max_speed is not None:
+            saturation = self.saturation[side]
+            sat = saturation.pose(pq, q, others, arm.velocity_limit * T)
+            catching_up = sat.saturated and saturation.resume.catching_up
+            if sat.saturated and c.max_speed is not None and not catching_up:
                 sat = self._capped(arm, q, sat, _CATCH_UP * c.max_speed * T)
             self.last_ticks[side] = sat
             if sat.saturated:
                 pq = list(sat.target)
             prev = self._previous_tracked[side]
+            # the feed-forward follows the target's own motion: not the catch-up's
+            p0, p1 = (desired_prev, desired) if catching_up else (prev, pq)
             target_r = quat_to_matrix(pq[3:])
             current = arm.forward_kinematics()
             cp = current[:3, 3].tolist()
             rot = rotation_error(current[:3, :3], target_r).tolist()
             twist = [kp * (pq[0] - cp[0]), kp * (pq[1] - cp[1]), kp * (pq[2] - cp[2])]
             twist += [kr * rot[0], kr * rot[1], kr * rot[2]]
-            if c.feedforward and prev is not None:
-                w = error_rotvec_s(pq[3:], prev[3:])  # rotation from prev to pq
-                raw = [(pq[i] - prev[i]) / T for i in range(3)] + [v / T for v in w]
+            if c.feedforward and p0 is not None:
+                w = error_rotvec_s(p1[3:], p0[3:])  # rotation from p0 to p1
+                raw = [(p1[i] - p0[i]) / T for i in range(3)] + [v / T for v in w]
                 old = self._ff[side]
                 ff = [a * old[i] + (1.0 - a) * raw[i] for i in range(6)]
                 self._ff[side] = ff

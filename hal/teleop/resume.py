@@ -6,7 +6,10 @@ pose error is stuck: the differential IK stalls at a joint limit, at the stretch
 singularity or at a contact whose slide the orientation blocks. :class:`StuckResume`
 solves the IK again from the arm's configuration with the collision distance as a
 constraint and takes a free way toward the solution, or the best of three local moves
-(see :meth:`StuckResume.way_on`). The reference only changes on stuck ticks.
+(see :meth:`StuckResume.way_on`); wedged (the target reachable, collision-free, but no
+free way there nor a local move that gets nearer) it backs off along the way it came in by
+(the configurations it went through since it last reached its target) until a free way
+opens. The reference only changes on stuck ticks.
 """
 
 from __future__ import annotations
@@ -32,6 +35,18 @@ RESUME_REACH = 0.05
 #: alternating projections of a stuck reference's translation onto the close pairs'
 #: constraints and the joint limits
 TRANSLATION_PASSES = 8
+#: rad, a configuration of the way in within this (every joint) of an earlier one closes a
+#: loop, which is cut out (the way back does not go round it again)
+WAY_IN_TOLERANCE = 1e-2
+#: the way in keeps at most this many configurations (the oldest, where the arm last
+#: reached its target, is always kept)
+WAY_IN_LENGTH = 2000
+#: stuck ticks in a row at a contact (0.2 s at 50 Hz) before a reference whose target is
+#: reachable backs off the way in: a moving target often frees it sooner
+WEDGED_TICKS = 10
+#: m, a wedged reference backs off only this far or farther from its target's position
+#: (nearer, the pose it holds is worth more than the time a way round would take)
+WEDGED_DISTANCE = 0.05
 
 
 def within_limits(arm: Arm, q: FloatArray) -> FloatArray:
@@ -75,10 +90,40 @@ class StuckResume:
         self._ik = ik
         #: the IK solution a stuck reference is resuming toward (None: not resuming)
         self.toward_q: FloatArray | None = None
+        #: the arm's configurations (7,) rad on the saturated ticks since it last reached
+        #: its target, oldest first, loops cut out (:data:`WAY_IN_TOLERANCE`)
+        self.way_in: list[FloatArray] = []
+        #: backing off along :attr:`way_in` (wedged), until a free way opens
+        self.retreating = False
+        #: stuck ticks in a row at a contact with a reachable target (:data:`WEDGED_TICKS`)
+        self.wedged_ticks = 0
+
+    @property
+    def catching_up(self) -> bool:
+        """Whether the reference is on a free way to a configuration reaching the target
+        (or backing off toward one): the arm goes at its joint velocity limits, the
+        target's speed limit does not apply."""
+        return self.toward_q is not None or self.retreating
 
     def reset(self) -> None:
         """Not resuming (the target was reached, or tracking starts again)."""
         self.toward_q = None
+        self.way_in = []
+        self.retreating = False
+        self.wedged_ticks = 0
+
+    def _record(self, q: FloatArray) -> None:
+        """Add ``q`` (7,) rad to the way in, cutting out the loop it closes (if any)."""
+        way = self.way_in
+        if way:
+            gaps = np.max(np.abs(np.array(way) - q), axis=1)
+            near = np.flatnonzero(gaps <= WAY_IN_TOLERANCE)
+            if near.size:  # back where it was: the way since then is a loop
+                del way[int(near[0]) + 1 :]
+                return
+        way.append(np.array(q, dtype=float))
+        if len(way) > WAY_IN_LENGTH:
+            del way[1]
 
     def _clip(self, q: FloatArray) -> FloatArray:
         return within_limits(self.arm, q)
@@ -115,10 +160,20 @@ class StuckResume:
           pairs (:meth:`_translation`). It is taken if it is nearer the target than
           ``q_local`` (pose error), or else nearer in position (off a contact, the
           orientation comes after).
+        * Wedged: at a contact (``close`` pairs), :data:`WEDGED_DISTANCE` or more from
+          the target's position, a collision-free solution exists but its way is blocked
+          and no move gets nearer by
+          :attr:`SaturationConfig.resume_progress`, :data:`WEDGED_TICKS` ticks in a row:
+          the arm backs off along the way it came in by (:meth:`_retreat`), on the next
+          ticks too, until a free way to a solution opens or it is back where it last
+          reached its target.
         """
+        self._record(start)
+        e_start = self._error(start, goal)
         e_local = self._error(q_local, goal)
-        resuming = self.toward_q is not None
-        if not resuming and e_local <= self._error(start, goal) - self.config.resume_progress:
+        progress = self.config.resume_progress
+        resuming = self.catching_up
+        if not resuming and e_local <= e_start - progress:
             return None
         candidates: list[tuple[float, FloatArray, bool]] = []
         solved = self._solve(goal, start, others, self.toward_q)
@@ -129,29 +184,80 @@ class StuckResume:
                 q, constrained = way
                 if solved[1]:  # a free way to the target: taken, and kept to
                     self.toward_q = solved[0]
+                    self.retreating = False
                     return q, constrained, self._reaches(q, goal)
                 candidates.append((self._error(q, goal), q, constrained))
-        # the position first, the orientation held, a short way (RESUME_REACH) toward it
-        current = self.arm.forward_kinematics(None, start)
-        held = current.copy()
-        offset = goal[:3, 3] - current[:3, 3]
-        norm = float(np.linalg.norm(offset))
-        held[:3, 3] += offset * min(1.0, RESUME_REACH / norm) if norm > 0.0 else 0.0
-        way = self._toward(self._solve(held, start, others, None), start, others, budget)
-        if way is not None:
-            q, constrained = way
-            candidates.append((self._error(q, goal), q, constrained))
-        q, hit = self._translation(goal, start, close, others, budget)
-        candidates.append((self._error(q, goal), q, hit))
-        error, q, hit = min(candidates, key=lambda c: c[0])
+        if solved is None or not self.retreating:
+            # the position first, the orientation held, a short way (RESUME_REACH) toward it
+            current = self.arm.forward_kinematics(None, start)
+            held = current.copy()
+            offset = goal[:3, 3] - current[:3, 3]
+            norm = float(np.linalg.norm(offset))
+            held[:3, 3] += offset * min(1.0, RESUME_REACH / norm) if norm > 0.0 else 0.0
+            way = self._toward(self._solve(held, start, others, None), start, others, budget)
+            if way is not None:
+                q, constrained = way
+                candidates.append((self._error(q, goal), q, constrained))
+            q, hit = self._translation(goal, start, close, others, budget)
+            candidates.append((self._error(q, goal), q, hit))
+        best = min(candidates, key=lambda c: c[0], default=None)
+        wedged = (
+            solved is not None
+            and bool(close)
+            and (best is None or best[0] > e_start - progress)
+            and self._position_error(start, goal) >= WEDGED_DISTANCE
+        )
+        self.wedged_ticks = self.wedged_ticks + 1 if wedged else 0
+        if solved is not None and (self.retreating or self.wedged_ticks >= WEDGED_TICKS):
+            # reachable, but not from here: back off the way it came in by
+            back = self._retreat(start, others, budget)
+            self.retreating = back is not None
+            if back is not None:
+                return back, True, False
+        self.retreating = False
+        if best is None:
+            return None
+        error, q, hit = best
         if error < e_local:
             return q, hit, False
         # none nearer in pose: the one nearest in position, if it is (off a contact, the
         # orientation comes after)
-        distance = self._position_error(q_local, goal) - self.config.resume_progress
+        distance = self._position_error(q_local, goal) - progress
         ways = [(self._position_error(c[1], goal), c[1], c[2]) for c in candidates]
         error, q, hit = min(ways, key=lambda c: c[0])
         return (q, hit, False) if error < distance else None
+
+    def _retreat(
+        self,
+        start: FloatArray,
+        others: Mapping[str, FloatArray] | None,
+        budget: FloatArray | None,
+    ) -> FloatArray | None:
+        """``start`` (7,) rad moved back along :attr:`way_in` (the configurations it went
+        through, free when it was there), each joint at most ``budget`` (7,) rad (None:
+        the velocity limits over :attr:`SaturationConfig.ik_period`), cut where the
+        straight way there stops being free; the configurations passed are dropped.
+        None: no way back (at its start, or blocked)."""
+        limit = self.arm.velocity_limit * self.config.ik_period if budget is None else budget
+        way = self.way_in
+        q = np.array(start, dtype=float)
+        left = 1.0  # of the budget
+        k = len(way) - 1
+        while k >= 0 and left > 0.0:
+            delta = way[k] - q
+            need = float(np.max(np.abs(delta) / limit))
+            if need <= left:
+                q, left, k = way[k].copy(), left - need, k - 1
+            else:
+                q, left = q + delta * (left / need), 0.0
+        if float(np.max(np.abs(q - start))) <= 1e-9:
+            return None
+        if self.distance is not None:
+            q, cut = self._straight(start, q, others)
+            if cut:  # short of the configurations it aimed at: they stay on the way
+                return None if float(np.max(np.abs(q - start))) <= 1e-9 else q
+        del way[max(k, 0) + 1 :]
+        return q
 
     def _toward(
         self,
@@ -234,27 +340,34 @@ class StuckResume:
     ) -> tuple[FloatArray, bool] | None:
         """``(q, free)``: a collision-free configuration (7,) reaching ``goal`` (4, 4)
         (:func:`~hal.diff_ik.solve_ik`), one the straight segment from ``start`` reaches
-        freely if any (``free``: :meth:`CollisionDistance.segment_free`); found from
-        ``resumed`` (the configuration being resumed toward), from ``start``, and from
-        halfway between ``start`` and the middle of the joint ranges (the differential IK
-        hardly moves a joint off its limit: from a straight elbow it stays in the
-        stretched arm's local minimum); None if none of them reaches it."""
+        freely if any (``free``: :meth:`CollisionDistance.segment_free`), the nearest of
+        those at the velocity limits (the target moves: the solution resumed toward may
+        not stay the nearest); found from ``resumed`` (the configuration being resumed
+        toward), from ``start``, from where the arm last reached its target (the start of
+        :attr:`way_in`: the operator often comes back), and from halfway between ``start``
+        and the middle of the joint ranges (the differential IK hardly moves a joint off
+        its limit: from a straight elbow it stays in the stretched arm's local minimum);
+        None if none of them reaches it."""
         arm = self.arm
-        seeds = [start] if resumed is None else [resumed, start]
-        seeds.append(0.5 * start + 0.25 * (arm.lower + arm.upper))
+        seeds = [] if resumed is None else [resumed]
+        seeds += [start, *self.way_in[:1], 0.5 * start + 0.25 * (arm.lower + arm.upper)]
         blocked = None
+        best: tuple[float, FloatArray] | None = None
         for seed in seeds:
             q, _ = solve_ik(arm, goal, seed, iterations=self.config.resume_iterations)
             if not self._reaches(q, goal):
                 continue
-            if self.distance is None:
-                return q, True
-            if self.distance.in_collision(arm.name, q, others):
-                continue
-            if self.distance.segment_free(arm.name, start, q, others):
-                return q, True
-            if blocked is None:
-                blocked = q
+            if self.distance is not None:
+                if self.distance.in_collision(arm.name, q, others):
+                    continue
+                if not self.distance.segment_free(arm.name, start, q, others):
+                    blocked = q if blocked is None else blocked
+                    continue
+            time = float(np.max(np.abs(q - start) / arm.velocity_limit))
+            if best is None or time < best[0]:
+                best = (time, q)
+        if best is not None:
+            return best[1], True
         return None if blocked is None else (blocked, False)
 
     def _reaches(self, q: FloatArray, goal: FloatArray) -> bool:

@@ -151,15 +151,32 @@ def _tracking_error(res: TeachResult) -> np.ndarray:
     return np.linalg.norm(d.position - d.target[:, :3], axis=1)
 
 
-def _out_of_reach() -> tuple[TeachResult, Watch, np.ndarray]:
+#: s, the scripted operators of the resumption tests: out (0.5-2 s), held (1 s), back to
+#: the arm's start pose (by 4.5 s; the rate-limited target by 4.8 s), held to the end. The
+#: arm needs more than a second to get back: when the target is reachable again (a
+#: collision-free IK solution: 3.5 s from the table, 4.1 s from the stretched arm), every
+#: configuration reaching the start pose is still 1.2 s (from the table) or 1.4 s (the
+#: stretched elbow 2 rad from bent) away at the joint velocity limits. Tracking from 4.5 s
+#: on (the last second of a 5.5 s recording) is beyond the robot; it tracks from 6.0 s and
+#: 5.6 s (the tests ask for the last second, from 6.5 s).
+RESUMPTION = 7.5
+
+
+def _out_of_reach(duration: float = 5.5) -> tuple[TeachResult, Watch, np.ndarray]:
     start = robot().arm("right").forward_kinematics()[:3, 3]
     far = start + np.array([1.2, -0.4, 0.25])  # 1.3 m out: beyond the arm
     res, watch = run(
-        cartesian_session(between(0.5, 2.0, start, far), 5.5),
+        cartesian_session(between(0.5, 2.0, start, far), duration),
         "cartesian",
         CartesianConfig(workspace=BIG),
     )
     return res, watch, start
+
+
+def _within_velocity_limits(res: TeachResult) -> bool:
+    """Whether every joint of the right arm moved within its velocity limit every tick."""
+    limit = robot().arm("right").velocity_limit * CartesianConfig().period
+    return bool(np.all(np.abs(np.diff(res.demonstration.q, axis=0)) <= limit + 1e-9))
 
 
 def test_a_target_out_of_reach_saturates_at_the_boundary() -> None:
@@ -181,35 +198,27 @@ def test_a_target_out_of_reach_saturates_at_the_boundary() -> None:
     assert report is not None and report.arm("right").saturated_reach_s > 0.8
 
 
-@pytest.mark.xfail(
-    reason="known gap (issue 13): on the way back the stuck reference resumes (the IK "
-    "solved again) and reaches the returning target, but near the stretched arm's "
-    "singularity it loses it again: the re-solved joint-space way, capped at 0.95 of the "
-    "target's own speed limit, is slower than the target (0.45 m off at the end)",
-    strict=True,
-)
 def test_a_target_out_of_reach_is_tracked_again_once_reachable() -> None:
-    res, _, _ = _out_of_reach()
+    """Back within reach, the stretched arm (in the singularity's local minimum, its
+    orientation off) catches up at its joint velocity limits (the re-solved IK), not at
+    the target's speed limit, which would never close the gap."""
+    res, watch, _ = _out_of_reach(RESUMPTION)
     d = res.demonstration
     assert d.desired is not None
     assert set(_kinds(res)[-50:]) == {"none"}
     assert np.linalg.norm(d.position[-1] - d.desired[-1, :3]) < 0.01
+    assert _within_velocity_limits(res)
+    assert not watch.refusals and not watch.collided
 
 
-RESUME_GAP = (
-    "known gap (issue 13): after resting on the table the arm can end wedged, several "
-    "links at contact and a wrist joint at its limit: neither the re-solved IK (its "
-    "straight way blocked), nor the orientation-held lift, nor the slide finds a free "
-    "first step (a local trap a planner would have to leave)"
-)
-
-
-@pytest.mark.xfail(reason=RESUME_GAP, strict=True)
 def test_a_target_into_the_table_stops_at_the_last_safe_pose_and_resumes() -> None:
+    """Resting on the table the arm ends wedged (links at contact, a joint at its limit,
+    the straight way to the returning target blocked): it backs off the way it came in
+    by until a free way opens, then catches up."""
     start = robot().arm("right").forward_kinematics()[:3, 3]
     below = np.array([start[0], start[1], TABLE_TOP - 0.25])
     res, watch = run(
-        cartesian_session(between(0.5, 2.0, start, below), 5.5),
+        cartesian_session(between(0.5, 2.0, start, below), RESUMPTION),
         "cartesian",
         CartesianConfig(workspace=BIG),
     )
@@ -223,6 +232,7 @@ def test_a_target_into_the_table_stops_at_the_last_safe_pose_and_resumes() -> No
     assert np.mean(_tracking_error(res)[blocked] < 0.01) > 0.9  # at its saturated target
     assert set(kinds[-50:]) == {"none"}
     assert np.linalg.norm(d.position[-1] - d.desired[-1, :3]) < 0.01
+    assert _within_velocity_limits(res)
 
 
 def test_a_target_across_the_other_arm_stops_short_of_it_and_resumes() -> None:
@@ -255,8 +265,7 @@ def test_joint_mapping_into_the_table_stops_at_the_last_safe_configuration_and_r
 
 @pytest.mark.parametrize("mode", ["cartesian", "joint_mapping"])
 def test_a_first_pose_in_a_collision_aligns_to_a_safe_configuration(mode: str) -> None:
-    """The alignment stops at the table, never in collision (the resumption after it
-    is the known gap above)."""
+    """The alignment stops at the table, never in collision."""
     if mode == "cartesian":
         start = robot().arm("right").forward_kinematics()[:3, 3]
         below = np.array([start[0], start[1], TABLE_TOP - 0.25])
