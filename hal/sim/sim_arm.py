@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Mapping, Sequence, Set
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, TypeGuard
 
 import numpy as np
 import pinocchio as pin
@@ -25,6 +25,19 @@ if TYPE_CHECKING:
     from hal.sim.sim_robot import SimRobot
 
 _LWA = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
+
+
+def _plain_vector(values: object) -> TypeGuard[FloatArray]:
+    """Whether ``values`` is a plain (7,) float64 numpy array of finite numbers, the
+    control loop's commands and queries, which need no further validation (checked in
+    about 1 us: a sum is finite iff every term is, unless finite terms overflow; then
+    the caller's full validation decides)."""
+    return (
+        type(values) is np.ndarray
+        and values.shape == (7,)
+        and values.dtype == np.float64
+        and math.isfinite(sum(values.tolist()))
+    )
 
 
 class SimArm(Arm):
@@ -165,13 +178,7 @@ class SimArm(Arm):
             err = self._mode_error(ControlMode.VELOCITY)
             self.reject(err)
             raise err
-        if (
-            type(dq) is np.ndarray
-            and dq.shape == (7,)
-            and dq.dtype == np.float64
-            and math.isfinite(sum(dq.tolist()))
-        ):  # the control loop's case, checked in 1 us (a sum is finite iff every term is,
-            # unless finite terms overflow: then the full check below decides)
+        if _plain_vector(dq):  # the control loop's case
             command = dq.copy()
         else:
             try:
@@ -212,11 +219,15 @@ class SimArm(Arm):
 
     # -- kinematics --------------------------------------------------------------------
     def _full_q(self, q: ArrayLike | None) -> FloatArray | None:
+        """The robot's configuration (nq,) with this arm's joints at ``q`` (a new array),
+        or None for ``q`` None (the robot's own configuration)."""
         if q is None:
             return None
-        vec = self.as_joint_vector(q, "joint positions", self.q)  # type: ignore[arg-type]
         full = np.array(self._robot.q)
-        full[self.idx_q] = vec
+        if _plain_vector(q):  # the control loop's case: the validated copy has these bits
+            full[self.sl] = q
+        else:
+            full[self.sl] = self.as_joint_vector(q, "joint positions", self.q)  # type: ignore[arg-type]
         return full
 
     def forward_kinematics(
