@@ -107,6 +107,11 @@ class SimRobot(Robot):
         self.events = EventBus()
         #: counts changes of any gripper (its snapshot is taken again when it moves on)
         self.gripper_changes = 0
+        # the gripper changes the fingers' joints and the still grippers were last seen at
+        self._fingers_at = -1
+        self._grippers_still_at = -1
+        self._still_arms: set[str] = set()
+        self._arm_snapshots: dict[str, ArmSnapshot] = {}
         self._step_events: list[Event] = []
         self.events.subscribe(self._step_events.append)
         self.q = pin.neutral(self.model)
@@ -279,18 +284,23 @@ class SimRobot(Robot):
     # -- kinematics --------------------------------------------------------------------
     def _update_kinematics(self) -> None:
         q = self.q
-        for gripper, fingers in self._fingers:
-            width = gripper.width / gripper.max_width
-            for i, upper in fingers:
-                q[i] = width * upper
+        if self._fingers_at != self.gripper_changes:  # else they are where they were
+            self._fingers_at = self.gripper_changes
+            for gripper, fingers in self._fingers:
+                width = gripper.width / gripper.max_width
+                for i, upper in fingers:
+                    q[i] = width * upper
         model, data = self.model, self.data
         pin.forwardKinematics(model, data, q)
         poses, keys = self._gripper_poses, self._gripper_keys
+        still = self._still_arms  # the arms whose joints did not move
+        still.clear()
         for side, fid, sl in self._gripper_frames:
             # a gripper frame moves with its arm's joints only: an arm that did not move
             # keeps its pose array (so whoever caches on it, the world too, reuses work)
             key = q[sl].tobytes()
             if keys.get(side) == key:
+                still.add(side)
                 continue
             pose = pin.updateFramePlacement(model, data, fid).homogeneous
             pose.flags.writeable = False
@@ -395,8 +405,15 @@ class SimRobot(Robot):
         q.flags.writeable = False
         poses = self._gripper_poses
         arms = {}
+        last = self._arm_snapshots
         for side, arm in self._arms.items():
-            arms[side] = ArmSnapshot(q[arm.sl], arm.dq, poses[side])
+            snap = last.get(side)
+            pose = poses[side]
+            # an arm that did not move keeps its snapshot (its pose array and velocity are
+            # the same read-only arrays; its joints, in the last vector, too)
+            if snap is None or snap.gripper_pose is not pose or snap.dq is not arm.dq:
+                snap = last[side] = ArmSnapshot(q[arm.sl], arm.dq, pose)
+            arms[side] = snap
         # the grippers' mapping is kept while no gripper changed (most steps)
         if self.gripper_changes != self._gripper_snapshot_at:
             self._gripper_snapshot_at = self.gripper_changes
@@ -520,14 +537,20 @@ class SimRobot(Robot):
             q_new = q_old.copy()
         vel = (q_new - q_old) * (1.0 / dt)
         vel.flags.writeable = False
-        for arm in self._arm_list:
-            arm.dq = vel[arm.sl]
         self.q = q_new
         self._time = self._step_count * dt
         self._update_kinematics()
-        for gripper in self._gripper_list:
-            if gripper.is_moving:
-                gripper.step(dt)
+        still = self._still_arms
+        for side, arm in self._arms.items():  # (an arm that did not move: exactly 0)
+            arm.dq = _ZEROS7 if side in still else vel[arm.sl]
+        if self._grippers_still_at != self.gripper_changes:  # one may be moving
+            moving = False
+            for gripper in self._gripper_list:
+                if gripper.is_moving:
+                    gripper.step(dt)
+                    moving = True
+            if not moving:  # none moves until one is changed
+                self._grippers_still_at = self.gripper_changes
         world.update(dt, self._gripper_poses)
         if world.version != self._world_version:
             self._sync_collision_objects()
