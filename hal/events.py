@@ -68,22 +68,26 @@ class Signal(Generic[T]):
     events, state transitions, control ticks)."""
 
     def __init__(self) -> None:
-        self._subscribers: list[Callable[[T], None]] = []
+        # a tuple, replaced on a change: an emit in progress goes on with the subscribers
+        # it started with, and needs no copy of them (it runs every tick)
+        self._subscribers: tuple[Callable[[T], None], ...] = ()
 
     def subscribe(self, callback: Callable[[T], None]) -> Callable[[], None]:
         """Call ``callback(value)`` for every emitted value; returns a function that
         unsubscribes."""
-        self._subscribers.append(callback)
+        self._subscribers = (*self._subscribers, callback)
 
         def unsubscribe() -> None:
-            if callback in self._subscribers:
-                self._subscribers.remove(callback)
+            subscribers = list(self._subscribers)
+            if callback in subscribers:
+                subscribers.remove(callback)
+                self._subscribers = tuple(subscribers)
 
         return unsubscribe
 
     def emit(self, value: T) -> None:
         """Deliver ``value`` to every subscriber, in subscription order."""
-        for callback in list(self._subscribers):
+        for callback in self._subscribers:
             callback(value)
 
 
