@@ -441,10 +441,10 @@ class SimRobot(Robot):
 
     # -- simulation-only helpers -------------------------------------------------------
     def collision_distance(self) -> CollisionDistance | None:
-        """:class:`~hal.collision_distance.CheckerDistance` on this robot's collision
+        """:class:`~hal.checker_distance.CheckerDistance` on this robot's collision
         checker (None: built with ``check_collisions`` off); one per robot."""
         if self._distance is None and self.collisions is not None:
-            from hal.collision_distance import collision_distance
+            from hal.checker_distance import collision_distance
 
             self._distance = collision_distance(self)
         return self._distance

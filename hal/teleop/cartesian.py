@@ -41,7 +41,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from hal.arm import Arm
-from hal.collision_distance import collision_distance
+from hal.checker_distance import collision_distance
 from hal.diff_ik import DifferentialIK
 from hal.exceptions import HalError, UnknownNameError
 from hal.mocap_source import MocapFrame

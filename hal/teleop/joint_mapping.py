@@ -32,7 +32,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from hal.collision_distance import collision_distance
+from hal.checker_distance import collision_distance
 from hal.mocap_source import MocapFrame
 from hal.pose import conjugate_s, multiply_s, quat_to_matrix, relative_pose_s
 from hal.robot import Robot

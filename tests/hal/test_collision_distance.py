@@ -1,6 +1,7 @@
-"""The collision distance itself (hal/collision_distance.py): the bisection of the safe
-fractions, the projection of a step onto the close pairs' constraints, and the queries on a
-real robot's checker (distances and their gradients, safe fractions, constrained steps)."""
+"""The collision distance itself (hal/collision_distance.py, hal/checker_distance.py): the
+bisection of the safe fractions, the projection of a step onto the close pairs'
+constraints, and the queries on a real robot's checker (distances and their gradients,
+safe fractions, constrained steps)."""
 
 from __future__ import annotations
 
@@ -8,15 +9,14 @@ import numpy as np
 import pinocchio as pin
 import pytest
 
+from hal.checker_distance import CheckerDistance, collision_distance
 from hal.collision_broad_phase import BroadPhase
 from hal.collision_distance import (
     BISECTIONS,
     CONTACT_EPSILON,
     INFLUENCE_DISTANCE,
     SAFETY_DISTANCE,
-    CheckerDistance,
     Proximity,
-    collision_distance,
     largest_free_fraction,
     project_step,
 )
