@@ -48,7 +48,10 @@ def extract(rev: str, into: Path) -> None:
             f"{detail.decode(errors='replace').strip() or err}"
         ) from err
     with tarfile.open(fileobj=io.BytesIO(data)) as tar:
-        tar.extractall(into, filter="data")
+        if hasattr(tarfile, "data_filter"):  # Python 3.10.12+ / 3.11.4+
+            tar.extractall(into, filter="data")
+        else:  # (our own repository's archive)
+            tar.extractall(into)
 
 
 def measure(tree: Path, runs: int) -> dict[str, float]:
