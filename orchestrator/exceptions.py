@@ -5,14 +5,35 @@ from __future__ import annotations
 from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
+from signal import Signals
 
 from hal.exceptions import FrameworkError, did_you_mean
 
-__all__ = ["OrchestratorError", "Problem", "TaskFileError", "TaskRuntimeError", "did_you_mean"]
+__all__ = [
+    "OrchestratorError",
+    "Problem",
+    "Stopped",
+    "TaskFileError",
+    "TaskRuntimeError",
+    "did_you_mean",
+]
 
 
 class OrchestratorError(FrameworkError):
     """Root of the orchestrator's errors."""
+
+
+class Stopped(KeyboardInterrupt):
+    """A stop signal (SIGTERM, SIGHUP, a sweep's SIGINT) raised as a KeyboardInterrupt, so
+    whatever stops on Ctrl-C stops on it too; the command exits with ``128 + signum``.
+
+    Attributes:
+        signum: the signal's number (``signal.SIGTERM``).
+    """
+
+    def __init__(self, signum: int) -> None:
+        super().__init__(Signals(signum).name)
+        self.signum = signum
 
 
 @dataclass(frozen=True)

@@ -108,6 +108,7 @@ def learn_skill(
     from skills import SkillError
     from skills.model_cache import fetch_model, train_skill
     from skills.model_file import model_files
+    from skills.rollout import RolloutMixin
 
     spec = loaded.task.skills[name]
     files = demo_files(loaded, name)
@@ -119,7 +120,7 @@ def learn_skill(
     except SkillError as err:
         raise loaded.error(("skills", name), f"cannot train the skill: {err}") from err
     skill = cached.skill
-    default_time = getattr(skill, "execution_time_", None)
+    default_time = skill.execution_time_ if isinstance(skill, RolloutMixin) else None
     figure = figure_path(cached.stem)
     if _has_gmr_figure(skill) and (cached.trained or not figure.is_file()):
         if not cached.trained:  # loaded: the figure needs the training rows, retrained here
@@ -146,15 +147,20 @@ def learn_skill(
 def n_components(skill: Any) -> tuple[int, ...]:
     """The components of each mixture a trained GMR skill holds (``()`` for another kind
     of skill): one for the joint GMR, one a dimension for the per-dimension one."""
-    model = getattr(skill, "model_", None)
-    gmms = [m.gmm for m in getattr(model, "models", [model]) if hasattr(m, "gmm")]
-    return tuple(int(g.n_components) for g in gmms)
+    from skills.gmr import GMR, PerComponentGMR
+    from skills.rollout import RolloutMixin
+
+    model = skill.model_ if isinstance(skill, RolloutMixin) else None
+    if isinstance(model, PerComponentGMR):
+        return tuple(int(m.gmm.n_components) for m in model.models)
+    return (int(model.gmm.n_components),) if isinstance(model, GMR) else ()
 
 
 def _has_gmr_figure(skill: Any) -> bool:
     from skills.gmr import GMR
+    from skills.rollout import RolloutMixin
 
-    return isinstance(getattr(skill, "model_", None), GMR)
+    return isinstance(skill, RolloutMixin) and isinstance(skill.model_, GMR)
 
 
 def _write_figure(skill: Any, path: Path | None) -> None:

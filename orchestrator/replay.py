@@ -182,7 +182,7 @@ def logged_runners(run: LoggedRun) -> dict[str, SkillRunner]:
         try:
             cls = skill_class(model["type"])
             arrays = {k: np.asarray(v, dtype=np.float64) for k, v in model["arrays"].items()}
-            skill = cls.from_arrays(dict(model["params"]), arrays)  # type: ignore[attr-defined]
+            skill = cls.from_arrays(dict(model["params"]), arrays)
             stored = model.get("contract")
             contract = SkillContract.from_dict(stored) if stored is not None else None
         except (SkillError, KeyError, TypeError, ValueError) as err:

@@ -127,7 +127,7 @@ def train_runners(loaded: LoadedTask) -> dict[str, SkillRunner]:
             skill is not a pose skill (the control loop steps pose7 skills): before the
             robot moves, not in the middle of a motion.
     """
-    from skills import SkillError
+    from skills import Skill, SkillError
     from skills.model_cache import fetch_model
 
     runners = {}
@@ -140,7 +140,7 @@ def train_runners(loaded: LoadedTask) -> dict[str, SkillRunner]:
             skill = cached.skill
         except SkillError as err:
             raise loaded.error(("skills", name), f"cannot train the skill: {err}") from err
-        if getattr(skill, "is_pose", False) is not True:
+        if not (isinstance(skill, Skill) and skill.is_pose):
             raise loaded.error(
                 ("skills", name),
                 f"the trained {spec.type!r} skill is not a pose skill (pose7 "

@@ -24,6 +24,7 @@ from hal.registry import Registry, RegistryError
 from skills.exceptions import SkillError
 from skills.model_cache import get_or_train, train_skill
 from skills.model_file import load_skill, save_skill
+from skills.skill import Skill
 
 __all__ = [
     "SKILLS",
@@ -37,10 +38,10 @@ __all__ = [
     "skill_types",
     "train_skill",
 ]
-S = TypeVar("S", bound=type)
+S = TypeVar("S", bound=type[Skill])
 #: skill types by name: the framework's and those of installed packages' entry points
 #: (group ``baxter_pbd.skills``, :mod:`hal.registry`)
-SKILLS: Registry[type] = Registry("skill type", builtins=("skills.gmr_dmp",))
+SKILLS: Registry[type[Skill]] = Registry("skill type", builtins=("skills.gmr_dmp",))
 
 
 def register_skill(name: str) -> Callable[[S], S]:
@@ -61,12 +62,23 @@ def skill_types() -> list[str]:
     return SKILLS.names()
 
 
-def skill_class(skill_type: str) -> type:
-    """The class registered as ``skill_type``."""
+def skill_class(skill_type: str) -> type[Skill]:
+    """The class registered as ``skill_type``.
+
+    Raises:
+        SkillError: no such skill type (the message lists the registered ones), or what an
+            installed package registered under that name is not a :class:`skills.Skill`.
+    """
     try:
-        return SKILLS.get(skill_type)
+        cls = SKILLS.get(skill_type)
     except UnknownNameError as err:
         raise SkillError(str(err)) from None
+    if not (isinstance(cls, type) and issubclass(cls, Skill)):
+        raise SkillError(
+            f"skill type {skill_type!r} is {cls!r}, not a class deriving from skills.Skill "
+            "(the interface every skill implements)"
+        )
+    return cls
 
 
 def allowed_params(skill_type: str) -> list[str]:

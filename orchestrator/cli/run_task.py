@@ -40,7 +40,7 @@ from hal.cli_output import (
     reader_may_leave,
     seed_value,
 )
-from orchestrator.exceptions import TaskFileError
+from orchestrator.exceptions import Stopped, TaskFileError
 
 EXIT_SUCCESS, EXIT_FAILURE, EXIT_INVALID = 0, 1, 2
 #: 128 + the signal's number, as a shell reports a process the signal ended
@@ -186,7 +186,7 @@ def main(argv: list[str] | None = None) -> int:
             return _main(raw)
         except KeyboardInterrupt as stop:  # before or after the loop (the loop's is an outcome)
             # a stop that names its signal (the sweep's SIGTERM) exits with that signal's status
-            signum = getattr(stop, "signum", signal.SIGINT)
+            signum = stop.signum if isinstance(stop, Stopped) else signal.SIGINT
             print(f"{PROG}: interrupted by {signal.Signals(signum).name}", file=sys.stderr)
             return 128 + int(signum)
         finally:
@@ -194,21 +194,14 @@ def main(argv: list[str] | None = None) -> int:
                 signal.signal(sig, handler)
 
 
-class Stopped(KeyboardInterrupt):
-    """SIGTERM or SIGHUP outside the control loop (while training, say): the command
-    stops as on Ctrl-C, with that signal's exit status (143, 129) and one line."""
-
-    def __init__(self, signum: int) -> None:
-        super().__init__(signal.Signals(signum).name)
-        self.signum = signum
-
-
 def _raise_stopped(signum: int, frame: object) -> None:
     raise Stopped(signum)
 
 
 def _stop_on_signals() -> dict[int, Any]:
-    """SIGTERM and SIGHUP raise :class:`Stopped` (the control loop installs its own
+    """SIGTERM and SIGHUP outside the control loop (while training, say) raise
+    :class:`~orchestrator.exceptions.Stopped`: the command stops as on Ctrl-C, with that
+    signal's exit status (143, 129) and one line (the control loop installs its own
     handlers while it runs: there they end the run with an outcome)."""
     previous: dict[int, Any] = {}
     for sig in (signal.SIGTERM, signal.SIGHUP):

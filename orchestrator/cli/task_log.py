@@ -295,7 +295,7 @@ def _main(argv: list[str]) -> int:
     if args.command is None:
         parser.print_help()
         return EXIT_INVALID
-    if hasattr(args, "output"):
+    if args.command in ("export", "plot", "recover"):  # the commands with -o
         refusal = _output_refusal(args)
         if refusal:
             print(f"{PROG}: {refusal}", file=sys.stderr)

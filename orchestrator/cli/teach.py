@@ -82,7 +82,7 @@ def build_parser() -> OneLineParser:
 
 
 def _problem(args: argparse.Namespace) -> str | None:
-    session, calibration, out = (getattr(args, k) for k in ("session", "calibration", "out"))
+    session, calibration, out = args.session, args.calibration, args.out
     if args.from_log is not None:
         if session is not None or args.n != 1:
             return "--from-log teaches one correction, with the simulated operator"

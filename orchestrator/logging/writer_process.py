@@ -338,7 +338,7 @@ def writer_main(
     stream: IO[bytes],
     done_fd: int = -1,
     max_bytes: int = 2**31,
-    path: Path | None = None,
+    path: Path | str = "the log",
 ) -> None:
     """The writer process: batches from ``conn`` until the close item or the pipe's end
     (then it keeps what it has, without the summary, as a killed writer would: ``task-log
@@ -359,7 +359,6 @@ def writer_main(
         other.close()
     gc.freeze()  # the inherited objects are never scanned (nor copied for the scan)
     _keep_off_the_control_core()
-    where = path if path is not None else getattr(stream, "name", "the log")
 
     def report(kind: bytes, text: str = "") -> None:
         if done_fd >= 0:
@@ -392,12 +391,12 @@ def writer_main(
                 return
             if not full and out.writer.size >= max_bytes:
                 full = True
-                report(_FULL, full_message(where, max_bytes))
+                report(_FULL, full_message(path, max_bytes))
     except (OSError, OrchestratorError) as err:  # a full disk, a live view that is gone
-        report(_FAILED, write_error(where, err))
+        report(_FAILED, write_error(path, err))
     except Exception as err:  # a bug: its traceback, then the same line
-        log.error("the log writer of %s failed", where, exc_info=True)
-        report(_FAILED, write_error(where, err))
+        log.error("the log writer of %s failed", path, exc_info=True)
+        report(_FAILED, write_error(path, err))
     if out is not None:
         out.fail()
     else:

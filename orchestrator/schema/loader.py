@@ -29,6 +29,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
+import numpy as np
 import yaml
 from pydantic import ValidationError
 
@@ -251,7 +252,7 @@ def _plain_value(path: Path, key: str, value: Any) -> Any:
     value (its JSON text at most :data:`MAX_SET_CHARS`)."""
 
     def plain(v: Any) -> Any:
-        if hasattr(v, "tolist"):  # numpy arrays and scalars
+        if isinstance(v, (np.ndarray, np.generic)):
             v = v.tolist()
         if v is None or isinstance(v, (bool, int, float, str)):
             return v

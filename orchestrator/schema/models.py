@@ -448,8 +448,12 @@ class TaskFile(Frozen):
     def _rates_above_control(self) -> list[InitErrorDetails]:
         rate = float(self.robot.rate_hz)
         out: list[InitErrorDetails] = []
-        for name in ("telemetry_hz", "world_hz", "links_hz"):
-            value = getattr(self.logging, name)
+        logging = self.logging
+        for name, value in (
+            ("telemetry_hz", logging.telemetry_hz),
+            ("world_hz", logging.world_hz),
+            ("links_hz", logging.links_hz),
+        ):
             if value > rate:
                 low = "0 <=" if name == "links_hz" else "0 <"
                 out.append(

@@ -88,7 +88,7 @@ class ProcessBackend(Backend):
 
 def _kill_workers(pool: ProcessPoolExecutor) -> None:
     """Kill the pool's processes (a chunk that did not stop when asked)."""
-    for process in list(getattr(pool, "_processes", {}).values()):
+    for process in list((pool._processes or {}).values()):  # None once shut down
         process.kill()
 
 

@@ -1,7 +1,7 @@
 """Stop signals of a sweep: SIGINT (Ctrl-C), SIGTERM and SIGHUP all stop it the same way.
 
 While a :class:`StopSignals` is installed (``with StopSignals() as stop:``, in the main
-thread), the first stop signal raises :class:`SweepStopped` there: a
+thread), the first stop signal raises :class:`Stopped` there: a
 :class:`KeyboardInterrupt`, so whatever stops on Ctrl-C stops on it too (the backends
 cancel their workers and keep the worlds that ended; the runner writes a partial summary).
 Later signals are only remembered: the stop is under way and bounded. Around the writing
@@ -21,24 +21,16 @@ from contextlib import contextmanager
 from types import FrameType, TracebackType
 from typing import Any
 
+from orchestrator.exceptions import Stopped
+
 #: the signals that stop a sweep (those this platform has)
 STOP_SIGNALS: tuple[signal.Signals, ...] = tuple(
-    getattr(signal, name) for name in ("SIGINT", "SIGTERM", "SIGHUP") if hasattr(signal, name)
+    signal.Signals[name]
+    for name in ("SIGINT", "SIGTERM", "SIGHUP")
+    if name in signal.Signals.__members__
 )
 
 _active: StopSignals | None = None
-
-
-class SweepStopped(KeyboardInterrupt):
-    """A stop signal received by the sweep's main thread.
-
-    Attributes:
-        signum: the signal's number (``signal.SIGTERM``).
-    """
-
-    def __init__(self, signum: int) -> None:
-        super().__init__(signal.Signals(signum).name)
-        self.signum = signum
 
 
 def signal_name(signum: int) -> str:
@@ -48,11 +40,11 @@ def signal_name(signum: int) -> str:
 
 def stop_signal(err: BaseException) -> int:
     """The signal behind the KeyboardInterrupt ``err``: the installed handler's first
-    signal (a library may re-raise a :class:`SweepStopped` as a plain KeyboardInterrupt,
+    signal (a library may re-raise a :class:`Stopped` as a plain KeyboardInterrupt,
     as ``ray.wait`` does), else ``err``'s own, else SIGINT."""
     if _active is not None and _active.signum is not None:
         return int(_active.signum)
-    return int(getattr(err, "signum", signal.SIGINT))
+    return int(err.signum) if isinstance(err, Stopped) else int(signal.SIGINT)
 
 
 class StopSignals:
@@ -104,7 +96,7 @@ class StopSignals:
             return
         self.signum = signum
         if self._raising:
-            raise SweepStopped(signum)
+            raise Stopped(signum)
 
     @contextmanager
     def held(self) -> Iterator[None]:

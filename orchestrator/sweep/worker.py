@@ -138,7 +138,7 @@ def init_pool_worker(cancel_event: Any, parent_pid: int | None = None) -> None:
     if parent_pid is not None:
         die_with_parent(parent_pid)
     pin_threads()
-    if hasattr(os, "setpgrp"):
+    if sys.platform != "win32":
         os.setpgrp()  # out of the terminal's foreground group: Ctrl-C reaches the parent
     signal.signal(signal.SIGINT, signal.SIG_IGN)
 

@@ -18,9 +18,10 @@ from typing import Any
 
 import pytest
 
+from orchestrator.exceptions import Stopped
 from orchestrator.sweep.cli import report_lines
 from orchestrator.sweep.process_backend import AHEAD, ProcessBackend
-from orchestrator.sweep.stop_signals import StopSignals, SweepStopped, held, stop_signal
+from orchestrator.sweep.stop_signals import StopSignals, held, stop_signal
 from orchestrator.sweep.summary import summarise
 from orchestrator.sweep.worker import ChunkJob
 
@@ -160,7 +161,7 @@ def test_sigterm_stops_a_ray_sweep_and_its_ray_processes(pour_task: Path, tmp_pa
 def test_the_first_stop_signal_raises_later_ones_and_held_ones_are_only_remembered() -> None:
     before = signal.getsignal(signal.SIGTERM)
     with StopSignals() as stop:
-        with pytest.raises(SweepStopped) as info:
+        with pytest.raises(Stopped) as info:
             os.kill(os.getpid(), signal.SIGTERM)
             for _ in range(POLLS):  # the handler runs between two bytecodes
                 time.sleep(0.01)

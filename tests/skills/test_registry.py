@@ -12,7 +12,7 @@ from hal.demonstration import Demonstration, write_demonstration
 from skills import GMRDMP, SkillError, create_skill, get_or_train, register_skill, skill_types
 from skills.model_cache import slots
 from skills.model_file import model_files
-from skills.registry import load_skill, save_skill
+from skills.registry import SKILLS, load_skill, save_skill
 
 PARAMS = {"n_components": 4, "formulation": "forcing", "smoothing_sigma": 1.0, "random_state": 2}
 
@@ -49,6 +49,23 @@ def test_duplicate_skill_names_are_refused() -> None:
         @register_skill("gmr_dmp")
         class Other:
             pass
+
+
+def test_a_skill_type_that_is_not_a_skill_is_refused_when_used(monkeypatch) -> None:
+    """What an installed package registers under a skill type's name must implement
+    skills.Skill; the registry says so by name instead of failing somewhere later."""
+
+    class NotASkill:
+        def __init__(self, gain: float = 1.0) -> None:
+            self.gain = gain
+
+    monkeypatch.setitem(SKILLS._items, "test_not_a_skill", NotASkill)
+    with pytest.raises(
+        SkillError,
+        match=r"skill type 'test_not_a_skill' is .*NotASkill.*"
+        r"not a class deriving from skills\.Skill",
+    ):
+        create_skill("test_not_a_skill", {"gain": 2.0})
 
 
 def test_unknown_parameters_list_the_allowed_ones() -> None:
