@@ -86,7 +86,12 @@ class BvhMotion:
                 if channel in POSITION_CHANNELS:
                     t_local[:, POSITION_CHANNELS.index(channel)] += v
                 else:
-                    r_local = r_local @ _axis_rotation(channel[0], np.radians(v))
+                    r_local = (
+                        r_local
+                        @ Rotation.from_euler(
+                            channel[0].lower(), v[:, None], degrees=True
+                        ).as_matrix()
+                    )
             if joint.parent < 0:
                 pos[i], rot[i] = t_local, r_local
             else:
@@ -158,20 +163,6 @@ def _check_rate(path: Path, mapping: MocapMapping, rate: float) -> None:
             f"file's rate ({rate:g} Hz); a {mapping.source} recording is not resampled: "
             "remove rate_hz or give the file's rate"
         )
-
-
-def _axis_rotation(axis: str, angle: FloatArray) -> FloatArray:
-    """(T, 3, 3) rotations by ``angle`` (T,) radians about ``axis`` ('X', 'Y' or 'Z')."""
-    c, s = np.cos(angle), np.sin(angle)
-    out = np.zeros((angle.shape[0], 3, 3))
-    i = "XYZ".index(axis)
-    j, k = (i + 1) % 3, (i + 2) % 3
-    out[:, i, i] = 1.0
-    out[:, j, j] = c
-    out[:, k, k] = c
-    out[:, k, j] = s
-    out[:, j, k] = -s
-    return out
 
 
 # -- parsing ----------------------------------------------------------------------------

@@ -8,14 +8,14 @@ seeded generator, along a minimum-jerk path (position) and a slerp with the same
 
 from __future__ import annotations
 
-import math
 from pathlib import Path
 
 import numpy as np
+from scipy.spatial.transform import Rotation, Slerp
 
 from hal.arm import BAXTER_JOINTS
 from hal.demonstration import Demonstration, write_demonstration
-from hal.pose import matrix_to_quat_s
+from hal.pose import align_hemisphere, matrix_to_quat_s
 from orchestrator.goals import FloatArray, axis_rotation
 
 #: nominal poses (m; rotation as gripper axes in the base frame), METHOD §9 geometry.
@@ -24,17 +24,6 @@ RIGHT_START = np.array([0.62, -0.45, 0.12])
 BOTTLE_GRASP = np.array([0.75, -0.40, -0.06])
 GLASS_GOAL = np.array([0.78, -0.02, 0.20])
 SKILLS = ("grasp_bottle", "reach_glass", "pour")
-
-
-def _slerp(qa: FloatArray, qb: FloatArray, s: float) -> FloatArray:
-    dot = float(qa @ qb)
-    if dot < 0.0:
-        qb, dot = -qb, -dot
-    if dot > 0.9995:
-        q = qa + s * (qb - qa)
-        return q / np.linalg.norm(q)
-    theta = math.acos(dot)
-    return (math.sin((1 - s) * theta) * qa + math.sin(s * theta) * qb) / math.sin(theta)
 
 
 def min_jerk_demo(
@@ -58,8 +47,9 @@ def min_jerk_demo(
     pos = p0 + s[:, None] * (p1 - p0)
     if noise_m > 0.0 and rng is not None:
         pos = pos + rng.normal(0.0, noise_m, pos.shape)
-    qa, qb = np.array(matrix_to_quat_s(R0)), np.array(matrix_to_quat_s(R1))
-    ori = np.array([_slerp(qa, qb, float(si)) for si in s])
+    start = matrix_to_quat_s(R0)
+    ends = Rotation.from_matrix(np.stack([R0, R1]))
+    ori = align_hemisphere(Slerp([0.0, 1.0], ends)(s).as_quat(), start)  # xyzw, continuous
     lin = np.vstack([np.zeros(3), np.diff(pos, axis=0) * rate_hz])
     ang = np.zeros((n, 3))
     names = [f"right_{j}" for j in BAXTER_JOINTS]
