@@ -22,6 +22,7 @@ from types import FrameType
 from typing import Any
 
 from hal.exceptions import FrameworkError
+from orchestrator.contracts import check_contracts
 from orchestrator.control_loop import ControlLoop, RunResult
 from orchestrator.exceptions import TaskRuntimeError
 from orchestrator.logging.log_batch import LOG_ERROR, LogWriterError
@@ -156,6 +157,9 @@ def run_task(
 
     Raises:
         LogPathError: the log path cannot be written, or another run writes it.
+        TaskFileError: the checks of ``run-task --validate`` fail on this run's robot (a
+            goal outside the workspace or out of reach, a request past a skill's
+            ``contract.refuse``), before anything moves and before the log is started.
     """
     from orchestrator.logging.mcap_logger import LogLock, McapLogger, check_log_path
 
@@ -170,8 +174,12 @@ def run_task(
         except FrameworkError as err:
             raise TaskRuntimeError(f"cannot impose the logged world: {err}") from err
     robot = build_robot_in(loaded, scene)
-    check_goals(loaded, robot)  # the checks of --validate, on the robot that runs
+    # the checks of --validate, on the robot that runs, before anything moves: the goals
+    # before training (an unreachable goal is refused at once), the contracts with the
+    # trained skills' own (the ones the run judges with)
+    check_goals(loaded, robot)
     runners = dict(runners) if runners is not None else train_runners(loaded)
+    check_contracts(loaded, robot, runners)
     loop = ControlLoop(loaded, robot, runners)
     logger = None
     if path is not None:

@@ -5,7 +5,9 @@ input (one line naming the file and the field, no traceback), 130 interrupted by
 (Ctrl-C), 143 by SIGTERM (the log is finished either way).
 
 ``run-task TASK.yaml --diagram FILE`` writes the state machine (Mermaid) and runs nothing
-(``-`` for stdout); ``--validate`` checks the goals too.
+(``-`` for stdout); ``--validate`` makes every check of a run, the goals and the skills'
+contracts too, on the nominal robot, and moves nothing (a run makes them on its own robot
+before it moves: :func:`orchestrator.contracts.check_contracts`).
 
 ``run-task TASK.yaml --live [PORT]`` also serves the run to Foxglove as it happens (a
 Foxglove WebSocket server on 127.0.0.1:PORT, 8765 by default; paced to the wall clock):
@@ -140,7 +142,9 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--seed", type=seed_value, help="draw the world from the file's ranges")
     add_overrides(p, "states.pour.timeout=5")
     p.add_argument(
-        "--validate", action="store_true", help="check the file and its goals (IK) without moving"
+        "--validate",
+        action="store_true",
+        help="check the file, its goals (IK) and the skills' contracts without moving",
     )
     p.add_argument("--realtime", action="store_true", help="pace to the wall clock")
     p.add_argument(
@@ -249,15 +253,19 @@ def _main(raw: list[str]) -> int:
     from orchestrator.schema.loader import load_task_file
 
     try:
-        # --validate checks the goals on the nominal robot; a run on the robot it runs;
-        # a diagram needs the machine only
-        loaded = load_task_file(args.task, args.overrides, check_world=args.validate)
+        # the names, parameters and files here; the goals and the contracts on one robot:
+        # --validate's the nominal one, a run's the one it runs; a diagram needs the machine
+        loaded = load_task_file(args.task, args.overrides, check_world=False)
+        records = None
+        if args.validate:
+            from orchestrator.contracts import validate_world
+
+            _, records = validate_world(loaded)  # warnings logged
         if args.diagram:
             code = _write_diagram(args, loaded)
-            if code != EXIT_SUCCESS or not args.validate:
+            if code != EXIT_SUCCESS or records is None:
                 return code
-        if args.validate:
-            records = _validate_contracts(loaded)
+        if records is not None:
             if not args.quiet:
                 print(f"{args.task}: valid ({len(loaded.task.states)} states)")
                 for record in records:
@@ -273,24 +281,6 @@ def _main(raw: list[str]) -> int:
         for line in str(err).splitlines():  # one line a problem, each naming file and line
             print(f"{PROG}: {line}", file=sys.stderr)
         return EXIT_INVALID
-
-
-def _validate_contracts(loaded: Any) -> list[Any]:
-    """The contracts of ``--validate``: on the nominal robot, from the demonstration files
-    (:func:`orchestrator.contracts.check_contracts`); warnings logged."""
-    from orchestrator.contracts import INSIDE, check_contracts
-    from orchestrator.exceptions import TaskRuntimeError
-    from orchestrator.world_setup import build_robot, robot_error
-
-    try:
-        robot = build_robot(loaded)
-    except TaskRuntimeError as err:
-        raise robot_error(loaded, err) from err
-    records = check_contracts(loaded, robot)
-    for record in records:
-        if record.verdict != INSIDE:
-            logging.getLogger("orchestrator.contracts").warning("%s", record.message())
-    return records
 
 
 def _argument_problem(args: argparse.Namespace) -> str | None:

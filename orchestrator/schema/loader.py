@@ -23,8 +23,9 @@ them; every message quotes an excerpt of a long value (:mod:`orchestrator.schema
 
 from __future__ import annotations
 
+import copy
 import json
-from collections.abc import Mapping, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -36,8 +37,16 @@ from pydantic import ValidationError
 from hal.yaml_loader import MAX_FILE_BYTES, InputFileError, Yaml12Loader, check_file
 from orchestrator.exceptions import Problem, TaskFileError
 from orchestrator.schema.models import TaskFile
-from orchestrator.schema.problems import dotted, excerpt, pydantic_error, shown
-from orchestrator.schema.validation import check_goals, check_task
+from orchestrator.schema.problems import (
+    MAX_PROBLEMS,
+    _data_loc,
+    bounded,
+    dotted,
+    excerpt,
+    pydantic_error,
+    shown,
+)
+from orchestrator.schema.validation import check_goals, check_task, nominal_robot
 from orchestrator.schema.yaml_reader import MAX_DEPTH, Located, PathKey, read_yaml
 
 # the task file's own reader for --set values: the same tags, duplicate keys, alias and
@@ -315,13 +324,16 @@ def load_task_file(
         overrides: ``KEY=VALUE`` strings (``states.pour.timeout=5``), applied after the
             included files are in place (``scene.objects.bottle.range.position=[0.3, 0.3]``).
         check_world: also build the robot in the nominal scene and check every goal on
-            it (workspace, reachability: :func:`~orchestrator.schema.validation.check_goals`;
-            a run checks its goals on its own robot instead).
+            it (workspace, reachability: :func:`~orchestrator.schema.validation.check_goals`);
+            False where the caller builds the one robot it checks (``--validate`` and a
+            sweep's parent: :func:`orchestrator.contracts.validate_world`; a run: its own).
         check_demos: the skills' demonstration globs must match files (False: the
             skills come from elsewhere, e.g. a log's models replayed).
 
     Raises:
-        TaskFileError: anything wrong, with file and line (every pydantic problem at once).
+        TaskFileError: anything wrong, with file and line: every pydantic problem at
+            once, with the semantic checks' problems when unknown keys are the only
+            pydantic ones; else every semantic problem at once; then the goals'.
     """
     path = Path(path)
     check_input(path, "task file")
@@ -337,23 +349,66 @@ def load_task_file(
             included[name] = other.text
             folders[key] = (path.parent / name).parent
     apply_overrides(located, path, overrides or [])
+    given = overrides or []
+    kept = dict(given) if isinstance(given, Mapping) else [str(o) for o in given]
+
+    def loaded_of(task: TaskFile) -> LoadedTask:
+        return LoadedTask(
+            task, path, located, located.text, included, folders.get("scene"), overrides=kept
+        )
+
     try:
         task = TaskFile.model_validate(located.data)
     except ValidationError as err:
-        raise pydantic_error(path, located, err) from err
-    given = overrides or []
-    kept = dict(given) if isinstance(given, Mapping) else [str(o) for o in given]
-    loaded = LoadedTask(
-        task, path, located, located.text, included, folders.get("scene"), overrides=kept
-    )
+        schema = pydantic_error(path, located, err)
+        if len(schema.problems) >= MAX_PROBLEMS:  # already as many as one error lists
+            raise schema from err
+        later = _without_unknown_keys(located, err, loaded_of, check_demos)
+        raise TaskFileError.of(bounded([*schema.problems, *later])) from err
+    loaded = loaded_of(task)
     check_task(loaded, demos=check_demos)
     if check_world:
-        from orchestrator.exceptions import TaskRuntimeError
-        from orchestrator.world_setup import build_robot, robot_error
-
-        try:
-            robot = build_robot(loaded)
-        except TaskRuntimeError as err:
-            raise robot_error(loaded, err) from err
-        check_goals(loaded, robot)
+        check_goals(loaded, nominal_robot(loaded))
     return loaded
+
+
+def _without_unknown_keys(
+    located: Located,
+    err: ValidationError,
+    loaded_of: Callable[[TaskFile], LoadedTask],
+    check_demos: bool,
+) -> list[Problem]:
+    """The problems of :func:`~orchestrator.schema.validation.check_task` (names, skill and
+    plug-in parameters, files) in the file read without its unknown keys, when unknown
+    keys are all that pydantic refused: a key the schema does not know changes nothing
+    else, so the rest is checked as it would be once the key is removed. Any other
+    schema problem (a wrong or missing value) leaves the file's meaning unknown: [].
+    """
+    errors = err.errors()
+    if not errors or any(e["type"] != "extra_forbidden" for e in errors):
+        return []
+    data = copy.deepcopy(located.data)
+    for e in errors:
+        where = _data_loc(e["loc"], located.data, missing=False)
+        parent = _node_at(data, where[:-1])
+        if where and isinstance(parent, dict):
+            parent.pop(where[-1], None)
+    try:
+        task = TaskFile.model_validate(data)
+    except ValidationError:
+        return []
+    try:
+        check_task(loaded_of(task), demos=check_demos)
+    except TaskFileError as later:
+        return list(later.problems)
+    return []
+
+
+def _node_at(data: Any, where: PathKey) -> Any:
+    """The node at ``where`` in plain data (None: no such node)."""
+    for part in where:
+        try:
+            data = data[part]
+        except (KeyError, IndexError, TypeError):
+            return None
+    return data

@@ -5,10 +5,11 @@ cannot: the names that become file names (the task's, the skills': names, not pa
 state graph, the outcomes, every name (skills, arms, scene objects, robot frames, the names
 inside checks' and monitors' parameters), the skills' types and parameters, the files it
 names. :func:`check_goals` checks the goals on a built robot: each must lie in the
-workspace and be reachable (inverse kinematics). ``run-task --validate`` and a plain
-``run-task`` run the same checks; a run checks its goals on the very robot it then runs
-(one robot per run). Every problem names the file, the line and the field, the bad value
-and the allowed ones.
+workspace and be reachable (inverse kinematics); the skills' contracts are checked on it
+too (:func:`orchestrator.contracts.check_contracts`). ``run-task --validate`` and a plain
+``run-task`` run the same checks, each on one robot: ``--validate`` on the nominal one
+(:func:`nominal_robot`), a run on the very robot it then runs. Every problem names the
+file, the line and the field, the bad value and the allowed ones.
 """
 
 from __future__ import annotations
@@ -407,6 +408,24 @@ def planned_motions(loaded: LoadedTask, robot: Robot) -> list[PlannedMotion]:
             out.append(PlannedMotion(name, arm, motion, where, start, goal))
             predicted[arm] = goal
     return out
+
+
+def nominal_robot(loaded: LoadedTask) -> Robot:
+    """The task's robot built in its nominal scene, the one robot ``--validate`` (and a
+    sweep's parent) checks the goals and the contracts on.
+
+    Raises:
+        TaskFileError: it cannot be built there, at the scene object to blame (an object
+            placed inside another) or at ``robot``
+            (:func:`~orchestrator.world_setup.robot_error`).
+    """
+    from orchestrator.exceptions import TaskRuntimeError
+    from orchestrator.world_setup import build_robot, robot_error
+
+    try:
+        return build_robot(loaded)
+    except TaskRuntimeError as err:
+        raise robot_error(loaded, err) from err
 
 
 def check_goals(loaded: LoadedTask, robot: Robot) -> None:

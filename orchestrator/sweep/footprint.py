@@ -2,9 +2,9 @@
 the objects that vary with the seed, with their ranges.
 
 Built from the task's scene (:mod:`hal.scene`) alone, whatever its objects are: the
-nominal draw gives every free object's pose; the robot, built once in the nominal scene,
-gives where an object held in a gripper starts (its drawn position is that plus the
-gripper's drawn shift). Base frame, m.
+nominal draw gives every free object's pose; the robot in the nominal scene (the sweep's
+one, :func:`orchestrator.contracts.validate_world`'s) gives where an object held in a
+gripper starts (its drawn position is that plus the gripper's drawn shift). Base frame, m.
 """
 
 from __future__ import annotations
@@ -19,6 +19,7 @@ from hal.exceptions import FrameworkError
 from hal.scene import ResolvedScene
 
 if TYPE_CHECKING:
+    from hal.robot import Robot
     from orchestrator.schema.loader import LoadedTask
 
 XY = tuple[float, float]
@@ -145,9 +146,14 @@ def footprint(nominal: ResolvedScene, held_xy: Mapping[str, XY] | None = None) -
     return Footprint(tuple(outlines), tuple(varied))
 
 
-def scene_footprint(loaded: LoadedTask) -> Footprint:
-    """The :class:`Footprint` of a task's scene; builds the robot in the nominal scene
-    once when a held object is drawn (to know where it starts)."""
+def scene_footprint(loaded: LoadedTask, robot: Robot | None = None) -> Footprint:
+    """The :class:`Footprint` of a task's scene.
+
+    Args:
+        robot: the task's robot built in the nominal scene, which says where a drawn
+            held object starts (None: built here, once, when an object held in a gripper
+            is drawn; a robot that cannot be built leaves those objects without a centre).
+    """
     from orchestrator.world_setup import build_robot_in, draw_scene
 
     nominal = draw_scene(loaded, None)
@@ -155,7 +161,7 @@ def scene_footprint(loaded: LoadedTask) -> Footprint:
     drawn_held = [n for n in loaded.task.scene.randomised() if n in nominal.held]
     if drawn_held:
         try:
-            world = build_robot_in(loaded, nominal).world
+            world = (robot if robot is not None else build_robot_in(loaded, nominal)).world
             for name in drawn_held:
                 pose = world.pose(name)
                 held_xy[name] = (float(pose[0, 3]), float(pose[1, 3]))

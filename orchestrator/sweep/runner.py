@@ -1,10 +1,11 @@
 """A sweep from start to end: load, train once, run the worlds, write the summary.
 
-The parent process loads and checks the task file, trains (or loads) every skill into the
-task's models folder once, then copies the learned models to ``OUT/models/``; the workers
-load from that snapshot through a ``models_dir`` override, so no two processes ever
-train into, or read a half-written file from, the same folder. Then the chunks of seeds
-run on the backend; the records are sorted by seed and summarised.
+The parent process loads and checks the task file (``run-task --validate``'s checks, on
+the one robot it builds: the nominal world, whose objects the failure plot draws), trains
+(or loads) every skill into the task's models folder once, then copies the learned models
+to ``OUT/models/``; the workers load from that snapshot through a ``models_dir`` override,
+so no two processes ever train into, or read a half-written file from, the same folder.
+Then the chunks of seeds run on the backend; the records are sorted by seed and summarised.
 
 Output folder: ``summary.json``, ``failures.png``, ``worlds.jsonl`` (one record per
 world, by seed), ``models/`` (the snapshot) and, with ``keep_logs``, ``logs/`` (one MCAP
@@ -151,6 +152,7 @@ def run_sweep(options: SweepOptions, progress: ProgressFn | None = None) -> Swee
         TaskFileError: the task file is invalid (or a skill cannot be trained).
         SweepError: bad options (workers, output folder, Ray not installed).
     """
+    from orchestrator.contracts import validate_world
     from orchestrator.schema.loader import load_task_file
     from orchestrator.sweep.failure_plot import plot_failures
     from orchestrator.sweep.summary import summarise
@@ -165,13 +167,21 @@ def run_sweep(options: SweepOptions, progress: ProgressFn | None = None) -> Swee
         )
     most = max_workers(options)
     if options.workers > most:
-        where = ("on a cluster" if most == MAX_CLUSTER_WORKERS
-                 else f"{WORKERS_PER_CPU} per CPU on this machine")
+        where = (
+            "on a cluster"
+            if most == MAX_CLUSTER_WORKERS
+            else f"{WORKERS_PER_CPU} per CPU on this machine"
+        )
         raise SweepError(f"--workers: expected at most {most} ({where}), got {options.workers}")
     out = options.out_dir
     if out.exists() and not out.is_dir():
         raise SweepError(f"--out: {out} exists and is not a folder")
-    loaded = load_task_file(options.task_path, list(options.overrides))
+    loaded = load_task_file(options.task_path, list(options.overrides), check_world=False)
+    # run-task --validate's checks on the nominal robot, the one robot the parent builds:
+    # the failure plot's footprint is drawn from it too
+    robot, _ = validate_world(loaded)
+    scene = scene_footprint(loaded, robot)
+    del robot  # a simulator's memory, not kept through the worlds
     workers = min(options.workers, len(options.seeds))
     backend = make_backend(options, workers)
     # before anything is written: the sweep's own outputs may lie in the same work tree
@@ -179,7 +189,6 @@ def run_sweep(options: SweepOptions, progress: ProgressFn | None = None) -> Swee
     started = datetime.now(timezone.utc).isoformat(timespec="seconds")
     out.mkdir(parents=True, exist_ok=True)
     snapshot = snapshot_models(loaded, out / "models")
-    scene = scene_footprint(loaded)
     t_setup = time.perf_counter() - t0
     log_dir = None
     if options.keep_logs:
@@ -208,8 +217,14 @@ def run_sweep(options: SweepOptions, progress: ProgressFn | None = None) -> Swee
         if progress is not None:
             progress(len(records), len(options.seeds), sum(r.success for r in records))
 
-    log.info("sweep %s: %d worlds in %d chunks on %d %s workers", loaded.task.name,
-             len(options.seeds), len(parts), workers, backend.name)
+    log.info(
+        "sweep %s: %d worlds in %d chunks on %d %s workers",
+        loaded.task.name,
+        len(options.seeds),
+        len(parts),
+        workers,
+        backend.name,
+    )
     t1 = time.perf_counter()
     stopped = backend.run(jobs, collect)
     t_worlds = time.perf_counter() - t1

@@ -6,10 +6,13 @@ from __future__ import annotations
 import subprocess
 from pathlib import Path
 
+from orchestrator.control_loop import ControlLoop
 from orchestrator.schema.loader import load_task_file
 from orchestrator.session import run_task
+from orchestrator.skill_runner import train_runners
 from orchestrator.sweep.summary import by_contract_spreads
 from orchestrator.sweep.world_record import WorldRecord
+from orchestrator.world_setup import build_robot
 
 from .conftest import cli, cli_env
 
@@ -37,10 +40,12 @@ def test_a_goal_far_outside_the_demonstrations_warns(pour_task: Path, caplog) ->
 
 
 def test_past_refuse_the_state_ends_before_the_arm_moves(pour_task: Path) -> None:
+    # the control loop's own guard (a run refuses the predicted request before it starts:
+    # tests/orchestrator/test_validation_path.py); the loop judges the request it meets
     loaded = load_task_file(
         pour_task, [FAR, "skills.grasp_bottle.contract.refuse=4.5"], check_world=False
     )
-    result, _ = run_task(loaded, log_path="")
+    result = ControlLoop(loaded, build_robot(loaded), train_runners(loaded)).run()
     assert not result.success and result.states == ["grasp_bottle"]
     assert result.contracts[0]["verdict"] == "refused"
     assert "refused past 4.5" in result.reason
