@@ -35,6 +35,8 @@ from skills.contract import SkillContract
 log = logging.getLogger(__name__)
 
 INSIDE, WARN, REFUSED = "inside", "warn", "refused"
+#: the outcome of a state whose request its skill's contract refuses
+OUTSIDE_CONTRACT = "outside_contract"
 
 
 @dataclass(frozen=True)
@@ -127,8 +129,9 @@ def check_contracts(
             demonstration files (nothing is trained) and the task file's limits.
 
     Raises:
-        TaskFileError: every request past its skill's ``contract.refuse`` (each naming
-            the state's goal in the file), or demonstrations that cannot be read.
+        ContractRefused: every request past its skill's ``contract.refuse`` (each naming
+            the state's goal in the file; a :class:`TaskFileError`).
+        TaskFileError: demonstrations that cannot be read.
     """
     from orchestrator.schema.validation import demo_files, planned_motions
     from skills import SkillError
@@ -165,8 +168,28 @@ def check_contracts(
         if record.verdict == REFUSED:
             problems.append(loaded.problem(planned.where, record.message()))
     if problems:
-        raise TaskFileError.of(problems)
+        refused = ContractRefused.of(problems)
+        assert isinstance(refused, ContractRefused)
+        refused.records = tuple(records)
+        raise refused
     return records
+
+
+class ContractRefused(TaskFileError):
+    """Requests past their skills' ``contract.refuse``, found before anything moved
+    (:func:`check_contracts`): a task-file error for a run (exit 2 at each state's goal),
+    the outcome ``outside_contract`` for a world of a sweep.
+
+    Attributes:
+        records: every contract record of the check, the refused ones among them.
+    """
+
+    records: tuple[ContractRecord, ...] = ()
+
+    @property
+    def first_refused(self) -> ContractRecord | None:
+        """The first refused record along the path (None: none)."""
+        return next((r for r in self.records if r.verdict == REFUSED), None)
 
 
 def validate_world(loaded: LoadedTask) -> tuple[Robot, list[ContractRecord]]:

@@ -24,7 +24,7 @@ from hal.diff_ik import DifferentialIK
 from hal.robot import Robot
 from hal.snapshot import Snapshot
 from orchestrator.check import CHECKS, Check, CheckResult
-from orchestrator.contracts import REFUSED, ContractRecord, judge
+from orchestrator.contracts import OUTSIDE_CONTRACT, REFUSED, ContractRecord, judge
 from orchestrator.goals import FloatArray, GoalResolver
 from orchestrator.monitor import DEFAULT_MONITORS, MONITORS, Monitor
 from orchestrator.motion_runner import MotionRunner
@@ -211,7 +211,7 @@ class StateRunner:
             if record is not None:
                 self.contract_records.append(record)
                 if record.verdict == REFUSED and refused is None:
-                    refused = Ending("outside_contract", record.message())
+                    refused = Ending(OUTSIDE_CONTRACT, record.message())
         if refused is not None:
             return refused
         for motion in self.motions.values():

@@ -7,8 +7,10 @@ record keeps what the seed drew (the scene's draw record, see
 :meth:`hal.scene.ResolvedScene.draw_record`) and the figures the task's checks measured.
 A world whose goals the run refuses before moving (out of the workspace or out of reach,
 the checks of ``run-task --validate``) is an ``invalid`` record, its cause naming the
-field (``invalid:states.grasp_bottle.goal``); any other exception an ``error`` record;
-never a crash of the sweep.
+field (``invalid:states.grasp_bottle.goal``); a world where a state would ask a skill past
+its ``contract.refuse`` (refused before moving, too) ends in ``outside_contract``, the
+outcome the state would have had, with the request's spreads; any other exception an
+``error`` record; never a crash of the sweep.
 """
 
 from __future__ import annotations
@@ -20,6 +22,7 @@ from pathlib import Path
 from typing import Any
 
 from hal.exceptions import FrameworkError
+from orchestrator.contracts import OUTSIDE_CONTRACT, ContractRefused
 from orchestrator.control_loop import ControlLoop
 from orchestrator.exceptions import TaskFileError
 from orchestrator.machine import INTERRUPTED, TransitionRecord
@@ -201,6 +204,18 @@ def run_world(
         )
     except WorldCancelled:
         raise
+    except ContractRefused as err:  # refused before moving: the state's own outcome
+        first = err.first_refused
+        return WorldRecord(
+            seed,
+            OUTSIDE_CONTRACT,
+            False,
+            f"{first.state if first is not None else 'contract'}:{OUTSIDE_CONTRACT}",
+            err.problems[0].message,
+            world=world,
+            log=log_name,
+            contract_spreads=_farthest([r.to_dict() for r in err.records]),
+        )
     except TaskFileError as err:  # this world's goals fail the checks (out of reach)
         problem = err.problems[0]
         return WorldRecord(

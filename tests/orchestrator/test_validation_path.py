@@ -85,6 +85,22 @@ def test_a_plain_run_refuses_a_request_past_refuse_before_anything_moves(
     assert capsys.readouterr().err == run.err
 
 
+def test_a_sweep_world_past_refuse_ends_outside_contract_with_its_spreads(
+    pour_task: Path, robots: list[SimRobot]
+) -> None:
+    """In a sweep the refusal is the world's outcome (what its state would have ended
+    in), not an invalid task file, and the summary sees how far it asked."""
+    from orchestrator.sweep.world_record import run_world
+
+    loaded = load_task_file(pour_task, [REFUSED], check_world=False)
+    record = run_world(loaded, seed=3)
+    assert record.outcome == "outside_contract" and not record.success
+    assert record.cause == "pour:outside_contract"
+    assert "refused past 0.2" in record.reason
+    assert record.contract_spreads is not None and record.contract_spreads > 0.2
+    assert len(robots) == 1 and robots[0].time == 0.0  # refused before moving
+
+
 def test_validate_reports_a_refused_contract_and_an_unreachable_goal_together(
     pour_task: Path, capsys: pytest.CaptureFixture[str]
 ) -> None:
