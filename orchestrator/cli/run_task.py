@@ -45,8 +45,6 @@ from hal.cli_output import (
 from orchestrator.exceptions import Stopped, TaskFileError
 
 EXIT_SUCCESS, EXIT_FAILURE, EXIT_INVALID = 0, 1, 2
-#: 128 + the signal's number, as a shell reports a process the signal ended
-EXIT_SIGINT, EXIT_SIGTERM = 128 + signal.SIGINT, 128 + signal.SIGTERM
 PROG = "run-task"
 #: the output name that means stdout
 #: the subcommands ``main`` dispatches on its first argument, with their usage

@@ -23,7 +23,8 @@ from orchestrator.exceptions import TaskFileError
 from orchestrator.sweep.errors import SweepError
 from orchestrator.sweep.stop_signals import StopSignals, signal_name, stop_signal
 
-EXIT_RAN, EXIT_ALL_ERRORED, EXIT_INVALID, EXIT_INTERRUPTED = 0, 1, 2, 130
+#: a stop signal exits with 128 + its number (StopSignals.exit_status: 130 for Ctrl-C)
+EXIT_RAN, EXIT_ALL_ERRORED, EXIT_INVALID = 0, 1, 2
 PROG = "run-task sweep"
 
 
