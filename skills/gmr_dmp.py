@@ -55,9 +55,10 @@ from __future__ import annotations
 
 import math
 from collections.abc import Sequence
-from typing import Any
+from typing import Annotated, Any, ClassVar, Literal
 
 import numpy as np
+from pydantic import Field
 
 from hal.demonstration import QUATERNION_TOLERANCE
 from hal.pose import align_hemisphere, normalize
@@ -66,7 +67,7 @@ from skills.gmm import fit_gmm
 from skills.gmr import GMR, PerComponentGMR
 from skills.goal_scaling import GOAL_SCALINGS, goal_transform
 from skills.preprocessing import resample_phase, smooth, validate_demonstrations
-from skills.registry import register_skill
+from skills.registry import SkillParams, register_skill, signature_defaults
 from skills.rollout import RolloutMixin
 from skills.schedule import Schedule
 from skills.serialization import gmr_from_arrays, gmr_to_arrays
@@ -106,6 +107,9 @@ class GMRDMP(RolloutMixin, Skill):
         tol_rot: orientation tolerance [rad].
     """
 
+    #: the parameters' model (task-file schema and checks): :class:`GMRDMPParams`
+    Params: ClassVar[type[SkillParams]]
+
     @property
     def duration(self) -> float:
         """The motion's duration in s: :attr:`execution_time_`, by default the
@@ -141,8 +145,7 @@ class GMRDMP(RolloutMixin, Skill):
             if value not in allowed:
                 raise SkillError(f"unknown {name} {value!r}; valid: {', '.join(allowed)}")
         if isinstance(n_components, bool) or not (
-            n_components in ("bic", "auto")
-            or (isinstance(n_components, int) and n_components >= 1)
+            n_components in ("bic", "auto") or (isinstance(n_components, int) and n_components >= 1)
         ):
             raise SkillError(f"expected n_components >= 1, 'bic' or 'auto', got {n_components!r}")
         if pose not in (None, True, False):
@@ -339,6 +342,95 @@ class GMRDMP(RolloutMixin, Skill):
             )
         prim.configure(start=prim.start_, goal=prim.goal_)
         return prim
+
+
+_DEFAULT = signature_defaults(GMRDMP)
+
+
+class GMRDMPParams(SkillParams):
+    """Parameters of the ``gmr_dmp`` skill type: :class:`GMRDMP`'s constructor's, with
+    its defaults; the constructor checks the values again (its messages are the same)."""
+
+    n_components: Annotated[int, Field(ge=1)] | Literal["bic", "auto"] = Field(
+        _DEFAULT["n_components"],
+        description="GMM components K (an integer >= 1), or bic / auto: K in 2..15 chosen "
+        "by the Bayesian information criterion",
+    )
+    formulation: Literal["forcing", "modulated"] = Field(
+        _DEFAULT["formulation"],
+        description="modulated: GMR velocities blended with a spring-damper to the goal by "
+        "the schedule (the thesis); forcing: a DMP with a GMR forcing term",
+    )
+    schedule: Literal["linear", "parabolic", "exponential", "second_order", "pd", "learned"] = (
+        Field(
+            _DEFAULT["schedule"],
+            description="gamma(s) of the modulated formulation, the weight of the learned "
+            "velocity against the spring-damper (skills.schedule)",
+        )
+    )
+    kp: float = Field(
+        _DEFAULT["kp"],
+        gt=0.0,
+        description="spring gain of the modulated formulation's spring-damper, 1/s^2 (> 0)",
+    )
+    kd: float = Field(
+        _DEFAULT["kd"],
+        gt=0.0,
+        description="damping gain of the modulated formulation's spring-damper, 1/s (> 0)",
+    )
+    alpha_z: float = Field(
+        _DEFAULT["alpha_z"],
+        gt=0.0,
+        description="DMP damping of the forcing formulation (> 0); beta_z = alpha_z / 4 "
+        "(critically damped)",
+    )
+    goal_scaling: Literal["amplitude", "none", "similarity"] = Field(
+        _DEFAULT["goal_scaling"],
+        description="how the forcing formulation adapts the learned forcing term to a new "
+        "start and goal: similarity (rotated and scaled), amplitude (scaled), none",
+    )
+    orientation: Literal["geodesic", "quaternion"] = Field(
+        _DEFAULT["orientation"],
+        description="pose skills: geodesic (the angular velocity, unit-sphere integration) "
+        "or quaternion (the thesis: qx, qy, qz as linear states)",
+    )
+    pose: bool | None = Field(
+        _DEFAULT["pose"],
+        description="whether the data are pose7 [x, y, z, qx, qy, qz, qw]; null: 7 columns "
+        "are a pose (their quaternions must be unit), false: plain numbers",
+    )
+    gmr_mode: Literal["joint", "per_component"] = Field(
+        _DEFAULT["gmr_mode"],
+        description="joint: one GMR from the phase to all outputs; per_component: one per "
+        "output (the thesis)",
+    )
+    n_samples: int = Field(
+        _DEFAULT["n_samples"],
+        ge=3,
+        description="phase samples per demonstration after resampling (>= 3; thesis: 200)",
+    )
+    smoothing_sigma: float = Field(
+        _DEFAULT["smoothing_sigma"],
+        description="Gaussian smoothing of the raw samples, in samples (0 or less: none)",
+    )
+    reg_covar: float = Field(
+        _DEFAULT["reg_covar"],
+        description="GMM covariance regularisation, relative to each column's variance",
+    )
+    random_state: int = Field(
+        _DEFAULT["random_state"], description="seed of EM (same seed, same model)"
+    )
+    tol_pos: float | None = Field(
+        _DEFAULT["tol_pos"],
+        description="position tolerance of converged(), in the data's units (m); null: 1e-3 "
+        "of the demonstrations' extent",
+    )
+    tol_rot: float = Field(
+        _DEFAULT["tol_rot"], gt=0.0, description="orientation tolerance of converged(), rad (> 0)"
+    )
+
+
+GMRDMP.Params = GMRDMPParams
 
 
 def _array(arrays: dict[str, FloatArray], name: str, shape: tuple[int, ...]) -> FloatArray:

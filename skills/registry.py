@@ -4,6 +4,10 @@
   under the same name is an error.
 * :func:`create_skill` - ``create_skill("gmr_dmp", {"n_components": 8, ...})``: a plain dict
   from a task file; unknown keys raise :class:`SkillError` listing the allowed ones.
+* :func:`params_model` - the pydantic model of a skill type's parameters (its class's
+  ``Params``, a :class:`SkillParams`: one described field per constructor parameter, its
+  default the constructor's, :func:`signature_defaults`), which the task-file schema
+  shows and checks; None for a skill type without one (its parameters an open mapping).
 * :func:`get_or_train` - the orchestrator's entry point. Returns a trained skill for
   ``name``: loaded from its slot ``models_dir/<name>/<key>.npz`` + ``.json`` when the
   stored metadata (skill type, parameters, sha256 of every demonstration file, format
@@ -16,8 +20,11 @@
 from __future__ import annotations
 
 import inspect
+import logging
 from collections.abc import Callable, Mapping
 from typing import Any, TypeVar
+
+from pydantic import BaseModel, ConfigDict
 
 from hal.exceptions import UnknownNameError, did_you_mean
 from hal.registry import Registry, RegistryError
@@ -28,16 +35,20 @@ from skills.skill import Skill
 
 __all__ = [
     "SKILLS",
+    "SkillParams",
     "allowed_params",
     "create_skill",
     "get_or_train",
     "load_skill",
+    "params_model",
     "register_skill",
     "save_skill",
+    "signature_defaults",
     "skill_class",
     "skill_types",
     "train_skill",
 ]
+log = logging.getLogger(__name__)
 S = TypeVar("S", bound=type[Skill])
 #: skill types by name: the framework's and those of installed packages' entry points
 #: (group ``baxter_pbd.skills``, :mod:`hal.registry`)
@@ -84,6 +95,55 @@ def skill_class(skill_type: str) -> type[Skill]:
 def allowed_params(skill_type: str) -> list[str]:
     """Constructor parameter names of ``skill_type``, in signature order."""
     return list(inspect.signature(skill_class(skill_type)).parameters)
+
+
+class SkillParams(BaseModel):
+    """Base of a skill type's parameter model: immutable, unknown keys refused, strict
+    types (a count is an int, not ``6.0`` nor ``true``; a gain a number, not a string),
+    numbers finite. Its fields are the constructor's parameters, in order, each with a
+    description; the constructor still checks the values (:func:`create_skill`)."""
+
+    model_config = ConfigDict(frozen=True, extra="forbid", strict=True, allow_inf_nan=False)
+
+
+def signature_defaults(cls: type) -> dict[str, Any]:
+    """The constructor's default of every parameter of ``cls`` that has one, by name (a
+    :class:`SkillParams` model takes its defaults from here)."""
+    return {
+        name: p.default
+        for name, p in inspect.signature(cls).parameters.items()
+        if p.default is not inspect.Parameter.empty
+    }
+
+
+def params_model(skill_type: str) -> type[BaseModel] | None:
+    """The model of ``skill_type``'s parameters: its class's ``Params`` when its fields
+    are exactly the constructor's parameters, in order; None for a skill type without one
+    (its parameters an open mapping, checked by :func:`create_skill` alone), or whose
+    ``Params`` does not match its constructor (one inherited by a subclass with a
+    constructor of its own; a warning when the class declares it itself).
+
+    Raises:
+        SkillError: no such skill type.
+    """
+    cls = skill_class(skill_type)
+    model = getattr(cls, "Params", None)  # optional: a user's skill type may have none
+    if not (isinstance(model, type) and issubclass(model, BaseModel)):
+        return None
+    fields, wanted = list(model.model_fields), allowed_params(skill_type)
+    if fields != wanted:
+        if "Params" not in vars(cls):  # inherited along with a constructor it does not fit
+            return None
+        log.warning(
+            "skill type %r: its Params %s has the fields %s, its constructor the parameters "
+            "%s; its parameters are checked by the constructor alone",
+            skill_type,
+            model.__name__,
+            ", ".join(fields),
+            ", ".join(wanted),
+        )
+        return None
+    return model
 
 
 def create_skill(skill_type: str, params: Mapping[str, Any] | None = None) -> Any:

@@ -5,9 +5,11 @@ A task file names a robot (a registered ``robot.type`` with its parameters), its
 demonstrations and parameters), the states of the job (per moving arm a skill and a
 declarative goal; tolerances, timeout, gripper actions, checks, monitors, the outcome ->
 next map, retries), the initial state, the final outcomes and the logging options.
-Checks, monitors and robots are plug-ins: the models for their entries are made from
-the registered plug-ins (:mod:`orchestrator.schema.plugins`). Units: metres, degrees
-(``*_deg``), seconds, ml.
+Checks, monitors, robots, skill types and world plug-ins are plug-ins: the models for
+their entries are made from the registered plug-ins' parameter models
+(:mod:`orchestrator.schema.plugins`), so ``run-task --schema`` describes every parameter
+and a bad one is reported at its own field. Units: metres, degrees (``*_deg``), seconds,
+ml.
 
 Every duration, rate and count is bounded, so that no value makes a job run for ever or
 fill the disk: a state's ``timeout`` at most :data:`MAX_TIMEOUT_S`, its ``dwell`` at most
@@ -35,11 +37,13 @@ from pydantic import (
 from pydantic_core import InitErrorDetails, PydanticCustomError
 
 from hal.robot import ROBOTS, RobotParams
-from hal.scene import SceneSpec
+from hal.scene import PluginSpec, SceneSpec
+from hal.sim.world_plugin import WORLD_PLUGINS
 from orchestrator.check import CHECKS
 from orchestrator.monitor import MONITORS
 from orchestrator.references import ArmRef, FrameRef
-from orchestrator.schema.plugins import keyed, tagged_union
+from orchestrator.schema.plugins import kept_as, keyed, tagged_union
+from skills.registry import SKILLS, params_model
 
 Vec3 = tuple[float, float, float]
 #: outcomes every state can end with, whatever its checks and monitors (the triggers of
@@ -181,20 +185,76 @@ class ContractSpec(Frozen):
         return self
 
 
-class SkillSpec(Frozen):
-    """A skill: a registry type trained on demonstration files (globs, relative to the
-    task file) with constructor parameters."""
+#: the skill type of a skill that names none
+DEFAULT_SKILL_TYPE = "gmr_dmp"
+#: the parameters of a skill type without a parameter model: scalars by name
+OpenParams = dict[str, int | float | str | bool | None]
 
-    type: str = Field("gmr_dmp", description="registered skill type")
+
+class SkillCommon(Frozen):
+    """Keys of a skill every skill type takes (the framework's)."""
+
     demos: Annotated[
         list[str],
         Field(min_length=1, max_length=100, description="demonstration file globs (1 to 100)"),
     ]
-    params: dict[str, int | float | str | bool | None] = Field(
-        {}, description="the skill type's constructor parameters"
-    )
     contract: ContractSpec = Field(
         ContractSpec(), description="limits on requests outside the demonstrated region"
+    )
+
+
+class SkillSpec(SkillCommon):
+    """A skill: a registry type trained on demonstration files (globs, relative to the
+    task file) with constructor parameters.
+
+    In a task file a skill is checked against its type's parameter model
+    (:func:`skills.registry.params_model`; ``SkillEntry``), then kept as this model with
+    ``params`` as written: what :func:`skills.create_skill` is given."""
+
+    type: str = Field(DEFAULT_SKILL_TYPE, description="registered skill type")
+    params: OpenParams = Field({}, description="the skill type's constructor parameters")
+
+
+def _skill_params(skill_type: str) -> Any:
+    return params_model(skill_type) or OpenParams
+
+
+if TYPE_CHECKING:
+    SkillEntry = SkillSpec
+    WorldPluginEntry = PluginSpec
+else:
+    #: a skill of a task file: by ``type``, its parameters as its type's model has them
+    SkillEntry = kept_as(
+        SkillSpec,
+        tagged_union(
+            SKILLS,
+            "type",
+            "Skill",
+            SkillCommon,
+            params_in="params",
+            params_of=_skill_params,
+            default=DEFAULT_SKILL_TYPE,
+        ),
+        "type",
+        SKILLS.names(),
+        DEFAULT_SKILL_TYPE,
+        raw="params",
+    )
+    #: a world plug-in of the scene: by ``plugin``, with its parameters beside it
+    WorldPluginEntry = kept_as(
+        PluginSpec,
+        tagged_union(WORLD_PLUGINS, "plugin", "WorldPlugin"),
+        "plugin",
+        WORLD_PLUGINS.names(),
+    )
+
+
+class TaskScene(SceneSpec):
+    """The scene of a task file (:class:`hal.scene.SceneSpec`), each world plug-in
+    checked against its registered parameter model."""
+
+    plugins: list[WorldPluginEntry] = Field(
+        [], description="world plug-ins: [{plugin: NAME, ...its parameters}]"
     )
 
 
@@ -409,11 +469,11 @@ class TaskFile(Frozen):
     robot: RobotSpec = Field(
         default_factory=default_robot, description="the robot and its parameters (by type)"
     )
-    scene: SceneSpec = Field(
-        SceneSpec(),
+    scene: TaskScene = Field(
+        TaskScene(),
         description="the objects (inline, or a scene file's name relative to the task file)",
     )
-    skills: dict[str, SkillSpec] = Field({}, description="skills by name")
+    skills: dict[str, SkillEntry] = Field({}, description="skills by name")
     models_dir: str = Field("models", description="trained-model cache, relative to the task file")
     states: Annotated[dict[str, StateSpec], Field(min_length=1, description="states by name")]
     initial: str = Field(description="the first state")

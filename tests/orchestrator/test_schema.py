@@ -28,6 +28,9 @@ def test_every_field_of_every_model_has_a_description(capsys: pytest.CaptureFixt
     ]
     assert undocumented == []
     assert len(models) > 25  # the task file, the scene, the plug-ins
+    # the skill types' and world plug-ins' parameters too (test_schema_params.py walks
+    # every nested property)
+    assert {"GMRDMPParams", "GmrDmpSkill", "LiquidWorldPlugin"} <= set(models)
 
 
 def test_the_schema_lists_every_registered_check_monitor_and_robot(

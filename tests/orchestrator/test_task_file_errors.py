@@ -146,7 +146,8 @@ CASES = [
         "unknown_skill_parameter",
         GOOD.replace("demos: [demo.mcap]}", "demos: [demo.mcap], params: {n_component: 3}}"),
         4,
-        r"unknown parameter\(s\) n_component .*; did you mean 'n_components'\?",
+        r"field skills\.s\.params\.n_component: unknown key 'n_component' \(allowed: "
+        r"alpha_z, .*\); did you mean 'n_components'\?",
     ),
     (
         "unknown_outcome",
@@ -328,9 +329,8 @@ def test_run_task_prints_every_problem_each_naming_file_line_and_field(
         ),
         (
             "s: {type: gmr_dmp, demos: [demo.mcap]}",
-            "s: {type: gmr_dmp, demos: [demo.mcap], params: {n: [1]}}",
-            r":4: field skills\.s\.params\.n: Input should be a valid integer, a valid number, "
-            r"a valid string or a valid boolean, got \[1\]$",
+            "s: {type: gmr_dmp, demos: [demo.mcap], params: {kp: [1]}}",
+            r":4: field skills\.s\.params\.kp: Input should be a valid number, got \[1\]$",
         ),
     ],
     ids=[

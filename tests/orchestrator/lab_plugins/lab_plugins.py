@@ -1,14 +1,17 @@
 """A lab's own plug-ins, as an installed package would ship them (tests only).
 
 ``dry`` is a check (a container stays empty), ``off_line`` a monitor with an outcome of
-its own (a gripper strayed from the straight line to its goal) and ``lab_baxter`` a robot
-type (the simulated Baxter whose start pose the lab fixes); all are found through the
-entry points of this package's metadata, never imported by the framework by path.
+its own (a gripper strayed from the straight line to its goal), ``lab_baxter`` a robot
+type (the simulated Baxter whose start pose the lab fixes), ``lab_dmp`` a skill type
+without a parameter model of its own and ``evaporation`` a world plug-in with a
+parameter; all are found through the entry points of this package's metadata, never
+imported by the framework by path.
 """
 
 from __future__ import annotations
 
 from collections.abc import Mapping
+from typing import Any
 
 import numpy as np
 from pydantic import Field
@@ -16,11 +19,14 @@ from pydantic import Field
 from hal.robot import RobotParams
 from hal.scene import ResolvedScene
 from hal.sim import SimBaxter, SimBaxterParams
+from hal.sim.world_plugin import PluginParams as WorldPluginParams
+from hal.sim.world_plugin import WorldPlugin
 from hal.snapshot import Snapshot
 from orchestrator.check import Check, CheckResult
 from orchestrator.monitor import Alarm, Monitor, MotionView
 from orchestrator.plugin import PluginParams
 from orchestrator.references import ObjectRef
+from skills import GMRDMP
 
 
 class DryParams(PluginParams):
@@ -97,3 +103,31 @@ class OffLineMonitor(Monitor):
             if off > p.max_m:
                 return Alarm("off_line", f"the {arm} gripper is {off:.3f} m off its line")
         return None
+
+
+class LabDMP(GMRDMP):
+    """The GMR-DMP with the lab's defaults; its constructor is its own and it declares no
+    parameter model (the one it inherits does not fit it), so its parameters are an open
+    mapping that the constructor checks."""
+
+    def __init__(self, n_components: int | str = 6, lab_gain: float = 1.0) -> None:
+        super().__init__(n_components=n_components)
+        self.lab_gain = float(lab_gain)
+
+    def get_params(self) -> dict[str, Any]:
+        return {"n_components": self.n_components, "lab_gain": self.lab_gain}
+
+
+class EvaporationParams(WorldPluginParams):
+    """Liquid leaves every container at ``rate_ml_s``."""
+
+    rate_ml_s: float = Field(0.0, ge=0.0, description="evaporation of every container, ml/s")
+
+
+class Evaporation(WorldPlugin):
+    """A world plug-in that only declares its parameter (it changes nothing)."""
+
+    Params = EvaporationParams
+
+    def update(self, dt: float) -> bool:
+        return False
