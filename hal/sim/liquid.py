@@ -102,6 +102,8 @@ class LiquidModel:
         self._spilled = 0.0
         self._cos_receiver = math.cos(math.radians(params.max_receiver_tilt_deg))
         self._tan_slosh = math.tan(math.radians(params.max_slosh_deg))
+        self._two_zeta = 2.0 * params.slosh_damping
+        self._rated = False  # whether the last update left some vessel's rate non-zero
 
     # -- queries ---------------------------------------------------------------------------
     def _get(self, name: str) -> VesselState:
@@ -165,17 +167,29 @@ class LiquidModel:
         """
         if not (dt > 0.0 and math.isfinite(dt)):
             raise HalError(f"dt must be a positive finite number of seconds, got {dt}")
-        p = self.params
-        g = p.gravity
         flowing: list[VesselState] = []
         for s in self._states:
-            self._move(s, dt, poses, trusted)
-            if s.volume > 0.0 and s.ax * s.nx + s.ay * s.ny + s.az * s.nz < s.cos_c:
+            try:
+                pose = poses[s.name]
+            except KeyError:
+                raise HalError(
+                    f"no pose for vessel {s.name!r}; update needs one for every vessel: "
+                    f"{', '.join(self._by_name)}"
+                ) from None
+            if pose is s.pose and s.at_rest:
+                # the same read-only array, nothing swinging, nothing in or out since its
+                # last step: nothing changes, and it pours nothing (it poured nothing then:
+                # what leaves changes the volume, and a changed volume ends the rest)
+                continue
+            if self._move(s, dt, pose, trusted):
                 flowing.append(s)
         if not flowing:  # most steps: nothing tilted past its critical angle
-            for s in self._states:
-                s.rate = 0.0
+            if self._rated:  # the rates are all zero already otherwise
+                for s in self._states:
+                    s.rate = 0.0
+                self._rated = False
             return False
+        g = self.params.gravity
         outs: list[tuple[VesselState, float]] = []
         deliveries: list[tuple[VesselState, float]] = []
         spilled = 0.0
@@ -194,6 +208,7 @@ class LiquidModel:
             spilled += out - kept
         for s, out in outs:
             s.volume = max(s.volume - out, 0.0)
+            s.at_rest = False  # its next step refreshes what depends on the volume
         for receiver, amount in deliveries:
             full = receiver.volume + amount
             if full > receiver.cap:
@@ -202,96 +217,89 @@ class LiquidModel:
                 full = receiver.cap
             receiver.volume = full
             receiver.received += amount
+            receiver.at_rest = False
         self._spilled += spilled
-        return bool(outs)
+        self._rated = bool(outs)
+        return self._rated
 
-    def _move(
-        self, s: VesselState, dt: float, poses: Mapping[str, NDArray[np.float64]], trusted: bool
-    ) -> None:
-        """Take vessel ``s``'s new pose: axis, angular speed, sloshing, surface normal."""
-        try:
-            pose = poses[s.name]
-        except KeyError:
-            raise HalError(
-                f"no pose for vessel {s.name!r}; update needs one for every vessel: "
-                f"{', '.join(self._by_name)}"
-            ) from None
-        if pose is s.pose and s.at_rest and s.volume == s.cached:
-            return  # the same read-only array, nothing swinging, nothing in or out
+    def _move(self, s: VesselState, dt: float, pose: NDArray[np.float64], trusted: bool) -> bool:
+        """Take vessel ``s``'s new (4, 4) ``pose``: axis, centre, sloshing, surface normal.
+        Returns whether the surface is now past the critical tilt (it pours)."""
         if not trusted:
             pose = np.asarray(pose, dtype=float)
             if pose.shape != (4, 4):
                 raise HalError(
                     f"pose of vessel {s.name!r}: expected a (4, 4) array, got shape {pose.shape}"
                 )
-        r0, r1, r2 = pose.tolist()[:3]
-        if not trusted and not math.isfinite(sum(r0) + sum(r1) + sum(r2)):
-            raise HalError(f"pose of vessel {s.name!r} is not finite: {r0}, {r1}, {r2}")
+        rows = pose.tolist()[:3]
+        if not trusted:
+            r0, r1, r2 = rows
+            if not math.isfinite(sum(r0) + sum(r1) + sum(r2)):
+                raise HalError(f"pose of vessel {s.name!r} is not finite: {r0}, {r1}, {r2}")
+        (_, _, ax, cx), (_, _, ay, cy), (_, _, az, cz) = rows  # the axis and the centre
         if s.volume != s.cached:
             s.refresh(self.params.gravity)
-        ax, ay, az = r0[2], r1[2], r2[2]
-        cx, cy, cz = r0[3], r1[3], r2[3]
-        depth = min(s.volume / s.vmax, 1.0) * s.height - 0.5 * s.height
+        hinge = s.hinge
         acc_x = acc_y = 0.0
-        if s.n_seen:  # the velocity of the pendulum's hinge, a point of the vessel
-            vx = (cx - s.cx + (ax - s.ax) * depth) / dt
-            vy = (cy - s.cy + (ay - s.ay) * depth) / dt
-            vz = (cz - s.cz + (az - s.az) * depth) / dt
-            if s.n_seen > 1:
+        seen = s.n_seen
+        if seen:  # the horizontal velocity of the pendulum's hinge, a point of the vessel
+            vx = (cx - s.cx + (ax - s.ax) * hinge) / dt
+            vy = (cy - s.cy + (ay - s.ay) * hinge) / dt
+            if seen > 1:
                 acc_x, acc_y = (vx - s.hvx) / dt, (vy - s.hvy) / dt
-            s.hvx, s.hvy, s.hvz = vx, vy, vz
-            wx = s.ay * az - s.az * ay
-            wy = s.az * ax - s.ax * az
-            wz = s.ax * ay - s.ay * ax
-            s.omega = math.sqrt(wx * wx + wy * wy + wz * wz) / dt
+            s.hvx = vx
+            s.hvy = vy
             s.n_seen = 2
         else:
             s.n_seen = 1
         s.pose = pose if trusted else None
-        s.prev_rot, s.prev_c = s.rot, (s.cx, s.cy, s.cz)
-        s.rot = [r0[0], r0[1], r0[2], r1[0], r1[1], r1[2], r2[0], r2[1], r2[2]]
-        s.ax, s.ay, s.az, s.cx, s.cy, s.cz = ax, ay, az, cx, cy, cz
+        last = s.prev_rot = s.rot
+        s.rot = rows
+        s.ax = ax
+        s.ay = ay
+        s.az = az
+        s.cx = cx
+        s.cy = cy
+        s.cz = cz
+        # at rest: still (the rotation and centre of the last pose: the hinge stood too) and
+        # unswung, so the next step from the same pose changes nothing
         if s.volume <= 0.0:
             s.qx = s.qy = s.qdx = s.qdy = 0.0
-            s.nx, s.ny, s.nz = 0.0, 0.0, 1.0
-            s.at_rest = s.n_seen == 2 and self._still(s)
-            return
+            s.nx = s.ny = 0.0
+            s.nz = 1.0
+            s.at_rest = seen > 0 and rows == last
+            return False
         # the sloshing pendulum, semi-implicit Euler (sub-steps keep wn h <= 0.25)
         wn = s.wn
         n_sub = 1 + int(wn * dt * 4.0)
         h = dt / n_sub
-        k2, c = wn * wn, 2.0 * self.params.slosh_damping * wn
+        k2, c = wn * wn, self._two_zeta * wn
         qx, qy, qdx, qdy = s.qx, s.qy, s.qdx, s.qdy
         for _ in range(n_sub):
             qdx += h * (-k2 * qx - c * qdx - acc_x)
             qdy += h * (-k2 * qy - c * qdy - acc_y)
             qx += h * qdx
             qy += h * qdy
-        limit = s.pend * self._tan_slosh
+        pend = s.pend
+        limit = pend * self._tan_slosh
         reach = math.hypot(qx, qy)
         if reach > limit:  # the surface breaks up: keep the largest tilt, stop the swing
             qx, qy = qx * limit / reach, qy * limit / reach
             qdx = qdy = 0.0
-        s.qx, s.qy, s.qdx, s.qdy = qx, qy, qdx, qdy
-        # still and unswung: the next step from the same pose changes nothing
-        s.at_rest = qx == qy == qdx == qdy == 0.0 and s.n_seen == 2 and self._still(s)
-        nx, ny = -qx / s.pend, -qy / s.pend
-        norm = math.sqrt(nx * nx + ny * ny + 1.0)
-        s.nx, s.ny, s.nz = nx / norm, ny / norm, 1.0 / norm
-
-    @staticmethod
-    def _still(s: VesselState) -> bool:
-        """Whether the last step did not move vessel ``s`` at all."""
-        return (
-            s.hvx == s.hvy == s.hvz == 0.0
-            and s.rot == s.prev_rot
-            and s.prev_c
-            == (
-                s.cx,
-                s.cy,
-                s.cz,
-            )
+        s.qx = qx
+        s.qy = qy
+        s.qdx = qdx
+        s.qdy = qdy
+        s.at_rest = (
+            qx == 0.0 and qy == 0.0 and qdx == 0.0 and qdy == 0.0 and seen > 0 and rows == last
         )
+        nx, ny = -qx / pend, -qy / pend
+        norm = math.sqrt(nx * nx + ny * ny + 1.0)
+        nx, ny, nz = nx / norm, ny / norm, 1.0 / norm
+        s.nx = nx
+        s.ny = ny
+        s.nz = nz
+        return ax * nx + ay * ny + az * nz < s.cos_c
 
     def _pour(
         self, s: VesselState, dt: float, g: float
@@ -303,7 +311,8 @@ class LiquidModel:
         theta = math.acos(cos_t)
         sin_t = math.sqrt(max(1.0 - cos_t * cos_t, 0.0))
         if sin_t < 1e-9:  # a vessel full to the brim, upright: it overflows along its x
-            dx, dy, dz = s.rot[0], s.rot[3], s.rot[6]
+            r0, r1, r2 = s.rot
+            dx, dy, dz = r0[0], r1[0], r2[0]
         else:  # down the mouth: the component of -n normal to the axis
             dx = (cos_t * s.ax - s.nx) / sin_t
             dy = (cos_t * s.ay - s.ny) / sin_t
@@ -320,17 +329,22 @@ class LiquidModel:
         lx = s.cx + 0.5 * H * s.ax + r * dx
         ly = s.cy + 0.5 * H * s.ay + r * dy
         lz = s.cz + 0.5 * H * s.az + r * dz
-        vlx = vly = vlz = 0.0
+        vlx = vly = vlz = omega = 0.0
         if s.n_seen > 1:
-            R, P = s.rot, s.prev_rot
+            (r0, r1, r2), (p0, p1, p2) = s.rot, s.prev_rot
+            # the axis' angular speed, from its last two directions (w_perp of the module)
+            wx = p1[2] * s.az - p2[2] * s.ay
+            wy = p2[2] * s.ax - p0[2] * s.az
+            wz = p0[2] * s.ay - p1[2] * s.ax
+            omega = math.sqrt(wx * wx + wy * wy + wz * wz) / dt
             ex, ey, ez = lx - s.cx, ly - s.cy, lz - s.cz
-            bx = R[0] * ex + R[3] * ey + R[6] * ez  # R^T (lip - c): the lip in the vessel
-            by = R[1] * ex + R[4] * ey + R[7] * ez
-            bz = R[2] * ex + R[5] * ey + R[8] * ez
-            c0 = s.prev_c
-            vlx = (lx - c0[0] - (P[0] * bx + P[1] * by + P[2] * bz)) / dt
-            vly = (ly - c0[1] - (P[3] * bx + P[4] * by + P[5] * bz)) / dt
-            vlz = (lz - c0[2] - (P[6] * bx + P[7] * by + P[8] * bz)) / dt
+            bx = r0[0] * ex + r1[0] * ey + r2[0] * ez  # R^T (lip - c): the lip in the vessel
+            by = r0[1] * ex + r1[1] * ey + r2[1] * ez
+            bz = r0[2] * ex + r1[2] * ey + r2[2] * ez
+            # the same point at the last pose, P b + c0 (c0: the last centre, column 3)
+            vlx = (lx - p0[3] - (p0[0] * bx + p0[1] * by + p0[2] * bz)) / dt
+            vly = (ly - p1[3] - (p1[0] * bx + p1[1] * by + p1[2] * bz)) / dt
+            vlz = (lz - p2[3] - (p2[0] * bx + p2[1] * by + p2[2] * bz)) / dt
         u = p.discharge_coefficient * (2.0 / 3.0) * math.sqrt(2.0 * g * head)
         horiz = math.hypot(s.ax, s.ay)  # the stream leaves along the axis, out of the mouth
         if horiz > 1e-9:
@@ -338,7 +352,7 @@ class LiquidModel:
         else:
             vx, vy = vlx, vly
         vz = vlz
-        spread = p.fan * u + p.shake * s.omega * s.rim_dist
+        spread = p.fan * u + p.shake * omega * s.rim_dist
         jet = out / dt / ML / math.pi  # m^3/s / pi
         hits: list[tuple[float, float, VesselState]] = []
         for k in self._states:

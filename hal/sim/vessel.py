@@ -112,19 +112,17 @@ class VesselState:
         "cy",
         "cz",
         "height",
+        "hinge",
         "hvx",
         "hvy",
-        "hvz",
         "lever",
         "n_seen",
         "name",
         "nx",
         "ny",
         "nz",
-        "omega",
         "pend",
         "pose",
-        "prev_c",
         "prev_rot",
         "qdx",
         "qdy",
@@ -153,21 +151,30 @@ class VesselState:
         self.received = self.rate = 0.0
         self.n_seen = 0
         self.qx = self.qy = self.qdx = self.qdy = 0.0
-        self.hvx = self.hvy = self.hvz = 0.0
-        self.ax = self.ay = self.omega = 0.0
+        self.hvx = self.hvy = 0.0
+        self.ax = self.ay = 0.0
         self.az = self.nz = 1.0
         self.nx = self.ny = self.cx = self.cy = self.cz = 0.0
-        self.rot: list[float] = [1.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 1.0]
+        #: the top three rows of the last pose (rotation, centre in column 3), and of the
+        #: one before
+        self.rot: list[list[float]] = [
+            [1.0, 0.0, 0.0, 0.0],
+            [0.0, 1.0, 0.0, 0.0],
+            [0.0, 0.0, 1.0, 0.0],
+        ]
         self.prev_rot = self.rot
-        self.prev_c = (0.0, 0.0, 0.0)
         self.cached = math.nan
-        self.cos_c = self.theta_c = self.lever = self.wn = self.pend = 0.0
+        self.cos_c = self.theta_c = self.lever = self.wn = self.pend = self.hinge = 0.0
         #: the last pose array (a read-only one: it is replaced, never changed, on a move)
         self.pose: NDArray[np.float64] | None = None
+        #: still and unswung at its last step, its volume unchanged since: the same pose
+        #: changes nothing
         self.at_rest = False
 
     def refresh(self, g: float) -> None:
-        """Critical tilt, lever and sloshing frequency for the current volume."""
+        """Critical tilt, lever, sloshing frequency and the sloshing pendulum's hinge (the
+        free surface's centre, ``hinge`` m above the vessel's centre along its axis) for the
+        current volume."""
         self.cached = v = self.volume
         x = (v / self.vmax) ** (2.0 / 3.0) * (TABLE_SIZE - 1)
         i = min(int(x), TABLE_SIZE - 2)
@@ -176,6 +183,7 @@ class VesselState:
         self.theta_c = th[i] + f * (th[i + 1] - th[i])
         self.lever = lv[i] + f * (lv[i + 1] - lv[i])
         self.cos_c = math.cos(self.theta_c)
+        self.hinge = min(v / self.vmax, 1.0) * self.height - 0.5 * self.height
         h = max(v / self.vmax * self.height, 1e-3)
         k = SLOSH_ROOT / self.radius
         self.wn = math.sqrt(g * k * math.tanh(k * h))

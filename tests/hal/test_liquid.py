@@ -305,6 +305,59 @@ def test_liquid_is_conserved_and_volumes_stay_within_capacity(scene) -> None:
         spilled, received = model.spilled_ml, now
 
 
+# -- the world's read-only poses -----------------------------------------------------------
+def _read_only(pose: np.ndarray) -> np.ndarray:
+    pose = pose.copy()
+    pose.flags.writeable = False
+    return pose
+
+
+def test_a_vessel_at_rest_on_the_same_read_only_pose_ends_as_if_computed_every_step() -> None:
+    # the world's own arrays (trusted) let a vessel at rest skip its step: held tilted from
+    # the first step (never swung) it pours at rest, the tipped receiver fills at rest until
+    # it pours too; fresh copies make the model compute every vessel every step
+    tilted = _read_only(_tilted(math.radians(80.0), (0.0, 0.0, 0.3)))
+    upright = _read_only(_tilted(0.0, (0.0, 0.0, 0.3)))
+    glass = _tilted(math.radians(20.0), (0.0, 0.0, 0.0))
+    glass[:3, 3] = _lip(tilted, R_SRC, H_SRC) + [0.0, 0.02, -0.05] - glass[:3, 2] * 0.03
+    glass = _read_only(glass)
+    glass_upright = _read_only(_upright(glass[:3, 3]))
+    # a jar at rest between its interpolated critical tilt and the exact one: past the
+    # first, yet nothing leaves it
+    jar = Vessel("jar", R_SRC, H_SRC, 150.0, 80.0)
+    edge = 0.5 * (LiquidModel([jar]).critical_tilt("jar") + critical_tilt(R_SRC, H_SRC, 80.0))
+    aside = _read_only(_tilted(edge, (0.5, 0.0, 0.0)))
+    # a cup moved 1 cm at its second step and held: the stop kicks its liquid
+    cup = Vessel("cup", R_SRC, H_SRC, 150.0, 50.0)
+    cup_start = _read_only(_upright((-0.5, 0.0, 0.0)))
+    cup_held = _read_only(_upright((-0.49, 0.0, 0.0)))
+    vessels = [Vessel("src", R_SRC, H_SRC, 150.0, V_SRC), Vessel("dst", 0.04, 0.06, 300.0, 200.0)]
+    world, fresh = LiquidModel([*vessels, jar, cup]), LiquidModel([*vessels, jar, cup])
+    motion = [(tilted, glass)] * 150 + [(upright, glass)] * 50 + [(tilted, glass)] * 100
+    motion += [(upright, glass_upright)] * 100  # at the end nothing flows
+    dst_poured = 0.0
+    for k, (src, dst) in enumerate(motion):
+        before = {n: (world.volume(n), world.received(n)) for n in ("src", "dst", "jar", "cup")}
+        poses = {"src": src, "dst": dst, "jar": aside, "cup": cup_held if k else cup_start}
+        world.update(DT, poses, trusted=True)
+        fresh.update(DT, {name: pose.copy() for name, pose in poses.items()})
+        if k % 40 == 0:  # a refresh between steps
+            assert world.critical_tilt("src") == fresh.critical_tilt("src")
+        for name in poses:
+            assert world.volume(name) == fresh.volume(name)
+            assert world.received(name) == fresh.received(name)
+            assert world.flow_rate(name) == fresh.flow_rate(name)
+            assert world.tilt(name) == fresh.tilt(name)
+            left = before[name][0] - world.volume(name) + world.received(name) - before[name][1]
+            assert world.flow_rate(name) * DT == pytest.approx(left, abs=1e-12)
+        dst_poured = max(dst_poured, world.flow_rate("dst"))
+    assert world.flow_rate("dst") == 0.0
+    assert world.spilled_ml == fresh.spilled_ml
+    assert 20.0 < world.received("dst") < V_SRC and world.spilled_ml > 1.0
+    assert dst_poured > 0.0  # the receiver filled past what it holds at 20 deg (228 ml)
+    assert world.tilt("cup") > 0.0
+
+
 # -- bad input -----------------------------------------------------------------------------
 @pytest.mark.parametrize(
     ("kwargs", "message"),
