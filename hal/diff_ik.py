@@ -61,6 +61,9 @@ class DifferentialIK:
         self._w = w
         self._w_inv = 1.0 / w
         self._thr2_eye = (self.singular_threshold * self.singular_threshold) * _EYE6
+        # the arm's limits, read once (its description; each call needs all three)
+        self._lower, self._upper = self.arm.lower, self.arm.upper
+        self._vmax = self.arm.velocity_limit
 
     def joint_velocities(
         self,
@@ -84,8 +87,8 @@ class DifferentialIK:
         q = arm.positions() if q is None else q
         J = arm.jacobian(self.frame, q) if jacobian is None else jacobian
         # joint-limit awareness: penalise joints close to a limit (weighted least norm)
-        room_low = q - arm.lower
-        room_up = arm.upper - q
+        room_low = q - self._lower
+        room_up = self._upper - q
         near = np.minimum(room_low, room_up)
         margin = self.limit_margin
         # min/max of 7 numbers: on a list, in a third of an array reduction's time; a NaN
@@ -112,7 +115,7 @@ class DifferentialIK:
         qdot = JW.T @ _solve(A, twist)
         # hard limits: speed, then position within one period
         speed = np.abs(qdot)
-        ratios, speeds = (speed / arm.velocity_limit).tolist(), speed.tolist()
+        ratios, speeds = (speed / self._vmax).tolist(), speed.tolist()
         ratio, fastest = max(ratios), max(speeds)
         if not math.isfinite(sum(speeds)):  # a NaN twist or Jacobian: NaN out, refused
             return qdot * math.nan

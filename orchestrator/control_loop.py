@@ -218,10 +218,10 @@ class ControlLoop:
         ending = active.update()
         if ending is not None:
             active.terminate()  # hold before the step, not one step later
-        self._take(self.robot.step())
+        snapshot = self.snapshot = self.resolver.snapshot = self.robot.step()  # as _take
         if ending is None:
-            ending = active.check(self.snapshot)
-        self._notify_tick()
+            ending = active.check(snapshot)
+        self.ticks.emit(self)  # as _notify_tick
         if ending is not None:
             self.end_state(ending)
 

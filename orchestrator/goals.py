@@ -55,6 +55,8 @@ class GoalResolver:
 
     def __init__(self, robot: Robot) -> None:
         self.robot = robot
+        #: the snapshot goals resolve against (:meth:`update`; the control loop sets it
+        #: each tick, the attribute itself: one call less in the hot path)
         self.snapshot: Snapshot = robot.snapshot()
         self._pose7: dict[str, tuple[FloatArray, tuple[float, ...]]] = {}
         #: per goal spec (by id, the spec kept to check it): its sources' bytes, its pose

@@ -94,7 +94,9 @@ class TaskMachine:
         )
         self.transitions: Signal[TransitionRecord] = Signal()
         self._last: TransitionRecord | None = None
-        self._finished = False
+        #: whether the machine is in a final outcome (one of ``transitions``' final states;
+        #: set at each state change, read every tick: an attribute, not a property)
+        self.finished = False
         #: entries of each state so far (the initial state's first entry counts)
         self.attempts: Counter[str] = Counter({task.initial: 1})
         self.visited: list[str] = [task.initial]
@@ -120,12 +122,6 @@ class TaskMachine:
         if outcome == INTERRUPTED:
             return self.default_failure
         return self.task.states[state].on.get(outcome, self.default_failure)
-
-    @property
-    def finished(self) -> bool:
-        """Whether the machine is in a final outcome (one of ``transitions``' final
-        states; looked up once per state change)."""
-        return self._finished
 
     @property
     def is_success(self) -> bool:
@@ -177,7 +173,7 @@ class TaskMachine:
             extra=kw,
         )
         self._last = record
-        self._finished = bool(self.machine.get_state(dest).final)
+        self.finished = bool(self.machine.get_state(dest).final)
         self.transitions.emit(record)
 
     def mermaid(self) -> str:

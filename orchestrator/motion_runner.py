@@ -203,7 +203,7 @@ class MotionRunner:
     def observe(self) -> None:
         """After the robot stepped: the gripper's speed and distance to the goal."""
         T = self.resolver.snapshot.arms[self.arm_name].gripper_pose
-        x, y, z = float(T[0, 3]), float(T[1, 3]), float(T[2, 3])  # no quaternion needed
+        x, y, z = T[:3, 3].tolist()  # no quaternion needed
         lx, ly, lz = self._last_pos
         self.speed = math.sqrt((x - lx) ** 2 + (y - ly) ** 2 + (z - lz) ** 2) / self._dt
         self._last_pos = (x, y, z)

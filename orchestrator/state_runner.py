@@ -224,7 +224,8 @@ class StateRunner:
         if not self.initialised:
             self.initialise()
         self.ticks += 1
-        if self.robot.time - self.started > self.spec.timeout:
+        now = self.resolver.snapshot.time  # the robot's time (its last step's snapshot)
+        if now - self.started > self.spec.timeout:
             return Ending(
                 "timeout", f"not finished within {self.spec.timeout} s (phase {self.phase})"
             )
@@ -254,7 +255,7 @@ class StateRunner:
             if done:  # every motion (the state ends when all have)
                 self._set_phase("dwell")
             return None
-        if self.phase == "dwell" and self.robot.time - self.phase_started >= self.spec.dwell:
+        if self.phase == "dwell" and now - self.phase_started >= self.spec.dwell:
             self._set_phase("exit")
             for arm in self.arms:
                 self.robot.arm(arm).stop()

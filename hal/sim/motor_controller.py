@@ -41,6 +41,9 @@ if TYPE_CHECKING:
     from hal.sim.collision_checker import CollisionChecker
     from hal.sim.sim_arm import SimArm
 
+# read every step: an enum member through its class costs ~85 ns, a module global ~5 ns
+_VELOCITY, _POSITION = ControlMode.VELOCITY, ControlMode.POSITION
+
 
 class EventThrottle:
     """Decides when a lasting condition (a clip, a refusal) is reported: when it starts,
@@ -123,7 +126,16 @@ class MotorController:
         self._throttles = {(arm.name, kind): EventThrottle() for arm in arms for kind in kinds}
         self._limit_active = False
         self._collision_active = False
-        self._neg_vmax = {arm.name: -arm.velocity_limit for arm in arms}
+        #: each arm's velocity limits (rad/s), their negatives and its velocity clips'
+        #: throttle, looked up once (every step needs them; an arm's limits do not change)
+        self._per_arm = {
+            arm.name: (
+                arm.velocity_limit,
+                -arm.velocity_limit,
+                self._throttles[(arm.name, EventKind.VELOCITY_CLIPPED)],
+            )
+            for arm in arms
+        }
         #: external pushes: arm -> (joint velocity (7,) rad/s, until robot time s)
         self.pushes: dict[str, tuple[FloatArray, float]] = {}
 
@@ -225,8 +237,8 @@ class MotorController:
 
     def _arm_velocity(self, arm: SimArm, q: FloatArray, dt: float, now: float) -> FloatArray:
         """The joint velocity applied for ``arm`` this step, in rad/s."""
-        vmax = arm.velocity_limit
-        if arm.mode is ControlMode.VELOCITY:
+        vmax, neg_vmax, throttle = self._per_arm[arm.name]
+        if arm.mode is _VELOCITY:
             if now - arm.velocity_stamp > self._timeout_s:
                 if not arm.timed_out:
                     arm.timed_out = True
@@ -242,8 +254,7 @@ class MotorController:
                     )
                 return self._zeros7
             command = arm.velocity_command
-            clipped = np.minimum(np.maximum(command, self._neg_vmax[arm.name]), vmax)
-            throttle = self._throttles[(arm.name, EventKind.VELOCITY_CLIPPED)]
+            clipped = np.minimum(np.maximum(command, neg_vmax), vmax)
             # lists compare in a fraction of an array comparison's time
             if throttle.active or clipped.tolist() != command.tolist():
                 over = clipped != command
@@ -254,7 +265,7 @@ class MotorController:
         current = q[arm.sl]
         if arm.target.tolist() == current.tolist():  # holding still: nothing to compute
             return self._zeros7
-        vlim = vmax * arm.position_speed if arm.mode is ControlMode.POSITION else vmax
+        vlim = vmax * arm.position_speed if arm.mode is _POSITION else vmax
         err = (arm.target - current) * (1.0 / dt)
         return np.minimum(np.maximum(err, -vlim), vlim)
 

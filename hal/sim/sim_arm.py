@@ -25,6 +25,7 @@ if TYPE_CHECKING:
     from hal.sim.sim_robot import SimRobot
 
 _LWA = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
+_VELOCITY = ControlMode.VELOCITY  # set every step: a global, not the enum's class attribute
 
 
 def _plain_vector(values: object) -> TypeGuard[FloatArray]:
@@ -189,7 +190,7 @@ class SimArm(Arm):
         self.velocity_command = command
         self.velocity_stamp = self._robot.time
         self.timed_out = False
-        self._mode = ControlMode.VELOCITY
+        self._mode = _VELOCITY
 
     def _mode_error(self, mode: ControlMode) -> CommandError:
         allowed = ", ".join(m.value for m in ControlMode if m in self.modes)

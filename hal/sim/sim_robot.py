@@ -39,6 +39,10 @@ from hal.sim.sim_robot_config import SimRobotConfig, SimRobotParams
 from hal.sim.sim_world import SimWorld
 from hal.snapshot import ArmSnapshot, GripperSnapshot, Snapshot
 
+# the snapshots of each step are built with tuple.__new__ from all their fields, in order:
+# a named tuple's own __new__ is a Python function (one more frame, twice a step)
+_new = tuple.__new__
+
 logger = logging.getLogger(__name__)
 
 _ZEROS7 = np.zeros(7)
@@ -412,7 +416,7 @@ class SimRobot(Robot):
             # an arm that did not move keeps its snapshot (its pose array and velocity are
             # the same read-only arrays; its joints, in the last vector, too)
             if snap is None or snap.gripper_pose is not pose or snap.dq is not arm.dq:
-                snap = last[side] = ArmSnapshot(q[arm.sl], arm.dq, pose)
+                snap = last[side] = _new(ArmSnapshot, (q[arm.sl], arm.dq, pose))
             arms[side] = snap
         # the grippers' mapping is kept while no gripper changed (most steps)
         if self.gripper_changes != self._gripper_snapshot_at:
@@ -426,14 +430,17 @@ class SimRobot(Robot):
         events = tuple(self._step_events) if self._step_events else ()
         self._step_events.clear()
         world = self._world
-        return Snapshot(
-            self._time,
-            MappingProxyType(arms),
-            self._grippers_snapshot,
-            world.snapshot(),
-            world.figures(),
-            events,
-            q,
+        return _new(
+            Snapshot,
+            (
+                self._time,
+                MappingProxyType(arms),
+                self._grippers_snapshot,
+                world.snapshot(),
+                world.figures(),
+                events,
+                q,
+            ),
         )
 
     def snapshot(self) -> Snapshot:

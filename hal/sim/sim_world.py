@@ -25,6 +25,7 @@ from hal.snapshot import ObjectSnapshot
 from hal.world import FloatArray, World
 
 _EMPTY: Mapping[str, float] = MappingProxyType({})
+_new = tuple.__new__  # builds a named tuple from all its fields, without a Python frame
 
 
 @dataclass
@@ -115,7 +116,7 @@ class SimWorld(World):
                     raise SceneObjectError(
                         b.name,
                         f"scene: object {b.name!r} is placed inside {a.name!r} (their "
-                        f"volumes overlap by {depth * 1000:.1f} mm at the start); move one"
+                        f"volumes overlap by {depth * 1000:.1f} mm at the start); move one",
                     )
 
     # -- queries -------------------------------------------------------------------------
@@ -181,7 +182,8 @@ class SimWorld(World):
         for name, obj in self._objects.items():
             snap = obj.snapshot
             if snap is None:
-                snap = ObjectSnapshot(obj.pose, tuple(obj.holders), props.get(name, _EMPTY))
+                # tuple.__new__: the named tuple's own __new__ is one more Python frame
+                snap = _new(ObjectSnapshot, (obj.pose, tuple(obj.holders), props.get(name, _EMPTY)))
                 obj.snapshot = snap
             out[name] = snap
         snapshot: Mapping[str, ObjectSnapshot] = MappingProxyType(out)
