@@ -152,13 +152,6 @@ class Arm(ABC):
 
     # -- helpers shared by every backend -------------------------------------------------
 
-    def joint_index(self, joint: str) -> int:
-        """Index of ``joint`` (full or short name, e.g. ``"right_e1"`` or ``"e1"``)."""
-        for i, name in enumerate(self.joint_names):
-            if joint in (name, name.split("_", 1)[-1]):
-                return i
-        raise UnknownNameError("joint", joint, self.joint_names)
-
     def check_frame(self, frame: str | None) -> str:
         """Return ``frame`` (or the default) after checking that it exists."""
         if frame is None:

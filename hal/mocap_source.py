@@ -21,16 +21,6 @@ from numpy.typing import NDArray
 
 FloatArray = NDArray[np.float64]
 
-#: The tracked objects of the teleoperation set-up (METHOD.md §1).
-TRACKED_OBJECTS: tuple[str, ...] = (
-    "body",
-    "elbow_left",
-    "elbow_right",
-    "wrist_left",
-    "wrist_right",
-)
-
-
 @dataclass(frozen=True)
 class MocapFrame:
     """One tracker frame.

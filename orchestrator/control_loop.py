@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import logging
 import time as wall
+from collections import Counter
 from collections.abc import Callable
 from dataclasses import dataclass, field
 from typing import Any
@@ -121,7 +122,7 @@ class ControlLoop:
         return self.ticks.subscribe(observer)
 
     @property
-    def attempts(self) -> Any:
+    def attempts(self) -> Counter[str]:
         """Entries of each state so far (the machine's count)."""
         return self.machine.attempts
 

@@ -35,7 +35,6 @@ from orchestrator.schema.loader import LoadedTask
 from orchestrator.skill_runner import SkillRunner
 
 Models = Literal["logged", "current"]
-MODELS: tuple[str, ...] = ("logged", "current")
 
 
 class ReplayError(TaskRuntimeError):

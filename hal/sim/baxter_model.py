@@ -15,9 +15,6 @@ from hal.sim import robot_model
 from hal.sim.robot_description import builtin_description
 from hal.sim.robot_model import ModelFiles
 
-#: where the Baxter description lives on this machine (:func:`locate_baxter`)
-BaxterFiles = ModelFiles
-
 
 def locate_baxter() -> ModelFiles:
     """Baxter's URDF and SRDF in the installed ``example-robot-data`` distribution.

@@ -29,13 +29,10 @@ import numpy as np
 
 from hal.arm import Arm
 from hal.collision_distance import CollisionDistance, Proximity, project_step
-from hal.demonstration import SATURATION_KINDS
 from hal.diff_ik import DifferentialIK
 from hal.pose import from_pose7, pose_error, to_pose7_s
 from hal.teleop.body_frame import FloatArray
 from hal.teleop.resume import StuckResume, free_part, within_limits
-
-KINDS = SATURATION_KINDS
 
 
 def _norm(v: FloatArray) -> float:
@@ -52,7 +49,6 @@ class SaturationConfig:
         iterations: reference iterations per tick.
         position_tolerance: m; rotation_tolerance: rad: the reference this close to the
             target counts as having reached it (the target is reachable).
-        joint_tolerance: rad, the same in joint mapping.
         ik_period: s, the period of one reference IK iteration (its steps are at most the
             velocity limits times this).
         rotation_weight: when the target is out of reach, the reference continues for as
@@ -70,7 +66,6 @@ class SaturationConfig:
     iterations: int = 8
     position_tolerance: float = 1e-3
     rotation_tolerance: float = math.radians(1.0)
-    joint_tolerance: float = 1e-3
     ik_period: float = 0.05
     rotation_weight: float = 0.1
     resume_progress: float = 1e-3
@@ -84,7 +79,7 @@ class TickTarget:
     Attributes:
         desired: (7,) the scaled target ``[x, y, z, qx, qy, qz, qw]`` (m), before saturation.
         target: (7,) the target after saturation (what the robot tracks).
-        kind: "none", "reach" or "collision" (:data:`KINDS`).
+        kind: "none", "reach" or "collision" (:data:`hal.demonstration.SATURATION_KINDS`).
         q_ref: (7,) the reference configuration reaching ``target`` (rad).
     """
 

@@ -79,10 +79,6 @@ class ArmReport:
     velocity_clips: int
     stalls: tuple[Stall, ...] = ()
 
-    @property
-    def longest_stall_s(self) -> float:
-        return max((s.duration_s for s in self.stalls), default=0.0)
-
 
 @dataclass(frozen=True)
 class SessionReport:

@@ -57,7 +57,7 @@ class PlacedCheck(Check):
             half = self.context.half_height
             top = float(support[2, 3]) + half(p.on)
             gap = z - half(p.object) - top
-            figures["gap_m"] = round(gap, 6)
+            figures["gap_m"] = round(gap, 6) + 0.0  # + 0.0: a gap of -0.0 reads 0.0
             error = math.hypot(x - sx, y - sy)
             target = f"the centre of {p.on!r}"
         else:

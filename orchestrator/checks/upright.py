@@ -6,7 +6,7 @@ import math
 
 from pydantic import Field
 
-from hal.snapshot import Snapshot
+from hal.snapshot import FloatArray, Snapshot
 from orchestrator.check import CHECKS, Check, CheckResult
 from orchestrator.plugin import PluginParams
 from orchestrator.references import ObjectRef
@@ -19,9 +19,9 @@ class UprightParams(PluginParams):
     max_deg: float = Field(10.0, ge=0.0, le=180.0, description="largest tilt allowed, degrees")
 
 
-def tilt_deg(pose: object) -> float:
+def tilt_deg(pose: FloatArray) -> float:
     """Angle in degrees between a (4, 4) pose's z axis and the vertical."""
-    zz = float(pose[2, 2])  # type: ignore[index]
+    zz = float(pose[2, 2])
     return math.degrees(math.acos(max(-1.0, min(1.0, zz))))
 
 

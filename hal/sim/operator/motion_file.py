@@ -23,7 +23,6 @@ from pydantic import BaseModel, ValidationError
 from hal.exceptions import HalError, did_you_mean
 from hal.scene import SceneError, SceneSpec, read_scene
 from hal.sim.operator.motion import START, OperatorMotion
-from hal.teleop.body_frame import SIDES
 from hal.yaml_loader import InputFileError, Yaml12Loader, load_yaml, read_limited
 
 if TYPE_CHECKING:
@@ -31,8 +30,6 @@ if TYPE_CHECKING:
 
 #: the motion files, relative to the project's folder (or the working directory)
 MOTIONS_DIR = Path("tasks/operator")
-#: the robot grippers the operator's two arms steer on Baxter (the default robot)
-GRIPPERS: tuple[str, ...] = tuple(f"{side}_gripper" for side in SIDES)
 
 Loc = tuple[str | int, ...]
 
