@@ -11,19 +11,63 @@ and ``received_ml`` (what came in from other containers); the world's figures ar
 
 from __future__ import annotations
 
+import dataclasses
 from collections.abc import Mapping
 from typing import TYPE_CHECKING
 
+from pydantic import Field
+
 from hal.exceptions import HalError
 from hal.sim.liquid import LiquidModel, Vessel
+from hal.sim.vessel import LiquidParams
 from hal.sim.world_plugin import WORLD_PLUGINS, PluginParams, WorldPlugin
 
 if TYPE_CHECKING:
     from hal.sim.sim_world import SimWorld
 
 
+#: the liquid model's constants as :class:`~hal.sim.vessel.LiquidParams` defines them
+_DEFAULT: dict[str, float] = dataclasses.asdict(LiquidParams())
+
+
 class LiquidPluginParams(PluginParams):
-    """The liquid plug-in takes no parameters (the containers say what they hold)."""
+    """The liquid model's constants (docs/hal.md, the liquid model): the defaults are
+    :class:`~hal.sim.vessel.LiquidParams`'s, which checks them again. What each container
+    holds is said by the object (``container:``)."""
+
+    gravity: float = Field(_DEFAULT["gravity"], gt=0.0, description="gravity, m/s^2")
+    discharge_coefficient: float = Field(
+        _DEFAULT["discharge_coefficient"],
+        gt=0.0,
+        description="Cd of the weir law through the opening (0.6: a sharp-crested weir)",
+    )
+    slosh_damping: float = Field(
+        _DEFAULT["slosh_damping"], ge=0.0, description="damping ratio of the sloshing pendulum"
+    )
+    max_slosh_deg: float = Field(
+        _DEFAULT["max_slosh_deg"],
+        gt=0.0,
+        le=90.0,
+        description="largest tilt of the sloshing surface from the vertical, degrees "
+        "(beyond it the surface breaks up)",
+    )
+    stream_min_radius: float = Field(
+        _DEFAULT["stream_min_radius"], ge=0.0, description="radius of the thinnest stream, m"
+    )
+    fan: float = Field(
+        _DEFAULT["fan"], ge=0.0, description="the stream's lateral spread speed per exit speed"
+    )
+    shake: float = Field(
+        _DEFAULT["shake"],
+        ge=0.0,
+        description="the stream's spread speed per speed of the turning lip",
+    )
+    max_receiver_tilt_deg: float = Field(
+        _DEFAULT["max_receiver_tilt_deg"],
+        ge=0.0,
+        le=90.0,
+        description="a receiver tipped more than this (degrees) catches nothing",
+    )
 
 
 @WORLD_PLUGINS.register("liquid")
@@ -55,7 +99,8 @@ class LiquidPlugin(WorldPlugin):
                 )
             )
         self.names = tuple(v.name for v in vessels)
-        self.model = LiquidModel(vessels)
+        assert isinstance(params, LiquidPluginParams)
+        self.model = LiquidModel(vessels, LiquidParams(**params.model_dump()))
 
     def update(self, dt: float) -> bool:
         return self.model.update(dt, self.world.poses, trusted=True)  # the world's own arrays

@@ -14,6 +14,7 @@ from typing import Any
 import pytest
 
 from hal.scene import PluginSpec
+from hal.sim.vessel import LiquidParams
 from orchestrator.cli.run_task import main
 from orchestrator.schema.loader import load_task_file
 from orchestrator.schema.models import SkillSpec, TaskFile
@@ -125,7 +126,10 @@ def test_the_schema_has_the_world_plugins_each_by_name(capsys: pytest.CaptureFix
     liquid = defs["LiquidWorldPlugin"]
     assert liquid["properties"]["plugin"]["enum"] == ["liquid"]
     assert liquid["properties"]["plugin"]["description"]
-    assert liquid["additionalProperties"] is False  # the liquid plug-in takes no parameters
+    assert liquid["additionalProperties"] is False
+    # the liquid model's constants, each with its default and a description
+    assert liquid["properties"]["slosh_damping"]["default"] == LiquidParams().slosh_damping
+    assert liquid["properties"]["slosh_damping"]["description"]
 
 
 def test_no_property_anywhere_in_the_schema_lacks_a_description(
@@ -192,8 +196,29 @@ def test_a_world_plugin_parameter_it_does_not_take_is_refused(
     err = _refused(tmp_path, TASK.replace("{plugin: liquid}", "{plugin: liquid, rate: 1}"), capsys)
     assert (
         f"task.yaml:{PLUGINS_LINE}: field scene.plugins.0.rate: unknown key 'rate' "
-        "(allowed: plugin)"
+        "(allowed: discharge_coefficient, fan, gravity, max_receiver_tilt_deg, max_slosh_deg, "
+        "plugin, shake, slosh_damping, stream_min_radius)"
     ) in err
+
+
+def test_the_liquid_plugins_parameters_are_the_models_constants_and_reach_it(
+    tmp_path: Path,
+) -> None:
+    """One source of truth: the plug-in's fields are LiquidParams' (names and defaults),
+    and what the scene sets is what the running model uses."""
+    import dataclasses
+
+    from hal.sim.liquid_plugin import LiquidPlugin, LiquidPluginParams
+    from orchestrator.world_setup import build_robot
+
+    assert LiquidPluginParams().model_dump() == dataclasses.asdict(LiquidParams())
+    path = _write(
+        tmp_path, TASK.replace("{plugin: liquid}", "{plugin: liquid, slosh_damping: 0.2}")
+    )
+    (tmp_path / "demo.mcap").touch()  # named by the file (the robot needs no skill)
+    robot = build_robot(load_task_file(path, check_world=False))
+    [plugin] = robot.world.plugins
+    assert isinstance(plugin, LiquidPlugin) and plugin.model.params.slosh_damping == 0.2
 
 
 def test_valid_parameters_are_kept_as_written(tmp_path: Path) -> None:
@@ -314,6 +339,6 @@ def test_plugins_from_entry_points_are_a_union_by_name_each_with_its_parameters(
         "greater than or equal to 0, got -1"
     ) in results["evaporation"]["error"]
     assert (
-        "field scene.plugins.0.rate_ml_s: unknown key 'rate_ml_s' (allowed: plugin)"
-        in (results["liquid_rate"]["error"])
+        "field scene.plugins.0.rate_ml_s: unknown key 'rate_ml_s' (allowed: "
+        "discharge_coefficient, fan, gravity, " in (results["liquid_rate"]["error"])
     )
