@@ -202,11 +202,17 @@ def integrate_s(q: Sequence[float], wx: float, wy: float, wz: float, dt: float) 
     rx, ry, rz = wx * dt, wy * dt, wz * dt
     angle = math.sqrt(rx * rx + ry * ry + rz * rz)
     if angle < 1e-12:
-        d: Quat = (0.5 * rx, 0.5 * ry, 0.5 * rz, 1.0)
+        dx, dy, dz, dw = 0.5 * rx, 0.5 * ry, 0.5 * rz, 1.0
     else:
         k = math.sin(0.5 * angle) / angle
-        d = (rx * k, ry * k, rz * k, math.cos(0.5 * angle))
-    x, y, z, w = multiply_s(d, q)
+        dx, dy, dz = rx * k, ry * k, rz * k
+        dw = math.cos(0.5 * angle)
+    qx, qy, qz, qw = q
+    # d * q, as multiply_s(d, q) gives it (the same bits), without its call and tuples
+    x = dw * qx + dx * qw + dy * qz - dz * qy
+    y = dw * qy - dx * qz + dy * qw + dz * qx
+    z = dw * qz + dx * qy - dy * qx + dz * qw
+    w = dw * qw - dx * qx - dy * qy - dz * qz
     n = 1.0 / math.sqrt(x * x + y * y + z * z + w * w)
     return (x * n, y * n, z * n, w * n)
 

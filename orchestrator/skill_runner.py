@@ -8,9 +8,8 @@ from __future__ import annotations
 
 import logging
 import math
-from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
+from typing import Any, NamedTuple
 
 import numpy as np
 from numpy.typing import NDArray
@@ -28,9 +27,8 @@ log = logging.getLogger(__name__)
 training_log = logging.getLogger("orchestrator.training")
 
 
-@dataclass(frozen=True)
-class Reference:
-    """One step of a skill.
+class Reference(NamedTuple):
+    """One step of a skill (immutable; a named tuple: one is built every tick).
 
     Attributes:
         pose: (7,) desired pose7 after the tick (m, unit quaternion xyzw).

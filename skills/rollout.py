@@ -1,13 +1,14 @@
 """Execution of a trained :class:`skills.gmr_dmp.GMRDMP`: configure, step, open loop.
 
 Kept apart from learning so the control-loop code is short and easy to audit. The hot
-path (:meth:`RolloutMixin.step`) uses one GMR query, a few numpy operations on the
-(3,) linear channel and ``math`` on the quaternion (no ``scipy`` ``Rotation`` objects):
-about 20-30 us per tick for a pose skill.
+path (:meth:`RolloutMixin.step` of a modulated geodesic pose skill) looks its tick's
+schedule weights and GMR term up in the table :meth:`RolloutMixin.prepare` made (else one
+GMR query) and steps on plain floats, ``math`` on the quaternion (no numpy operations on
+(3,) arrays, no ``scipy`` ``Rotation`` objects).
 
 Internal state: a linear channel ``x, v`` (positions; for the thesis's orientation variant
-also ``qx, qy, qz``) and, for geodesic pose skills, a quaternion ``q`` and angular velocity
-``w`` (world frame, rad/s).
+also ``qx, qy, qz``; plain floats after a float step, arrays when read) and, for geodesic
+pose skills, a quaternion ``q`` and angular velocity ``w`` (world frame, rad/s).
 """
 
 from __future__ import annotations
@@ -25,6 +26,9 @@ from skills.gmr import GMR, PerComponentGMR
 from skills.goal_scaling import goal_transform, velocity_gain
 from skills.schedule import Schedule
 from skills.skill import FloatArray, SkillStep
+
+#: what a modulated pose tick takes from the schedule and the mixture (``RolloutMixin._tick``)
+_Tick = tuple[float, float, float, float, float, float, float, float, float]
 
 
 class RolloutMixin:
@@ -47,15 +51,51 @@ class RolloutMixin:
     extent_: float
     amplitude_: float
     direction_: FloatArray
-    #: the GMR term at the phases a motion visits (:meth:`prepare`), for ``_terms_model``
-    _terms: Mapping[float, list[float]] = MappingProxyType({})
-    _terms_model: object = None
-    _terms_dt: float = 0.0
-    _terms_tau: float = 0.0
+    #: the ticks a motion steps (:meth:`prepare`), by the time each starts at: what
+    #: :meth:`_tick` gives for it
+    _terms: Mapping[float, _Tick] = MappingProxyType({})
+    #: what ``_terms`` holds the ticks of: (model, duration [s], period [s]); compared as a
+    #: tuple (a model compares by identity)
+    _terms_for: tuple[object, float, float] = (None, 0.0, 0.0)
     #: the motion's duration [s] when set (:attr:`execution_time_`); None: ``tau_``
     _execution_time: float | None = None
     #: learned velocity's weight of the modulated formulation (:func:`velocity_gain`)
     _vgain: float = 1.0
+    #: the linear channel as floats ``(x0, x1, x2, v0, v1, v2)`` after a float step (None:
+    #: the arrays ``_xa``, ``_va`` hold it): the float step builds no arrays a tick, they
+    #: are built when read (:attr:`_x`, :attr:`_v`)
+    _lin: tuple[float, float, float, float, float, float] | None = None
+    _xa: FloatArray
+    _va: FloatArray
+
+    @property
+    def _x(self) -> FloatArray:
+        """(n,) position of the linear channel (pose skills: metres, then qv for the
+        quaternion variant)."""
+        self._arrays()
+        return self._xa
+
+    @_x.setter
+    def _x(self, value: FloatArray) -> None:
+        self._arrays()
+        self._xa = value
+
+    @property
+    def _v(self) -> FloatArray:
+        """(n,) velocity of the linear channel, per second."""
+        self._arrays()
+        return self._va
+
+    @_v.setter
+    def _v(self, value: FloatArray) -> None:
+        self._arrays()
+        self._va = value
+
+    def _arrays(self) -> None:
+        """Move a float step's linear channel, if any, into the arrays ``_xa``, ``_va``."""
+        lin = self._lin
+        if lin is not None:
+            self._xa, self._va, self._lin = np.array(lin[:3]), np.array(lin[3:]), None
 
     def _split(self, y: Any, what: str) -> tuple[FloatArray, Quat]:
         """pose or position -> (linear channel, quaternion); validates the shape."""
@@ -129,24 +169,27 @@ class RolloutMixin:
             self.reset()
 
     def prepare(self, dt: float) -> None:
-        """Tabulate the GMR term along the phases a motion stepped every ``dt`` s visits,
-        from its start until the schedule ends it (modulated geodesic pose skills, the
-        control loop's case; others are left as they are).
+        """Tabulate the ticks of a motion stepped every ``dt`` s, from its start until the
+        schedule ends it (modulated geodesic pose skills, the control loop's case; others
+        are left as they are): each tick's schedule weights and GMR term.
 
-        Each tick of such a motion then looks its term up instead of querying the mixture
-        (about 8 us less a tick); the table itself is one batch query of the mixture
-        (:meth:`GMR.predict`, ~0.5 ms for a 5 s motion at 100 Hz), whose numbers are those
-        of the per-tick query to ~1e-15 (a different summation order). The phases are the
-        times summed in the order :meth:`step` sums them, so every tick finds its own; a
-        step at any other phase (another ``dt``, a motion past its schedule) queries the
-        mixture. ``dt`` is the robot's fixed control period, known before the first motion.
+        Each tick of such a motion then looks them up instead of evaluating the schedule
+        twice and querying the mixture (about 9 us less a tick); the table itself is one
+        batch query of the mixture (:meth:`GMR.predict`, ~0.5 ms for a 5 s motion at
+        100 Hz), whose numbers are those of the per-tick query to ~1e-15 (a different
+        summation order); the weights are the schedule's, bit for bit. The ticks start at
+        the times summed in the order :meth:`step` sums them, so every tick finds its own;
+        a step at any other time or period (another ``dt``, a motion past its schedule)
+        evaluates them. The table is for the current model (its ``tau_``) and duration
+        :attr:`execution_time_`; ``dt`` is the robot's fixed control period, known before
+        the first motion.
         """
         tau = self.execution_time_
-        if self._terms_model is self.model_ and self._terms_dt == dt and self._terms_tau == tau:
+        key = (self.model_, tau, dt)
+        if key == self._terms_for:
             return  # ready
-        terms: dict[float, list[float]] = {}
-        self._terms, self._terms_model, self._terms_dt = terms, self.model_, dt
-        self._terms_tau = tau
+        terms: dict[float, _Tick] = {}
+        self._terms, self._terms_for = terms, key
         if (
             self.model_ is None
             or self.formulation != "modulated"
@@ -157,20 +200,34 @@ class RolloutMixin:
         steps = int(tau / dt) + 2
         if steps > 100_000:  # a period far below the skill's timescale: not worth a table
             return
-        phases = []
-        t = 0.0
-        for _ in range(steps):
-            if self._gamma(t / tau) <= 0.0:
-                break
-            phases.append((t + dt) / tau)
-            t += dt
-        if phases:
-            values = self.model_.predict(np.array(phases)).tolist()
-            terms.update(zip(phases, values))
+        rate = self.tau_ / tau
+        weight = self._gamma if rate == 1.0 else lambda z: self._blend(z, rate)
+        # the times the ticks end at, summed as step sums them (an accumulation adds in
+        # sequence: the bits of t += dt tick by tick), and the phases, in numpy: the same
+        # IEEE operations, without a Python loop over the ticks
+        ends = np.add.accumulate(np.full(steps, dt))
+        starts = np.concatenate(([0.0], ends[:-1]))
+        s_lin = starts / tau
+        gams = np.array(list(map(weight, s_lin.tolist())))
+        zeros = np.flatnonzero(gams <= 0.0)
+        n = int(zeros[0]) if zeros.size else steps  # the schedule ends the motion there
+        if n == 0:
+            return
+        gam = gams[:n]
+        # the rotation's phase ((t + dt) - dt) / tau is mostly t / tau: its gamma then too
+        gam_w = gam.copy()
+        s_rot = (ends[:n] - dt) / tau
+        for k in np.flatnonzero(s_rot != s_lin[:n]).tolist():
+            gam_w[k] = weight(float(s_rot[k]))
+        F = self.model_.predict(ends[:n] / tau)
+        # _tick's operations, elementwise: one row of the table per element of the tick
+        rows = [gam, 1.0 - gam, *F[:, :3].T, 1.0 - gam_w, *(gam_w * (rate * F[:, 3:6]).T)]
+        terms.update(zip(starts[:n].tolist(), zip(*np.array(rows).tolist())))
 
     def set_goal(self, goal: Any) -> None:
         """Change the goal, at any time (also during a motion); same layout as ``configure``."""
         self._g, self._gq = self._split(goal, "goal")
+        self._g_floats: list[float] = self._g.tolist()  # for the float step
         self._update_scale()
 
     def _update_scale(self) -> None:
@@ -218,6 +275,31 @@ class RolloutMixin:
             return gam
         return gam * rate / (gam * rate + 1.0 - gam)
 
+    def _tick(self, t: float, dt: float, tau: float, rate: float) -> _Tick:
+        """What the modulated pose tick of ``dt`` s from time ``t`` takes from the schedule
+        and the mixture, the same at every goal (:meth:`prepare` tabulates it):
+        ``(gam, 1 - gam, F0, F1, F2, 1 - gam_w, ax, ay, az)``, with ``gam`` the blend at
+        its start (``t / tau``), ``F`` the GMR term at its end, ``gam_w`` the blend at its
+        rotation's phase (``(t + dt) - dt``, the time after the tick less ``dt``, as
+        :meth:`_step_rotation` reads it) and ``a = gam_w (rate F_rot)`` the learned angular
+        velocity's part. When ``gam`` is not > 0 nothing but ``gam`` is read (no term)."""
+        gam = self._blend(t / tau, rate)
+        if not gam > 0.0:
+            return (gam, 1.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0)
+        F = self.model_.predict_one((t + dt) / tau).tolist()  # type: ignore[union-attr]
+        gam_w = self._blend(((t + dt) - dt) / tau, rate)
+        return (
+            gam,
+            1.0 - gam,
+            F[0],
+            F[1],
+            F[2],
+            1.0 - gam_w,
+            gam_w * (rate * F[3]),
+            gam_w * (rate * F[4]),
+            gam_w * (rate * F[5]),
+        )
+
     def _timing(self) -> tuple[float, float, float, float]:
         """``(T, rate, kp, kd)``: the duration, ``tau_ / T`` and the modulated gains at it."""
         tau = self.execution_time_
@@ -248,7 +330,8 @@ class RolloutMixin:
             self._x, q = self._split(y, "y")
             if self.pose_:
                 self._q = q
-        if self.formulation == "modulated" and self._geodesic:
+        # the control loop's case (:attr:`_geodesic` inline: no property call a tick)
+        if self.formulation == "modulated" and self.pose_ and self.orientation == "geodesic":
             return self._step_pose_modulated(dt)
         return self._step_arrays(dt)
 
@@ -296,48 +379,50 @@ class RolloutMixin:
     def _step_pose_modulated(self, dt: float) -> SkillStep:
         """:meth:`step` of a geodesic pose skill, modulated formulation (the control loop's
         case): the same arithmetic in the same order on plain floats, so the same numbers
-        bit for bit, in a quarter of the time (no numpy operations on (3,) arrays)."""
-        tau, rate, kp, kd = self._timing()
+        bit for bit, in a quarter of the time (no numpy operations on (3,) arrays); the
+        schedule's weights and the GMR term come from the table of :meth:`prepare`."""
+        # _timing, inline (no call to it or to the execution_time_ property a tick)
+        T = self._execution_time
+        tau = self.tau_ if T is None else T
+        rate = self.tau_ / tau
+        kp, kd = self.kp * rate * rate, self.kd * rate
         gl = rate * self._vgain  # the learned linear velocity's weight
         t = self._t
-        x0, x1, x2 = self._x.tolist()
-        v0, v1, v2 = self._v.tolist()
-        g0, g1, g2 = self._g.tolist()
-        gamma = self._gamma if rate == 1.0 else lambda z: self._blend(z, rate)
-        gam = gamma(t / tau)
+        tick = self._terms.get(t) if (self.model_, tau, dt) == self._terms_for else None
+        if tick is None:  # not tabulated
+            tick = self._tick(t, dt, tau, rate)
+        gam, c, f0, f1, f2, c_w, ax, ay, az = tick
+        lin = self._lin
+        if lin is None:  # the arrays hold it (the motion's first tick, a measured y)
+            x0, x1, x2 = self._xa.tolist()
+            v0, v1, v2 = self._va.tolist()
+        else:
+            x0, x1, x2, v0, v1, v2 = lin
+        g0, g1, g2 = self._g_floats
         v0 = v0 + dt * (kp * (g0 - x0) - kd * v0)
         v1 = v1 + dt * (kp * (g1 - x1) - kd * v1)
         v2 = v2 + dt * (kp * (g2 - x2) - kd * v2)
-        F = None
-        if gam > 0.0:
-            z = (t + dt) / tau
-            tabled = self._terms_model is self.model_ and self._terms_tau == tau
-            F = self._terms.get(z) if tabled else None
-            if F is None:
-                F = self.model_.predict_one(z).tolist()  # type: ignore[union-attr]
-            c = 1.0 - gam
-            v0 = gam * (gl * F[0]) + c * v0
-            v1 = gam * (gl * F[1]) + c * v1
-            v2 = gam * (gl * F[2]) + c * v2
+        learned = gam > 0.0  # the learned velocity's term (else the spring-damper only)
+        if learned:
+            v0 = gam * (gl * f0) + c * v0
+            v1 = gam * (gl * f1) + c * v1
+            v2 = gam * (gl * f2) + c * v2
         x0, x1, x2 = x0 + dt * v0, x1 + dt * v1, x2 + dt * v2
         t += dt
         self._t = t
         # orientation: as _step_rotation (modulated)
         ex, ey, ez = error_rotvec_s(self._gq, self._q)
         wx, wy, wz = self._w
-        gam = gamma((t - dt) / tau)
         wx = wx + dt * (kp * ex - kd * wx)
         wy = wy + dt * (kp * ey - kd * wy)
         wz = wz + dt * (kp * ez - kd * wz)
-        if F is not None:
-            c = 1.0 - gam
-            wx = gam * (rate * F[3]) + c * wx
-            wy = gam * (rate * F[4]) + c * wy
-            wz = gam * (rate * F[5]) + c * wz
+        if learned:
+            wx = ax + c_w * wx
+            wy = ay + c_w * wy
+            wz = az + c_w * wz
         self._w = (wx, wy, wz)
         q = self._q = integrate_s(self._q, wx, wy, wz, dt)
-        self._x = np.array([x0, x1, x2])
-        self._v = np.array([v0, v1, v2])
+        self._lin = (x0, x1, x2, v0, v1, v2)
         s_new = t / tau
         done = s_new >= 1.0 and self.converged()
         return SkillStep(

@@ -17,8 +17,7 @@ from __future__ import annotations
 
 from abc import ABC, abstractmethod
 from collections.abc import Sequence
-from dataclasses import dataclass
-from typing import Any
+from typing import Any, NamedTuple
 
 import numpy as np
 from numpy.typing import NDArray
@@ -26,9 +25,8 @@ from numpy.typing import NDArray
 FloatArray = NDArray[np.float64]
 
 
-@dataclass(frozen=True)
-class SkillStep:
-    """The result of one control tick.
+class SkillStep(NamedTuple):
+    """The result of one control tick (immutable; a named tuple: one is built every tick).
 
     Attributes:
         pose: (n_dims,) desired state after the tick; for a pose skill
