@@ -127,7 +127,7 @@ def params_model(skill_type: str) -> type[BaseModel] | None:
         SkillError: no such skill type.
     """
     cls = skill_class(skill_type)
-    model = getattr(cls, "Params", None)  # optional: a user's skill type may have none
+    model = cls.Params  # Skill's None: a user's skill type may have none
     if not (isinstance(model, type) and issubclass(model, BaseModel)):
         return None
     fields, wanted = list(model.model_fields), allowed_params(skill_type)

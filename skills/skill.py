@@ -17,10 +17,13 @@ from __future__ import annotations
 
 from abc import ABC, abstractmethod
 from collections.abc import Sequence
-from typing import Any, NamedTuple
+from typing import TYPE_CHECKING, Any, ClassVar, NamedTuple
 
 import numpy as np
 from numpy.typing import NDArray
+
+if TYPE_CHECKING:
+    from pydantic import BaseModel
 
 FloatArray = NDArray[np.float64]
 
@@ -45,6 +48,11 @@ class SkillStep(NamedTuple):
 
 class Skill(ABC):
     """A learnable, steppable motion: ``imitate`` -> ``configure`` -> ``step``... -> done."""
+
+    #: the model of the constructor's parameters (task-file schema and checks; its fields
+    #: the constructor's parameters, see :func:`skills.registry.params_model`); None: the
+    #: parameters are an open mapping the constructor alone checks
+    Params: ClassVar[type[BaseModel] | None] = None
 
     @abstractmethod
     def imitate(self, T: FloatArray | Sequence[FloatArray], Y: Any) -> Skill:
