@@ -41,6 +41,8 @@ class MotionView(Protocol):
     Attributes:
         tracked: the 7 numbers of the pose7 of the skill's reference the gripper must
             follow now (None: no skill, or the motion is not moving);
+        tracking_m: the gripper's distance (m) to that reference's position in this
+            tick's snapshot (None when nothing is tracked);
         goal: (4, 4) the motion's goal pose;
         tube_m: the spread (m) of the skill's demonstrations about their mean shape at
             the reference's phase now (:attr:`skills.contract.SkillContract.tube`; None:
@@ -49,6 +51,9 @@ class MotionView(Protocol):
 
     @property
     def tracked(self) -> Sequence[float] | None: ...
+
+    @property
+    def tracking_m(self) -> float | None: ...
 
     @property
     def tube_m(self) -> float | None: ...

@@ -94,6 +94,9 @@ class MotionRunner:
         #: the 7 numbers of the reference pose7 the gripper follows now (None: no skill,
         #: or not moving)
         self.tracked: list[float] | None = None
+        #: the gripper's distance (m) to the tracked reference's position after the last
+        #: step (:meth:`observe`; None: nothing tracked)
+        self.tracking_m: float | None = None
         self.command = np.zeros(7)
         self.done = False
         self._last_pos: tuple[float, ...] = tuple(self.entry[:3, 3].tolist())
@@ -209,3 +212,9 @@ class MotionRunner:
         self._last_pos = (x, y, z)
         gx, gy, gz = self._goal_p
         self.distance = math.sqrt((gx - x) ** 2 + (gy - y) ** 2 + (gz - z) ** 2)
+        ref = self.tracked
+        if ref is None:
+            self.tracking_m = None
+        else:
+            dx, dy, dz = ref[0] - x, ref[1] - y, ref[2] - z
+            self.tracking_m = math.sqrt(dx * dx + dy * dy + dz * dz)

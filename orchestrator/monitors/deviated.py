@@ -50,12 +50,10 @@ class DeviatedMonitor(Monitor):
 
     def update(self, snapshot: Snapshot, motions: Mapping[str, MotionView]) -> Alarm | None:
         for arm, motion in motions.items():
-            ref, tube = motion.tracked, motion.tube_m
-            if ref is None or tube is None:
+            d, tube = motion.tracking_m, motion.tube_m
+            if d is None or tube is None:
                 self._since.pop(arm, None)
                 continue
-            x, y, z = snapshot.arms[arm].gripper_pose[:3, 3].tolist()
-            d = math.sqrt((ref[0] - x) ** 2 + (ref[1] - y) ** 2 + (ref[2] - z) ** 2)
             sigma = math.sqrt(tube * tube + self._floor2)
             sigmas = d / sigma
             self.worst = max(self.worst, sigmas)

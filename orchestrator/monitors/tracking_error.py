@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import math
 from collections.abc import Mapping
 
 from pydantic import Field, PositiveFloat
@@ -34,13 +33,8 @@ class TrackingErrorMonitor(Monitor):
     def update(self, snapshot: Snapshot, motions: Mapping[str, MotionView]) -> Alarm | None:
         limit = self._limit
         for arm, motion in motions.items():
-            ref = motion.tracked
-            if ref is None:
-                continue
-            x, y, z = snapshot.arms[arm].gripper_pose[:3, 3].tolist()
-            dx, dy, dz = ref[0] - x, ref[1] - y, ref[2] - z
-            track = math.sqrt(dx * dx + dy * dy + dz * dz)
-            if track > limit:
+            track = motion.tracking_m  # measured on this snapshot
+            if track is not None and track > limit:
                 return Alarm(
                     "tracking_error",
                     f"the {arm} gripper is {track:.3f} m from the skill's reference "
