@@ -248,7 +248,7 @@ class SimArm(Arm):
             frame_id = self.default_frame_id
         else:
             frame_id = self._frame_ids[self.check_frame(frame)]
-        full = self._full_q(q)
+        full = None if q is None else self._full_q(q)  # the control loop's case: no call
         robot = self._robot
         J = pin.computeFrameJacobian(
             robot.model,
