@@ -231,6 +231,11 @@ class CollisionChecker:
         #: counts the changes of the objects (a configuration found free before a change
         #: may collide after it)
         self.version = 0
+        #: the last configuration found free (its bytes), the version it was found at and
+        #: whether it was also found clear: a motion's own check and the motor
+        #: controller's ask the same configuration in one step (the answer depends on the
+        #: configuration and the objects alone)
+        self._known: tuple[bytes, int, bool] = (b"", -1, False)
         self._clear_data = model.createData()
         self._prismatic_paths: dict[tuple[int, int], tuple[int, ...] | None] = {}
         self._object_names: list[str] | None = None
@@ -411,13 +416,27 @@ class CollisionChecker:
 
     def in_collision(self, q: FloatArray) -> bool:
         """Whether configuration ``q`` (the model's full nq vector) collides anywhere."""
-        return bool(pin.computeCollisions(self.model, self._broad_data, self._broad, q, True))
+        key = q.tobytes()
+        known, version, _ = self._known
+        if key == known and version == self.version:  # found free (or clear) just before
+            return False
+        hit = bool(pin.computeCollisions(self.model, self._broad_data, self._broad, q, True))
+        if not hit:
+            self._known = (key, self.version, False)
+        return hit
 
     def is_clear(self, q: FloatArray) -> bool:
         """Whether every checked pair at ``q`` is at least :data:`CLEARANCE` farther apart
         than it needs to be (then so is nothing at a configuration whose
         :meth:`displacement_bound` from ``q`` is below :data:`CLEARANCE`: it is free)."""
-        return not pin.computeCollisions(self.model, self._clear_data, self._clear_broad, q, True)
+        key = q.tobytes()
+        known, version, clear = self._known
+        if clear and key == known and version == self.version:
+            return True
+        clear = not pin.computeCollisions(self.model, self._clear_data, self._clear_broad, q, True)
+        if clear:  # clear is free too
+            self._known = (key, self.version, True)
+        return clear
 
     def displacement_bound(self, q0: FloatArray, q1: FloatArray) -> float:
         """Bound (m) on how far any point of the robot or of a held object moves, relative

@@ -427,8 +427,12 @@ class SimRobot(Robot):
                     for g in self._gripper_list
                 }
             )
-        events = tuple(self._step_events) if self._step_events else ()
-        self._step_events.clear()
+        step_events = self._step_events
+        if step_events:  # (most steps have none: nothing to copy or clear)
+            events = tuple(step_events)
+            step_events.clear()
+        else:
+            events = ()
         world = self._world
         return _new(
             Snapshot,
