@@ -124,6 +124,8 @@ class LogFormatter:
         self._states = [
             msg.CachedText(msg.joint_states_chunk(names)) for names in setup.joint_names
         ]
+        #: per arm, its joints' (q, dq) pairs flat, filled in place each tick
+        self._pairs = [[0.0] * (2 * len(names)) for names in setup.joint_names]
         self._commands = [
             msg.CachedText(msg.joint_states_chunk(names, velocity_only=True))
             for names in setup.joint_names
@@ -254,9 +256,10 @@ class LogFormatter:
             poses.append(tuple(row[at : at + 7]))
             at += 7
         states: list[str] = []
-        for text, n in zip(self._states, layout.n_joints):
-            q, dq = row[at : at + n], row[at + n : at + 2 * n]
-            states.append(text(tuple(v for pair in zip(q, dq) for v in pair)))
+        for text, n, pairs in zip(self._states, layout.n_joints, self._pairs):
+            pairs[0::2] = row[at : at + n]  # q and dq interleaved, joint by joint
+            pairs[1::2] = row[at + n : at + 2 * n]
+            states.append(text(tuple(pairs)))
             at += 2 * n
         commands: list[str] = []
         for text, n in zip(self._commands, layout.n_joints):
