@@ -85,6 +85,9 @@ class LogSampler:
         self.writer = writer
         self._arms = layout.arms
         self._zeros = [bytes(8 * n) for n in layout.n_joints]
+        #: per arm: its last snapshot, that snapshot's gripper pose7 and its joints' bytes
+        #: (an arm that did not move keeps its snapshot: nothing to convert again)
+        self._arm_cache: list[list[Any]] = [[None, (), b""] for _ in layout.arms]
         self._idle_tail = bytes(8 * (sum(layout.n_joints) + 14))  # commands, goal, reference
         self._head = struct.Struct(f"<{layout.HEAD + 7 * len(layout.arms)}d")
         self._record_bytes = 8 * layout.size
@@ -218,15 +221,18 @@ class LogSampler:
                 goal, ref = first.goal7, first.reference
                 distance = first.distance if self._single else active.distance
             head = [snap.time, 1.0, nid, pid, aid, distance, goal is not None, ref is not None]
-        for side in self._arms:
-            head += pose7(side)
+        states = snap.arms
+        joints = b""
+        for side, cached in zip(self._arms, self._arm_cache):
+            arm = states[side]
+            if arm is not cached[0]:
+                cached[0], cached[1] = arm, pose7(side)
+                cached[2] = arm.q.tobytes() + arm.dq.tobytes()
+            head += cached[1]
+            joints += cached[2]
         buf = self._buf
         buf += self._head.pack(*head)
-        states = snap.arms
-        for side in self._arms:
-            arm = states[side]
-            buf += arm.q.tobytes()
-            buf += arm.dq.tobytes()
+        buf += joints
         if active is None:
             buf += self._idle_tail
         else:
