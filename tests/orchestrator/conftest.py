@@ -73,6 +73,18 @@ def copy_task(root: Path, name: str, skills: tuple[str, ...]) -> Path:
     return folder / f"{name}.yaml"
 
 
+def lab_site(root: Path, entry_points: str) -> Path:
+    """``root`` as a site folder holding the lab's plug-in package (``lab_plugins/``) as if
+    installed, with ``entry_points`` (an ``entry_points.txt``): add it to PYTHONPATH."""
+    shutil.copy(Path(__file__).parent / "lab_plugins" / "lab_plugins.py", root / "lab_plugins.py")
+    info = root / "lab_plugins-1.0.dist-info"
+    info.mkdir()
+    (info / "METADATA").write_text("Metadata-Version: 2.1\nName: lab-plugins\nVersion: 1.0\n")
+    (info / "entry_points.txt").write_text(entry_points)
+    (info / "top_level.txt").write_text("lab_plugins\n")
+    return root
+
+
 def cli_env() -> dict[str, str]:
     """Environment for running the CLI in a subprocess from this checkout."""
     env = dict(os.environ)

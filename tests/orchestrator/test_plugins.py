@@ -9,16 +9,13 @@ framework never imports them by path.
 from __future__ import annotations
 
 import json
-import shutil
 import subprocess
 import sys
 from pathlib import Path
 
 import pytest
 
-from .conftest import REPO, cli_env
-
-HERE = Path(__file__).parent / "lab_plugins"
+from .conftest import REPO, cli_env, lab_site
 
 ENTRY_POINTS = """\
 [baxter_pbd.checks]
@@ -62,14 +59,7 @@ final: {done: success, failed: failure}
 @pytest.fixture(scope="module")
 def site(tmp_path_factory: pytest.TempPathFactory) -> Path:
     """A site folder holding the installed lab package."""
-    root = tmp_path_factory.mktemp("site")
-    shutil.copy(HERE / "lab_plugins.py", root / "lab_plugins.py")
-    info = root / "lab_plugins-1.0.dist-info"
-    info.mkdir()
-    (info / "METADATA").write_text("Metadata-Version: 2.1\nName: lab-plugins\nVersion: 1.0\n")
-    (info / "entry_points.txt").write_text(ENTRY_POINTS)
-    (info / "top_level.txt").write_text("lab_plugins\n")
-    return root
+    return lab_site(tmp_path_factory.mktemp("site"), ENTRY_POINTS)
 
 
 def _run_task(site: Path, task: Path, *args: str) -> subprocess.CompletedProcess[str]:

@@ -5,7 +5,6 @@ parameter refused at its own field and line (exit 2), with the allowed keys or t
 from __future__ import annotations
 
 import json
-import shutil
 import subprocess
 import sys
 from pathlib import Path
@@ -19,9 +18,7 @@ from orchestrator.cli.run_task import main
 from orchestrator.schema.loader import load_task_file
 from orchestrator.schema.models import SkillSpec, TaskFile
 
-from .conftest import cli_env
-
-HERE = Path(__file__).parent / "lab_plugins"
+from .conftest import cli_env, lab_site
 
 TASK = """\
 version: 1
@@ -271,14 +268,7 @@ print(json.dumps(out))
 @pytest.fixture(scope="module")
 def site(tmp_path_factory: pytest.TempPathFactory) -> Path:
     """A site folder holding the lab package with a skill type and a world plug-in."""
-    root = tmp_path_factory.mktemp("site")
-    shutil.copy(HERE / "lab_plugins.py", root / "lab_plugins.py")
-    info = root / "lab_plugins-1.0.dist-info"
-    info.mkdir()
-    (info / "METADATA").write_text("Metadata-Version: 2.1\nName: lab-plugins\nVersion: 1.0\n")
-    (info / "entry_points.txt").write_text(ENTRY_POINTS)
-    (info / "top_level.txt").write_text("lab_plugins\n")
-    return root
+    return lab_site(tmp_path_factory.mktemp("site"), ENTRY_POINTS)
 
 
 def test_plugins_from_entry_points_are_a_union_by_name_each_with_its_parameters(

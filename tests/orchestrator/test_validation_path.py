@@ -15,6 +15,8 @@ from orchestrator.exceptions import TaskFileError
 from orchestrator.schema.loader import load_task_file
 from orchestrator.sweep import SweepOptions, run_sweep
 
+from .test_task_file_errors import GOOD  # the small valid task their mistakes go into
+
 #: the pour skill refused past 0.2 spreads: the nominal pour asks 0.3 of the synthetic
 #: demonstrations (1.6 of the shipped ones)
 REFUSED = "skills.pour.contract={warn: 0.1, refuse: 0.2}"
@@ -125,28 +127,6 @@ def test_validate_reports_a_refused_contract_and_an_unreachable_goal_together(
 
 
 # -- several kinds of mistakes in one file -----------------------------------------------------
-GOOD = """\
-version: 1
-name: t
-skills:
-  s: {type: gmr_dmp, demos: [demo.mcap]}
-states:
-  a:
-    skill: s
-    goal: {from: bottle, orientation_from: right_gripper}
-    timeout: 5
-    on: {succeeded: b}
-    arm: right
-  b:
-    goal: {from: entry, offset: [0, 0, 0.05]}
-    on: {succeeded: done}
-    arm: right
-initial: a
-final: {done: success, failed: failure}
-scene:
-  objects:
-    bottle: {shape: cylinder, radius: 0.035, height: 0.22, position: [0.70, -0.45, 0.05]}
-"""
 
 #: two unknown keys (the schema), a skill parameter, an object name, an outcome, an arm
 SEVERAL = (
