@@ -6,7 +6,9 @@ array in a snapshot is read-only and never changed afterwards (a backend hands o
 arrays when values change), so a snapshot can be kept, compared by identity and sent
 elsewhere.
 
-The types are named tuples: building one per tick costs well under a microsecond.
+The types are named tuples: building one per tick costs well under a microsecond
+(a backend's step may build them with :data:`build`, without the generated ``__new__``'s
+Python frame).
 """
 
 from __future__ import annotations
@@ -20,6 +22,10 @@ from numpy.typing import NDArray
 from hal.events import Event
 
 FloatArray = NDArray[np.float64]
+
+#: ``build(Snapshot, (time, arms, ...))``: a snapshot type from all its fields, in order,
+#: without the named tuple's generated ``__new__`` (a Python function: one more frame)
+build = tuple.__new__
 
 
 class ArmSnapshot(NamedTuple):

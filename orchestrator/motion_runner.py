@@ -204,7 +204,8 @@ class MotionRunner:
         )
 
     def observe(self) -> None:
-        """After the robot stepped: the gripper's speed and distance to the goal."""
+        """After the robot stepped: the gripper's speed, its distance to the goal and to
+        the tracked reference (:attr:`tracking_m`, what the monitors read)."""
         T = self.resolver.snapshot.arms[self.arm_name].gripper_pose
         x, y, z = T[:3, 3].tolist()  # no quaternion needed
         lx, ly, lz = self._last_pos

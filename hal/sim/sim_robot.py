@@ -38,10 +38,7 @@ from hal.sim.sim_gripper import SimGripper
 from hal.sim.sim_robot_config import SimRobotConfig, SimRobotParams
 from hal.sim.sim_world import SimWorld
 from hal.snapshot import ArmSnapshot, GripperSnapshot, Snapshot
-
-# the snapshots of each step are built with tuple.__new__ from all their fields, in order:
-# a named tuple's own __new__ is a Python function (one more frame, twice a step)
-_new = tuple.__new__
+from hal.snapshot import build as _new  # each step's snapshots, without a Python frame
 
 logger = logging.getLogger(__name__)
 

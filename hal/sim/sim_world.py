@@ -22,10 +22,10 @@ from hal.scene import ObjectSpec, ResolvedScene, SceneObjectError, SceneSpec
 from hal.sim.settling import Settling, Support, settle
 from hal.sim.world_plugin import WORLD_PLUGINS, WorldPlugin
 from hal.snapshot import ObjectSnapshot
+from hal.snapshot import build as _new
 from hal.world import FloatArray, World
 
 _EMPTY: Mapping[str, float] = MappingProxyType({})
-_new = tuple.__new__  # builds a named tuple from all its fields, without a Python frame
 
 
 @dataclass
@@ -182,7 +182,6 @@ class SimWorld(World):
         for name, obj in self._objects.items():
             snap = obj.snapshot
             if snap is None:
-                # tuple.__new__: the named tuple's own __new__ is one more Python frame
                 snap = _new(ObjectSnapshot, (obj.pose, tuple(obj.holders), props.get(name, _EMPTY)))
                 obj.snapshot = snap
             out[name] = snap
